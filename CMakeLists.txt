@@ -1,0 +1,40 @@
+cmake_minimum_required(VERSION 3.20)
+# VTK (pulled in by PCL's config) needs the C language enabled.
+project(stepover VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(STEPOVER_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
+option(STEPOVER_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
+
+add_compile_options(-Wall -Wextra)
+if(STEPOVER_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(cmake/StepoverDependencies.cmake)
+include(cmake/StepoverHelpers.cmake)
+
+enable_testing()
+# Tests read the real data from ../shared/data/real relative to the project root.
+set(STEPOVER_REAL_DATA "${CMAKE_SOURCE_DIR}/../shared/data/real" CACHE PATH "Real stereo data with ground truth")
+
+add_subdirectory(core)
+add_subdirectory(render)
+add_subdirectory(pipeline)
+add_subdirectory(eval)
+add_subdirectory(app)
+if(STEPOVER_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+if(STEPOVER_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,28 @@
+# Every dependency of the design, found up front. A missing one fails configuration
+# with the Debian package that provides it (scripts/setup.sh installs them all).
+macro(stepover_require pkg debian)
+  find_package(${pkg} ${ARGN} QUIET)
+  if(NOT ${pkg}_FOUND)
+    message(FATAL_ERROR "stepover: ${pkg} not found. Install the Debian package '${debian}' "
+                        "(or run scripts/setup.sh, which installs every dependency).")
+  endif()
+endmacro()
+
+stepover_require(embree libembree-dev 3)
+stepover_require(OpenCV libopencv-dev 4 COMPONENTS core imgproc imgcodecs features2d calib3d)
+stepover_require(Eigen3 libeigen3-dev 3.3 NO_MODULE)
+stepover_require(OpenEXR libopenexr-dev 3)
+stepover_require(Ceres libceres-dev)
+stepover_require(TBB libtbb-dev)
+stepover_require(nlohmann_json nlohmann-json3-dev 3)
+stepover_require(CLI11 libcli11-dev)
+stepover_require(GTest libgtest-dev)
+# PCL last: its config drags in VTK and Boost; only the components we use.
+stepover_require(PCL libpcl-dev 1.10 COMPONENTS common filters sample_consensus segmentation search kdtree io)
+if(STEPOVER_BENCH)
+  find_package(benchmark QUIET)
+  if(NOT benchmark_FOUND)
+    message(FATAL_ERROR "stepover: Google Benchmark not found. Install the Debian package 'libbenchmark-dev' "
+                        "(or configure with -DSTEPOVER_BENCH=OFF).")
+  endif()
+endif()

@@ -1,0 +1,16 @@
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
+                OUTPUT_VARIABLE STEPOVER_GIT_REV OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT STEPOVER_GIT_REV)
+  set(STEPOVER_GIT_REV unknown)
+endif()
+
+stepover_add_library(stepover_core
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc progress.cc threads.cc
+  DEPS opencv_core opencv_imgcodecs opencv_imgproc Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE_DEPS OpenEXR::OpenEXR)
+set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
+  "STEPOVER_GIT_REVISION=\"${STEPOVER_GIT_REV}\";STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\";STEPOVER_CERES_VERSION=\"${Ceres_VERSION}\";STEPOVER_PCL_VERSION=\"${PCL_VERSION}\"")
+target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
+
+# stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
+# stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)

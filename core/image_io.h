@@ -1,0 +1,24 @@
+#pragma once
+// Image files of the contract: PNG (8/16-bit) via OpenCV, Middlebury PFM, OpenEXR
+// float depth. Every writer is atomic (temporary file + rename).
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace stepover {
+
+// Writes any OpenCV-encodable image (extension picks the format; PNG for 16-bit).
+void WriteImageAtomic(const std::string& path, const cv::Mat& image);
+// Reads an image unchanged (bit depth and channels kept); InputError if unreadable.
+cv::Mat ReadImage(const std::string& path, int flags = -1 /* cv::IMREAD_UNCHANGED */);
+
+// Middlebury PFM: single channel float32 ("Pf"), little-endian (negative scale),
+// rows stored bottom to top. `image` is CV_32FC1, top row first; inf = unknown.
+void WritePfm(const std::string& path, const cv::Mat& image);
+cv::Mat ReadPfm(const std::string& path);
+
+// OpenEXR single channel "Z", float32, top row first; inf where nothing was hit.
+void WriteExrDepth(const std::string& path, const cv::Mat& depth);
+cv::Mat ReadExrDepth(const std::string& path);
+
+}  // namespace stepover

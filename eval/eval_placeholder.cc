@@ -1,0 +1,2 @@
+// Replaced by the evaluation library (issue 5).
+namespace stepover::eval {}
