@@ -1,3 +1,3 @@
 stepover_add_library(stepover_eval
-  SOURCES eval_placeholder.cc
+  SOURCES disparity_metrics.cc
   DEPS stepover_pipeline stepover_render stepover_core)

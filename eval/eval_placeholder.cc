@@ -1,2 +1,0 @@
-// Replaced by the evaluation library (issue 5).
-namespace stepover::eval {}
