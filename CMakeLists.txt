@@ -15,6 +15,11 @@ option(STEPOVER_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
 
 add_compile_options(-Wall -Wextra)
+if(STEPOVER_FUZZ)
+  # Coverage instrumentation for everything the fuzz target links (the parser).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(STEPOVER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

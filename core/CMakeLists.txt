@@ -12,5 +12,5 @@ set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
   "STEPOVER_GIT_REVISION=\"${STEPOVER_GIT_REV}\";STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\";STEPOVER_CERES_VERSION=\"${Ceres_VERSION}\";STEPOVER_PCL_VERSION=\"${PCL_VERSION}\"")
 target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
 
-# stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
-# stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
+stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
+stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
