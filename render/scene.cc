@@ -178,24 +178,6 @@ Material ParseMaterial(const json& j, const std::string& file, const std::string
 
 }  // namespace
 
-Eigen::Vector3d SunSpec::Direction() const {
-  const double az = Deg2Rad(azimuth), el = Deg2Rad(elevation);
-  return Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-}
-
-Pose CameraSpec::LeftPose() const {
-  Pose p;
-  p.R = CameraRotation(yaw, pitch, roll);
-  p.t = position;
-  return p;
-}
-
-Pose CameraSpec::RightPose() const {
-  Pose p = LeftPose();
-  p.t += p.R.col(0) * baseline;
-  return p;
-}
-
 json ParseJsonText(const std::string& text, const std::string& file) {
   try {
     return json::parse(text);
