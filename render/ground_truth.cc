@@ -1,0 +1,110 @@
+#include "render/ground_truth.h"
+
+#include <cmath>
+#include <limits>
+
+#include "core/decision.h"
+#include "core/geometry.h"
+
+namespace stepover::render {
+
+cv::Mat DisparityFromDepth(const cv::Mat& depth, double f, double baseline) {
+  CV_Assert(depth.type() == CV_32FC1);
+  cv::Mat disp(depth.size(), CV_32FC1);
+  const double fb = f * baseline;
+  for (int y = 0; y < depth.rows; ++y) {
+    const float* z = depth.ptr<float>(y);
+    float* d = disp.ptr<float>(y);
+    for (int x = 0; x < depth.cols; ++x)
+      d[x] = (std::isfinite(z[x]) && z[x] > 0) ? static_cast<float>(fb / static_cast<double>(z[x]))
+                                               : std::numeric_limits<float>::infinity();
+  }
+  return disp;
+}
+
+StereoCalib SceneCalib(const Scene& scene) {
+  const CameraSpec& c = scene.camera;
+  StereoCalib calib = MakeParallelRig(c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.baseline);
+  const Pose left = c.LeftPose();
+  calib.camera_height = left.t.z();
+  const Plane floor = FloorInCamera(left);
+  calib.floor_plane = cv::Vec4d(floor.n.x(), floor.n.y(), floor.n.z(), floor.d);
+  return calib;
+}
+
+int NdispFor(const cv::Mat& disp0, const cv::Mat& disp1) {
+  double mx = 0;
+  for (const cv::Mat* m : {&disp0, &disp1})
+    for (int y = 0; y < m->rows; ++y)
+      for (int x = 0; x < m->cols; ++x) {
+        const float d = m->at<float>(y, x);
+        if (std::isfinite(d) && d > mx) mx = d;
+      }
+  return std::max(16, 16 * (static_cast<int>(std::floor(mx / 16.0)) + 1));
+}
+
+int NearestBox(const Scene& scene) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (size_t k = 0; k < scene.boxes.size(); ++k) {
+    const double d = (scene.boxes[k].position - scene.camera.position.head<2>()).norm();
+    if (d < best_d) best_d = d, best = static_cast<int>(k);
+  }
+  return best;
+}
+
+nlohmann::json TruthJson(const Scene& scene, const StereoCalib& calib) {
+  using nlohmann::json;
+  json t;
+  t["scene"] = SceneToJson(scene);
+  const Pose left = scene.camera.LeftPose();
+  // Unit vector of the walking direction (world +X), for distance_ahead.
+  json boxes = json::array();
+  for (size_t k = 0; k < scene.boxes.size(); ++k) {
+    const BoxSpec& b = scene.boxes[k];
+    const Box box = b.AsBox();
+    json jb;
+    jb["id"] = k + 1;
+    jb["length"] = box.length();
+    jb["width"] = box.width();
+    jb["height"] = box.height();
+    jb["center"] = {b.position.x(), b.position.y(), b.height / 2};
+    // The yaw of the length axis: the box's own x, or its y when that side is longer.
+    double yaw = b.length >= b.width ? b.yaw : b.yaw + 90.0;
+    yaw = std::fmod(yaw, 180.0);
+    if (yaw <= -90.0) yaw += 180.0;
+    if (yaw > 90.0) yaw -= 180.0;
+    jb["yaw"] = yaw;
+    json cw = json::array(), cl = json::array();
+    double ahead = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& c : box.Corners()) {
+      cw.push_back({c.x(), c.y(), c.z()});
+      const Eigen::Vector3d q = left.ToCamera(c);
+      cl.push_back({q.x(), q.y(), q.z()});
+      ahead = std::min(ahead, c.x() - scene.camera.position.x());
+    }
+    jb["corners_world"] = cw;
+    jb["corners_left"] = cl;
+    jb["extent_along_walk"] = box.ExtentAlongX();
+    jb["distance_ahead"] = ahead;  // from the camera to the nearest footprint corner, along world X
+    boxes.push_back(jb);
+  }
+  t["boxes"] = boxes;
+  const cv::Vec4d fp = *calib.floor_plane;
+  t["floor_plane_left"] = {fp[0], fp[1], fp[2], fp[3]};
+  t["camera_height"] = *calib.camera_height;
+  const int nearest = NearestBox(scene);
+  Decision d;
+  if (nearest < 0) {
+    d.crossable = true;  // nothing to step over
+  } else {
+    const Box box = scene.boxes[nearest].AsBox();
+    d = Decide(scene.robot, box.height(), box.ExtentAlongX());
+  }
+  t["decision"] = {{"crossable", d.crossable}, {"step_height", d.step_height}, {"step_length", d.step_length}};
+  t["nearest_box"] = nearest;  // index into boxes (-1: none)
+  t["baseline"] = scene.camera.baseline;
+  return t;
+}
+
+}  // namespace stepover::render

@@ -1,0 +1,39 @@
+#pragma once
+// Counter-based randomness: every random number is a pure function of a tuple
+// (seed, eye, x, y, sample, dimension), so a pixel's value does not depend on which
+// thread renders it or in what order (byte-identical output for any thread count).
+#include <cmath>
+#include <cstdint>
+
+namespace stepover::render {
+
+// splitmix64's finaliser: a bijective 64-bit mix with good avalanche.
+inline uint64_t Mix64(uint64_t z) {
+  z += 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
+inline uint64_t HashCombine(uint64_t h, uint64_t v) { return Mix64(h ^ Mix64(v)); }
+
+// A small stream keyed by a tuple: Next() returns successive hashes of (key, counter).
+class RandomStream {
+ public:
+  RandomStream(uint64_t seed, uint64_t a, uint64_t b = 0, uint64_t c = 0, uint64_t d = 0)
+      : key_(HashCombine(HashCombine(HashCombine(HashCombine(Mix64(seed), a), b), c), d)) {}
+  uint64_t NextU64() { return Mix64(key_ ^ Mix64(++counter_)); }
+  // Uniform in [0, 1) with 53 random bits.
+  double Uniform() { return static_cast<double>(NextU64() >> 11) * (1.0 / 9007199254740992.0); }
+  // Standard normal (Box-Muller; both values from fresh uniforms keep it stateless).
+  double Normal() {
+    const double u1 = 1.0 - Uniform(), u2 = Uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+
+ private:
+  uint64_t key_;
+  uint64_t counter_ = 0;
+};
+
+}  // namespace stepover::render

@@ -1,0 +1,68 @@
+#include "render/stereo_pair.h"
+
+#include <chrono>
+#include <memory>
+
+#include "core/atomic_file.h"
+#include "core/image_io.h"
+#include "core/progress.h"
+#include "render/embree_scene.h"
+#include "render/ground_truth.h"
+#include "render/renderer.h"
+#include "render/sensor.h"
+
+namespace stepover::render {
+
+StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const EmbreeScene embree(scene);
+  const Renderer renderer(scene, embree);
+  std::unique_ptr<Progress> progress;
+  if (options.progress) progress = std::make_unique<Progress>("render " + scene.name, 2L * renderer.TileCount(), "tiles");
+
+  const Pose left_pose = scene.camera.LeftPose(), right_pose = scene.camera.RightPose();
+  EyeImages left = renderer.RenderEye(left_pose, 0, progress.get());
+  EyeImages right = renderer.RenderEye(right_pose, 1, progress.get());
+  if (progress) progress->Finish();
+
+  StereoPair pair;
+  pair.radiance_left = left.radiance;
+  pair.radiance_right = right.radiance;
+  pair.left = ApplySensor(left.radiance, scene.sensor, scene.seed, 0);
+  pair.right = ApplySensor(right.radiance, scene.sensor, scene.seed, 1);
+  pair.depth_left = left.depth;
+  pair.depth_right = right.depth;
+  pair.mask_left = left.mask;
+  pair.mask_right = right.mask;
+  // Both views share f and the baseline; the right view's disparity is that of its own pixels.
+  pair.disp0 = DisparityFromDepth(left.depth, scene.camera.fx, scene.camera.baseline);
+  pair.disp1 = DisparityFromDepth(right.depth, scene.camera.fx, scene.camera.baseline);
+  pair.occlusion_left = renderer.OcclusionMask(left.points, right_pose);
+  pair.calib = SceneCalib(scene);
+  pair.truth = TruthJson(scene, pair.calib);
+  pair.truth["ndisp"] = NdispFor(pair.disp0, pair.disp1);
+  pair.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  pair.truth["render"] = {{"primary_rays", left.primary_rays + right.primary_rays},
+                          {"shadow_rays", left.shadow_rays + right.shadow_rays}};
+  return pair;
+}
+
+void WriteStereoPair(const std::string& dir, const StereoPair& pair) {
+  MakeDirs(dir);
+  const std::string d = dir + "/";
+  WriteImageAtomic(d + "left.png", pair.left);
+  WriteImageAtomic(d + "right.png", pair.right);
+  WriteCalibYml(d + "calib.yml", pair.calib);
+  WriteCalibTxt(d + "calib.txt", pair.calib, pair.truth.value("ndisp", 256));
+  WriteExrDepth(d + "depth_left.exr", pair.depth_left);
+  WriteExrDepth(d + "depth_right.exr", pair.depth_right);
+  WritePfm(d + "disp0.pfm", pair.disp0);
+  WritePfm(d + "disp1.pfm", pair.disp1);
+  WriteImageAtomic(d + "mask_left.png", pair.mask_left);
+  WriteImageAtomic(d + "mask_right.png", pair.mask_right);
+  WriteImageAtomic(d + "occlusion_left.png", pair.occlusion_left);
+  // Last: its presence marks a complete folder.
+  WriteFileAtomic(d + "truth.json", pair.truth.dump(2) + "\n");
+}
+
+}  // namespace stepover::render

@@ -1,0 +1,30 @@
+#pragma once
+// Procedural and image textures (scene.h Texture), all scaled in metres: `scale` is
+// the pattern's period. A texture is evaluated at the world hit point expressed in the
+// surface's own 2-D coordinates (floor: world X, Y; a box face: its two in-plane box
+// axes), so the pattern is fixed to the surface and sharp at any viewing distance.
+// Deterministic: pattern randomness comes from a seed (scene seed + object).
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+#include "render/scene.h"
+
+namespace stepover::render {
+
+// The RGB factor the texture multiplies the material colour by at surface
+// coordinates (u, v) in metres. Procedural patterns produce p in [0, 1] and return
+// 1 + contrast * (p - 0.5) (scene.h's modulation depth); `image` returns the image's
+// linear RGB (bilinear, tiled with period `scale` along u) and ignores `contrast`.
+cv::Vec3d EvaluateTexture(const Texture& texture, uint64_t seed, double u, double v);
+
+// The scalar patterns in [0, 1], for tests and previews. (u, v) in units of the period.
+double CheckerPattern(double u, double v);
+double NoisePattern(uint64_t seed, double u, double v);   // multi-octave gradient noise, carpet-like
+double TilesPattern(uint64_t seed, double u, double v);   // tiles with grout lines
+double WoodPattern(uint64_t seed, double u, double v);    // rings + grain
+// Gradient (Perlin-style) noise in about [-1, 1], value noise in [0, 1].
+double GradientNoise(uint64_t seed, double x, double y);
+double ValueNoise(uint64_t seed, double x, double y);
+
+}  // namespace stepover::render
