@@ -1,0 +1,188 @@
+#include "eval/real_stereo.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "pipeline/region_growing.h"
+#include "pipeline/sgbm_disparity.h"
+#include "pipeline/sparse_matching.h"
+
+namespace stepover::eval {
+
+namespace {
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+double Ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+cv::Matx33d ParseK(const std::string& path, const std::string& key, std::string v) {
+  for (char& c : v)
+    if (c == '[' || c == ']' || c == ';' || c == ',') c = ' ';
+  std::istringstream in(v);
+  cv::Matx33d K;
+  for (int i = 0; i < 9; ++i)
+    if (!(in >> K.val[i])) throw InputError(path, key, "a 3x3 matrix '[f 0 cx; 0 f cy; 0 0 1]'");
+  if (K(0, 0) <= 0 || K(1, 1) <= 0) throw InputError(path, key, "a positive focal length");
+  return K;
+}
+
+double ParseNumber(const std::string& path, const std::string& key, const std::string& v) {
+  try {
+    return std::stod(v);
+  } catch (const std::exception&) {
+    throw InputError(path, key, "a number");
+  }
+}
+
+int SixteenMultiple(int n) { return std::max(16, (n + 15) / 16 * 16); }
+
+cv::Mat Gray(const cv::Mat& img) {
+  if (img.channels() == 1) return img;
+  cv::Mat g;
+  cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
+  return g;
+}
+
+StereoMatcherResult RunOpenCvSgbm(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
+  StereoMatcherResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int cn = left.channels();
+  const int b = o.block_size;
+  const int nd = SixteenMultiple(o.ndisp);
+  auto sgbm = cv::StereoSGBM::create(0, nd, b, 8 * cn * b * b, 32 * cn * b * b, 1, 63, 10, 100, 32,
+                                     cv::StereoSGBM::MODE_SGBM_3WAY);
+  cv::Mat raw;
+  sgbm->compute(left, right, raw);  // CV_16S, 4 fractional bits, (min_disp - 1) * 16 = invalid
+  raw.convertTo(r.disparity, CV_32F, 1.0 / 16.0);
+  r.disparity.setTo(kInf, raw < 0);
+  r.ms = Ms(t0);
+  r.figures = {{"num_disparities", nd}, {"block_size", b}, {"valid", cv::countNonZero(raw >= 0)}};
+  return r;
+}
+
+StereoMatcherResult RunProjectSgbm(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
+  pipeline::SgbmOptions so;
+  so.num_disparities = SixteenMultiple(o.ndisp);
+  so.block_size = o.block_size;
+  so.mode = "3way";
+  StereoMatcherResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  pipeline::SgbmResult s = pipeline::ComputeSgbmDisparity(left, right, cv::Mat(), so);
+  r.ms = Ms(t0);
+  r.disparity = s.disparity;
+  r.figures = s.Figures();
+  return r;
+}
+
+StereoMatcherResult RunGrow(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
+  StereoMatcherResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat gl = Gray(left), gr = Gray(right);
+  // Seeds: SIFT matches over the whole frame, constrained to the rectified rows and
+  // the disparity range (paper sec. IV.A).
+  pipeline::SparseMatchingOptions so;
+  so.min_disparity = 0;
+  so.max_disparity = o.ndisp;
+  const pipeline::SparseMatches sparse = pipeline::MatchSparse(gl, gr, cv::Mat(), cv::Mat(), so);
+  std::vector<pipeline::DenseSeed> seeds;
+  seeds.reserve(sparse.inliers.size());
+  for (const auto& m : sparse.inliers) seeds.push_back({m.left, m.disparity});
+  // Region growing (paper sec. V) over the full frame (empty mask).
+  pipeline::RegionGrowingOptions go;
+  go.min_disparity = 0;
+  go.max_disparity = o.ndisp;
+  const pipeline::DenseDisparity dense = pipeline::GrowRegions(gl, gr, cv::Mat(), seeds, go);
+  r.ms = Ms(t0);
+  r.disparity = dense.disparity;
+  r.figures = {{"sparse", sparse.Figures()}, {"dense", dense.Figures()}};
+  return r;
+}
+}  // namespace
+
+MiddleburyCalib ReadMiddleburyCalibTxt(const std::string& path) {
+  const std::string text = ReadFile(path);
+  std::map<std::string, std::string> kv;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    auto trim = [](std::string s) {
+      s.erase(0, s.find_first_not_of(" \t\r"));
+      s.erase(s.find_last_not_of(" \t\r") + 1);
+      return s;
+    };
+    kv[trim(line.substr(0, eq))] = trim(line.substr(eq + 1));
+  }
+  auto need = [&](const char* key) -> const std::string& {
+    auto it = kv.find(key);
+    if (it == kv.end()) throw InputError(path, key, "a value (Middlebury calib.txt)");
+    return it->second;
+  };
+  const cv::Matx33d K0 = ParseK(path, "cam0", need("cam0"));
+  const cv::Matx33d K1 = ParseK(path, "cam1", need("cam1"));
+  const double baseline_mm = ParseNumber(path, "baseline", need("baseline"));
+  const double w = ParseNumber(path, "width", need("width")), h = ParseNumber(path, "height", need("height"));
+  if (baseline_mm <= 0) throw InputError(path, "baseline", "a positive baseline (mm)");
+  if (w < 1 || h < 1) throw InputError(path, "width/height", "positive image dimensions");
+  MiddleburyCalib mc;
+  StereoCalib& c = mc.calib;
+  c.image_width = static_cast<int>(w);
+  c.image_height = static_cast<int>(h);
+  c.K1 = K0;
+  c.K2 = K1;
+  const double f = K0(0, 0), B = baseline_mm / 1000.0;
+  c.R = cv::Matx33d::eye();
+  c.T = cv::Vec3d(-B, 0, 0);
+  c.P1 = cv::Matx34d(f, 0, K0(0, 2), 0, 0, K0(1, 1), K0(1, 2), 0, 0, 0, 1, 0);
+  c.P2 = cv::Matx34d(f, 0, K1(0, 2), -f * B, 0, K1(1, 1), K1(1, 2), 0, 0, 0, 1, 0);
+  // cv::stereoRectify's Q with Tx = -B and cx' = cam1's cx (doffs = cx' - cx).
+  c.Q = cv::Matx44d(1, 0, 0, -K0(0, 2), 0, 1, 0, -K0(1, 2), 0, 0, 0, f, 0, 0, 1.0 / B,
+                    (K0(0, 2) - K1(0, 2)) / -B);
+  if (kv.count("ndisp")) mc.ndisp = static_cast<int>(ParseNumber(path, "ndisp", kv["ndisp"]));
+  if (kv.count("vmin")) mc.vmin = ParseNumber(path, "vmin", kv["vmin"]);
+  if (kv.count("vmax")) mc.vmax = ParseNumber(path, "vmax", kv["vmax"]);
+  return mc;
+}
+
+MiddleburyCalib ReadAnyCalib(const std::string& path) {
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (ext == ".txt") return ReadMiddleburyCalibTxt(path);
+  if (ext == ".yml" || ext == ".yaml" || ext == ".xml") {
+    MiddleburyCalib mc;
+    mc.calib = ReadCalibYml(path);
+    return mc;
+  }
+  throw InputError(path, "", "a calib.yml (contract) or Middlebury calib.txt");
+}
+
+void StereoMatcherOptions::Check() const {
+  if (method != "grow" && method != "sgbm" && method != "opencv-sgbm")
+    throw InputError("--method", method, "one of grow, sgbm, opencv-sgbm");
+  if (ndisp < 1 || ndisp > 4096) throw InputError("--ndisp", std::to_string(ndisp), "a range in 1..4096 px");
+  if (block_size < 1 || block_size % 2 == 0 || block_size > 11)
+    throw InputError("--block", std::to_string(block_size), "an odd block size in 1..11");
+}
+
+StereoMatcherResult RunStereoMatcher(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& options) {
+  options.Check();
+  if (left.empty() || right.empty() || left.size() != right.size() || left.type() != right.type())
+    throw InputError("", "left/right", "two non-empty images of the same size and type");
+  if (left.depth() != CV_8U || (left.channels() != 1 && left.channels() != 3))
+    throw InputError("", "left/right", "8-bit grey or BGR images");
+  if (options.method == "opencv-sgbm") return RunOpenCvSgbm(left, right, options);
+  if (options.method == "sgbm") return RunProjectSgbm(left, right, options);
+  return RunGrow(left, right, options);
+}
+
+}  // namespace stepover::eval
