@@ -1,0 +1,274 @@
+#include "eval/dataset.h"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include <oneapi/tbb/parallel_for.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/atomic_file.h"
+#include "core/calib.h"
+#include "core/error.h"
+#include "core/image_io.h"
+#include "core/progress.h"
+#include "eval/sha256.h"
+
+namespace stepover::eval {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string KittiName(int index) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%06d_10.png", index);
+  return buf;
+}
+
+// Parses "<hex>  <path>" lines; false when malformed.
+bool ReadChecksums(const std::string& path, std::vector<std::pair<std::string, std::string>>& out) {
+  out.clear();
+  std::ifstream in(path);
+  if (!in) return false;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    if (line.size() < 67 || line[64] != ' ' || line[65] != ' ') return false;
+    out.emplace_back(line.substr(66), line.substr(0, 64));  // path, hash
+  }
+  return !out.empty();
+}
+
+// Removes the temporaries an interrupted writer may have left (".<stem>.tmp<pid>_<n><ext>").
+void RemoveStaleTemporaries(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos) fs::remove(e.path(), ec);
+  }
+}
+
+cv::Mat To8Bit(const cv::Mat& img) {
+  if (img.depth() == CV_8U) return img;
+  cv::Mat out;
+  img.convertTo(out, CV_8U, 1.0 / 257.0);
+  return out;
+}
+
+}  // namespace
+
+void DatasetOptions::Check() const {
+  if (out_dir.empty()) throw InputError("--out", "", "a dataset folder");
+  STEPOVER_CHECK(shard.count >= 1 && shard.index >= 0 && shard.index < shard.count);
+}
+
+const std::vector<std::string>& PairFiles() {
+  static const std::vector<std::string> kFiles = {
+      "left.png",       "right.png",      "calib.yml",     "calib.txt",      "depth_left.exr",     "depth_right.exr",
+      "disp0.pfm",      "disp1.pfm",      "mask_left.png", "mask_right.png", "occlusion_left.png", "truth.json"};
+  return kFiles;
+}
+
+std::vector<std::string> KittiFiles(int index) {
+  const std::string n = KittiName(index);
+  return {"kitti/image_2/" + n, "kitti/image_3/" + n, "kitti/disp_occ_0/" + n, "kitti/disp_noc_0/" + n};
+}
+
+cv::Mat KittiDisparity(const cv::Mat& disp) {
+  STEPOVER_CHECK(disp.type() == CV_32FC1);
+  cv::Mat out(disp.size(), CV_16UC1, cv::Scalar(0));
+  for (int y = 0; y < disp.rows; ++y) {
+    const float* d = disp.ptr<float>(y);
+    uint16_t* o = out.ptr<uint16_t>(y);
+    for (int x = 0; x < disp.cols; ++x) {
+      if (!std::isfinite(d[x]) || d[x] <= 0) continue;
+      // KITTI devkit: d = png / 256, 0 = invalid; the smallest valid value is 1.
+      const double v = std::round(double(d[x]) * 256.0);
+      o[x] = static_cast<uint16_t>(std::min(65535.0, std::max(1.0, v)));
+    }
+  }
+  return out;
+}
+
+cv::Mat KittiDisparityToFloat(const cv::Mat& png16) {
+  STEPOVER_CHECK(png16.type() == CV_16UC1);
+  cv::Mat out(png16.size(), CV_32FC1);
+  for (int y = 0; y < png16.rows; ++y) {
+    const uint16_t* p = png16.ptr<uint16_t>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < png16.cols; ++x)
+      o[x] = p[x] == 0 ? std::numeric_limits<float>::infinity() : static_cast<float>(p[x] / 256.0);
+  }
+  return out;
+}
+
+bool SceneComplete(const std::string& dataset_dir, const std::string& name, int index, bool kitti) {
+  const fs::path dir = fs::path(dataset_dir) / name;
+  std::error_code ec;
+  if (!fs::exists(dir / "truth.json", ec)) return false;
+  std::vector<std::pair<std::string, std::string>> sums;
+  if (!ReadChecksums((dir / kChecksumFile).string(), sums)) return false;
+  std::map<std::string, std::string> listed(sums.begin(), sums.end());
+  std::vector<std::string> expected = PairFiles();
+  if (kitti)
+    for (const auto& k : KittiFiles(index)) expected.push_back("../" + k);
+  for (const auto& f : expected)
+    if (!listed.count(f)) return false;
+  for (const auto& [file, hash] : listed) {
+    const fs::path p = dir / file;
+    if (!fs::is_regular_file(p, ec)) return false;
+    if (Sha256File(p.string()) != hash) return false;
+  }
+  return true;
+}
+
+void WriteScene(const std::string& dataset_dir, const SweepItem& item, const render::StereoPair& pair, bool kitti) {
+  const fs::path dir = fs::path(dataset_dir) / item.name;
+  MakeDirs(dir.string());
+  std::error_code ec;
+  fs::remove(dir / kChecksumFile, ec);  // no longer complete until the new list is written
+  RemoveStaleTemporaries(dir);
+  render::WriteStereoPair(dir.string(), pair);  // truth.json last
+  std::vector<std::string> files = PairFiles();
+  if (kitti) {
+    const std::string n = KittiName(item.index);
+    const fs::path k = fs::path(dataset_dir) / "kitti";
+    for (const char* sub : {"image_2", "image_3", "disp_occ_0", "disp_noc_0"}) MakeDirs((k / sub).string());
+    WriteImageAtomic((k / "image_2" / n).string(), To8Bit(pair.left));
+    WriteImageAtomic((k / "image_3" / n).string(), To8Bit(pair.right));
+    WriteImageAtomic((k / "disp_occ_0" / n).string(), KittiDisparity(pair.disp0));
+    cv::Mat noc = pair.disp0.clone();
+    if (!pair.occlusion_left.empty())
+      noc.setTo(std::numeric_limits<float>::infinity(), pair.occlusion_left != 0);
+    WriteImageAtomic((k / "disp_noc_0" / n).string(), KittiDisparity(noc));
+    for (const auto& f : KittiFiles(item.index)) files.push_back("../" + f);
+  }
+  std::ostringstream sums;
+  for (const auto& f : files) sums << Sha256File((dir / f).string()) << "  " << f << "\n";
+  WriteFileAtomic((dir / kChecksumFile).string(), sums.str());
+}
+
+void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitti) {
+  json m;
+  m["sweep"] = sweep.name;
+  m["sweep_file"] = sweep.file;
+  m["base"] = sweep.base_file;
+  m["num_scenes"] = sweep.NumScenes();
+  m["layouts"] = kitti ? json::array({"middlebury", "kitti"}) : json::array({"middlebury"});
+  m["checksum_file"] = kChecksumFile;
+  json scenes = json::array(), missing = json::array();
+  std::ostringstream kitti_index;
+  for (int i = 0; i < sweep.NumScenes(); ++i) {
+    const SweepItem item = ExpandItem(sweep, i);
+    if (kitti) kitti_index << KittiName(i) << " " << item.name << "\n";
+    std::vector<std::pair<std::string, std::string>> sums;
+    const fs::path dir = fs::path(dataset_dir) / item.name;
+    std::error_code ec;
+    if (!fs::exists(dir / "truth.json", ec) || !ReadChecksums((dir / kChecksumFile).string(), sums)) {
+      missing.push_back(item.name);
+      continue;
+    }
+    json s;
+    s["name"] = item.name;
+    s["index"] = item.index;
+    s["cell"] = item.cell;
+    if (item.draw >= 0) s["draw"] = item.draw;
+    s["seed"] = item.seed;
+    json factors = json::object();
+    for (const auto& [k, v] : item.factors) factors[k] = v;
+    s["factors"] = factors;
+    json files = json::object();
+    for (const auto& [file, hash] : sums) {
+      const std::string rel = file.rfind("../", 0) == 0 ? file.substr(3) : item.name + "/" + file;
+      files[rel] = hash;
+    }
+    s["sha256"] = files;
+    scenes.push_back(s);
+  }
+  m["complete"] = scenes.size();
+  m["scenes"] = scenes;
+  m["missing"] = missing;
+  MakeDirs(dataset_dir);
+  WriteFileAtomic((fs::path(dataset_dir) / "manifest.json").string(), m.dump(1) + "\n");
+  if (kitti) WriteFileAtomic((fs::path(dataset_dir) / "kitti" / "index.txt").string(), kitti_index.str());
+}
+
+DatasetResult GenerateDataset(const Sweep& sweep, const DatasetOptions& options) {
+  options.Check();
+  const auto t0 = std::chrono::steady_clock::now();
+  DatasetResult result;
+  result.scenes_total = sweep.NumScenes();
+  const std::vector<int> indices = ShardIndices(sweep.NumScenes(), options.shard.index, options.shard.count);
+  result.scenes_shard = static_cast<int>(indices.size());
+  MakeDirs(options.out_dir);
+
+  // Validate every scene of the shard before any work: a bad override is exit 2 now.
+  std::vector<SweepItem> items;
+  items.reserve(indices.size());
+  for (int i : indices) {
+    items.push_back(ExpandItem(sweep, i));
+    BuildScene(sweep, items.back());
+  }
+
+  std::mutex mu;
+  Progress progress("dataset " + sweep.name + " shard " + std::to_string(options.shard.index) + "/" +
+                        std::to_string(options.shard.count),
+                    static_cast<long>(items.size()), "pairs");
+  tbb::parallel_for(size_t(0), items.size(), size_t(1), [&](size_t k) {
+    const SweepItem& item = items[k];
+    const fs::path dir = fs::path(options.out_dir) / item.name;
+    std::error_code ec;
+    const bool existed = fs::exists(dir, ec);
+    if (existed && SceneComplete(options.out_dir, item.name, item.index, options.kitti)) {
+      std::lock_guard<std::mutex> lock(mu);
+      ++result.skipped;
+    } else {
+      const render::Scene scene = BuildScene(sweep, item);
+      render::RenderOptions ro;
+      ro.progress = false;
+      const auto tr = std::chrono::steady_clock::now();
+      const render::StereoPair pair = render::RenderStereoPair(scene, ro);
+      const double ms = MsSince(tr);
+      WriteScene(options.out_dir, item, pair, options.kitti);
+      std::lock_guard<std::mutex> lock(mu);
+      ++result.rendered;
+      if (existed) ++result.redone;
+      result.render_ms += ms;
+      result.rendered_names.push_back(item.name);
+    }
+    if (options.progress) progress.Add();
+  });
+  progress.Finish();
+  std::sort(result.rendered_names.begin(), result.rendered_names.end());
+  WriteManifest(options.out_dir, sweep, options.kitti);
+  result.wall_ms = MsSince(t0);
+  return result;
+}
+
+render::StereoPair LoadPairFolder(const std::string& dir_str) {
+  const fs::path dir(dir_str);
+  render::StereoPair pair;
+  pair.left = ReadImage((dir / "left.png").string());
+  pair.right = ReadImage((dir / "right.png").string());
+  pair.calib = ReadCalibYml((dir / "calib.yml").string());
+  pair.mask_left = ReadImage((dir / "mask_left.png").string());
+  pair.disp0 = ReadPfm((dir / "disp0.pfm").string());
+  pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
+  const std::string truth = (dir / "truth.json").string();
+  pair.truth = render::ParseJsonText(ReadFile(truth), truth);
+  if (pair.mask_left.type() != CV_16UC1) throw InputError((dir / "mask_left.png").string(), "", "a 16-bit single-channel mask");
+  return pair;
+}
+
+}  // namespace stepover::eval

@@ -1,0 +1,122 @@
+#pragma once
+// Per-run figures (runs.csv / runs.json) and their aggregates (summary.json).
+//
+// A run is one stereo pair measured by one method. Errors are signed, measured minus
+// true. Aggregates over a group of runs:
+//   detection_rate    = detected / n
+//   abs_error_mm/rel_error_pct mean, p95, max per axis, over the detected runs
+//                       (p95: linear interpolation between order statistics, as numpy);
+//                       axis "all" pools the three axes of every detected run
+//   decision_accuracy = runs whose crossable verdict equals the truth's / n (a missed
+//                       obstacle counts as a wrong verdict)
+//   unsafe_rate       = runs that say crossable where the truth is not, or whose step
+//                       height is below the true height + clearance / n
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "pipeline/measurement.h"
+#include "render/stereo_pair.h"
+
+namespace stepover::eval {
+
+inline const char* const kAxes[3] = {"length", "width", "height"};
+
+struct RunRecord {
+  std::string scene;
+  int index = 0;
+  std::string method;
+  std::vector<std::pair<std::string, nlohmann::json>> factors;  // sweep factor -> value
+  std::vector<std::pair<std::string, nlohmann::json>> keys;     // scene paths the sweep set -> value
+
+  double true_dim[3] = {0, 0, 0};  // length, width, height (m)
+  bool gt_crossable = false;
+  double gt_step_height = 0, gt_step_length = 0;
+  double clearance = 0;
+
+  bool detected = false;
+  std::string reason;
+  double meas_dim[3] = {NAN, NAN, NAN};
+  double sigma_dim[3] = {NAN, NAN, NAN};  // 1-sigma where the method gives one
+  bool crossable = false;
+  double step_height = NAN, step_length = NAN;
+
+  // Per-stage figures (NaN where the method has no such stage).
+  double seg_iou = NAN;
+  double keypoints = NAN, matches = NAN, inliers = NAN;
+  double disp_epe = NAN, disp_bad05 = NAN, disp_bad1 = NAN, disp_bad2 = NAN, disp_coverage = NAN;
+  double obstacle_z = NAN;       // median true depth over the obstacle (m)
+  double sigma_z_budget = NAN;   // Z^2 sigma_d / (f B) with the nominal sigma_d (m)
+  double sigma_z_epe = NAN;      // the same with the measured EPE as sigma_d (m)
+  std::vector<std::pair<std::string, double>> stage_ms;
+  double total_ms = 0, render_ms = 0;
+
+  double ErrorMm(int axis) const { return (meas_dim[axis] - true_dim[axis]) * 1000.0; }
+  double ErrorPct(int axis) const { return (meas_dim[axis] - true_dim[axis]) / true_dim[axis] * 100.0; }
+  bool DecisionCorrect() const { return detected && crossable == gt_crossable; }
+  bool Unsafe() const;
+  // The value of a sweep factor or scene key of this run (null when absent).
+  nlohmann::json Lookup(const std::string& key) const;
+};
+
+struct MetricsOptions {
+  double sigma_d_px = 0.1;  // nominal disparity precision of the analytic budget (method.md)
+  void Check() const;
+};
+
+// Fills a run from the ground truth of `pair`, the measurement and the sweep item's
+// factors (true box: the one nearest the camera, whose id the left mask carries).
+RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m,
+                  const MetricsOptions& options);
+
+// Index in truth.json's boxes of the box nearest the left camera (smallest corner
+// depth), whose mask id is index + 1; -1 when there is none.
+int NearestTrueBox(const nlohmann::json& truth);
+
+struct AxisStats {
+  int n = 0;
+  double abs_mean = NAN, abs_p95 = NAN, abs_max = NAN;  // mm
+  double rel_mean = NAN, rel_p95 = NAN, rel_max = NAN;  // percent
+  double signed_mean = NAN;                              // mm
+  double rms = NAN;                                      // mm
+};
+
+struct GroupStats {
+  int n = 0, detected = 0;
+  double detection_rate = NAN, decision_accuracy = NAN, unsafe_rate = NAN;
+  AxisStats axis[4];  // length, width, height, all
+  double sigma_z_budget_mm = NAN, sigma_z_epe_mm = NAN, obstacle_z = NAN;  // means
+  double disp_epe = NAN, seg_iou = NAN;                                    // means
+  double ms_mean = NAN;
+};
+
+GroupStats ComputeStats(const std::vector<const RunRecord*>& runs);
+nlohmann::json ToJson(const GroupStats& s);
+// A named metric of the bounds file: "abs_error_mm.p95" with axis, "detection_rate", ...
+// Returns false when the metric or axis is unknown.
+bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value);
+
+// The percentile (0..100) with linear interpolation; NaN for an empty list.
+double Percentile(std::vector<double> v, double pct);
+
+// Column order: the factor names in sweep order, then the stage names in order of
+// first appearance.
+struct RunTable {
+  std::vector<RunRecord> runs;
+  std::vector<std::string> factor_names;
+  nlohmann::json base_keys;  // flattened base scene: key -> value (for `where` on constant keys)
+  void AddRun(RunRecord run);  // keeps factor/stage columns
+  std::vector<std::string> StageNames() const;
+};
+
+std::string RunsCsv(const RunTable& table);
+nlohmann::json RunsJson(const RunTable& table);
+// Reads runs.json back (InputError naming `file` when malformed).
+RunTable RunsFromJson(const nlohmann::json& j, const std::string& file);
+
+}  // namespace stepover::eval

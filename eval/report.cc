@@ -1,0 +1,206 @@
+#include "eval/report.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/environment.h"
+
+namespace stepover::eval {
+using json = nlohmann::json;
+
+namespace {
+
+std::string F(double v, int digits = 2) {
+  if (!std::isfinite(v)) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+std::string Signed(double v, int digits = 1) {
+  if (!std::isfinite(v)) return "-";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%+.*f", digits, v);
+  return buf;
+}
+
+std::string Pct(double rate) { return std::isfinite(rate) ? F(100.0 * rate, 1) + " %" : "-"; }
+
+std::string ErrorHeader(const std::string& first) {
+  return "| " + first +
+         " | n | detected | L mean mm (%) | L p95 | L max | W mean mm (%) | W p95 | W max | H mean mm (%) | H p95 | H max "
+         "| decision acc. | unsafe |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+}
+
+std::string ErrorRow(const std::string& first, const GroupStats& s) {
+  std::ostringstream ss;
+  ss << "| " << first << " | " << s.n << " | " << Pct(s.detection_rate);
+  for (int a = 0; a < 3; ++a)
+    ss << " | " << F(s.axis[a].abs_mean) << " (" << F(s.axis[a].rel_mean, 1) << ")"
+       << " | " << F(s.axis[a].abs_p95) << " | " << F(s.axis[a].abs_max);
+  ss << " | " << Pct(s.decision_accuracy) << " | " << Pct(s.unsafe_rate) << " |\n";
+  return ss.str();
+}
+
+std::vector<std::string> Methods(const RunTable& t) {
+  std::vector<std::string> m;
+  for (const auto& r : t.runs)
+    if (std::find(m.begin(), m.end(), r.method) == m.end()) m.push_back(r.method);
+  return m;
+}
+
+bool IsPaperBox(const RunRecord& r) {
+  return std::abs(r.true_dim[0] - 0.0985) <= 5e-4 && std::abs(r.true_dim[1] - 0.0475) <= 5e-4 &&
+         std::abs(r.true_dim[2] - 0.1198) <= 5e-4;
+}
+
+// True when the factor sets box keys (it is then not a "condition").
+bool IsBoxFactor(const GridFactor& f) {
+  for (const auto& l : f.levels)
+    for (const auto& kv : l.set)
+      if (kv.first.rfind("boxes", 0) == 0) return true;
+  return false;
+}
+
+bool IsSensorFactor(const GridFactor& f) {
+  for (const auto& l : f.levels)
+    for (const auto& kv : l.set)
+      if (kv.first.rfind("sensor", 0) == 0) return true;
+  return false;
+}
+
+}  // namespace
+
+std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::vector<std::string>& plots) {
+  const RunTable& t = result.table;
+  const EvalTiming& tm = result.timing;
+  const std::vector<std::string> methods = Methods(t);
+  std::ostringstream md;
+  md << "# stepover evaluation: `" << sweep.name << "`\n\n";
+  md << "Regenerate with `stepover eval " << sweep.file << "`. " << tm.pairs << " stereo pairs x " << methods.size()
+     << " methods = " << t.runs.size() << " runs. Base scene `" << sweep.base_file << "`; grid factors:";
+  for (const auto& f : sweep.grid) md << " `" << f.name << "` (" << f.levels.size() << " levels)";
+  if (sweep.random_count > 0) md << "; " << sweep.random_count << " random draws per cell";
+  md << ".\n\n";
+  md << ToMarkdown(CurrentEnvironment(tm.threads)) << "\n\n";
+  md << "Timing: " << F(tm.wall_ms / 1000.0, 1) << " s wall on " << tm.threads << " threads (" << F(tm.pairs / std::max(1e-9, tm.wall_ms / 1000.0), 2)
+     << " pairs/s): rendering " << F(tm.render_wall_ms / 1000.0, 1) << " s, measuring " << F(tm.measure_wall_ms / 1000.0, 1)
+     << " s";
+  if (tm.reused) md << " (" << tm.reused << " pairs read back from the dataset)";
+  md << ".\n\n";
+  md << "Errors are measured minus true, in mm (and % of the true dimension); mean, p95 and max of the absolute error "
+        "over the detected runs. *Detected*: an obstacle was found. *Decision acc.*: the crossable verdict equals the "
+        "ground truth's (a miss counts as wrong). *Unsafe*: crossable said where the truth is not, or a step height "
+        "below the true height + clearance. L/W/H = length/width/height (length >= width).\n\n";
+
+  md << "## All runs\n\n";
+  md << "Covers " << t.runs.size() << " runs (" << tm.pairs << " pairs per method).\n\n" << ErrorHeader("method");
+  for (const auto& m : methods) md << ErrorRow(m, ComputeStats(SelectRuns(t, m)));
+  md << "\n";
+
+  for (const GridFactor& f : sweep.grid) {
+    md << "## By `" << f.name << "`\n\n";
+    if (f.named_levels) {
+      md << "Levels:";
+      for (const auto& l : f.levels) {
+        md << " **" << l.label << "** (";
+        for (size_t i = 0; i < l.set.size(); ++i) md << (i ? ", " : "") << "`" << l.set[i].first << "` = " << l.set[i].second.dump();
+        md << ");";
+      }
+      md << "\n\n";
+    }
+    for (const auto& m : methods) {
+      const auto runs = SelectRuns(t, m);
+      md << "### `" << f.name << "`, method `" << m << "` (" << runs.size() << " runs)\n\n" << ErrorHeader(f.name);
+      for (const auto& l : f.levels) md << ErrorRow(l.label, ComputeStats(SelectRuns(t, m, f.name, l.label)));
+      md << "\n";
+    }
+  }
+
+  // Table I.
+  md << "## The paper's Table I beside both methods on `paper_box`\n\n";
+  md << "The paper's box (9.85 x 4.75 x 11.98 cm) in this sweep: the runs whose true box has paper_box's dimensions. "
+        "*Reference conditions*: every non-box factor at its first level";
+  std::vector<std::string> refs;
+  for (const auto& f : sweep.grid)
+    if (!IsBoxFactor(f)) refs.push_back("`" + f.name + "` = " + f.levels.front().label);
+  for (size_t i = 0; i < refs.size(); ++i) md << (i ? ", " : " (") << refs[i] << (i + 1 == refs.size() ? ")" : "");
+  md << ". Measured = mean measured dimension; error = mean signed error (mean |error| %).\n\n";
+  md << "| | n | length cm | width cm | height cm | length error | width error | height error |\n|---|---|---|---|---|---|---|---|\n";
+  md << "| paper: real box | 1 | 9.85 | 4.75 | 11.98 | | | |\n";
+  md << "| paper: measured | 1 | 9.93 | 4.93 | 12.23 | +0.8 mm (0.8 %) | +1.8 mm (3.8 %) | +2.5 mm (2.1 %) |\n";
+  for (const auto& m : methods) {
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<const RunRecord*> sel;
+      for (const RunRecord* r : SelectRuns(t, m)) {
+        if (!IsPaperBox(*r)) continue;
+        bool ref = true;
+        for (const auto& f : sweep.grid)
+          if (!IsBoxFactor(f) && LevelLabelOf(r->Lookup(f.name)) != f.levels.front().label) ref = false;
+        if (pass == 1 || ref) sel.push_back(r);
+      }
+      const GroupStats s = ComputeStats(sel);
+      md << "| " << m << ", " << (pass == 0 ? "reference conditions" : "all conditions") << " | " << s.n;
+      const double truth[3] = {9.85, 4.75, 11.98};
+      for (int a = 0; a < 3; ++a) md << " | " << F(truth[a] + s.axis[a].signed_mean / 10.0, 2);
+      for (int a = 0; a < 3; ++a)
+        md << " | " << Signed(s.axis[a].signed_mean) << " mm (" << F(s.axis[a].rel_mean, 1) << " %)";
+      md << " |\n";
+    }
+  }
+  md << "\n";
+
+  // Budget.
+  md << "## Measured error beside the analytic budget\n\n";
+  md << "sigma_Z = Z^2 sigma_d / (f B) at the obstacle's median true depth Z: *budget* with the nominal sigma_d = "
+        "0.1 px (good sub-pixel matching, method.md), *from EPE* with the method's measured mean disparity error in the "
+        "true box region. Beside them the RMS error of each dimension (signed errors, detected runs).\n\n";
+  for (const GridFactor& f : sweep.grid) {
+    if (!IsSensorFactor(f) && &f != &sweep.grid.front()) continue;
+    for (const auto& m : methods) {
+      const auto runs = SelectRuns(t, m);
+      md << "### `" << f.name << "`, method `" << m << "` (" << runs.size() << " runs)\n\n";
+      md << "| " << f.name << " | n | Z m | sigma_Z budget mm | sigma_Z from EPE mm | disparity EPE px | L RMS mm | W RMS mm | H RMS mm |\n"
+         << "|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& l : f.levels) {
+        const GroupStats s = ComputeStats(SelectRuns(t, m, f.name, l.label));
+        md << "| " << l.label << " | " << s.n << " | " << F(s.obstacle_z, 3) << " | " << F(s.sigma_z_budget_mm) << " | "
+           << F(s.sigma_z_epe_mm) << " | " << F(s.disp_epe, 3) << " | " << F(s.axis[0].rms) << " | " << F(s.axis[1].rms)
+           << " | " << F(s.axis[2].rms) << " |\n";
+      }
+      md << "\n";
+    }
+  }
+
+  // Per-stage figures.
+  md << "## Per-stage figures (means over all runs of a method)\n\n";
+  md << "| method | n | segmentation IoU | keypoints | matches | RANSAC inliers | disparity EPE px | bad-1 % | ms per pair |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : methods) {
+    const auto runs = SelectRuns(t, m);
+    double sums[6] = {0, 0, 0, 0, 0, 0};
+    int counts[6] = {0, 0, 0, 0, 0, 0};
+    double ms = 0;
+    for (const RunRecord* r : runs) {
+      const double v[6] = {r->seg_iou, r->keypoints, r->matches, r->inliers, r->disp_epe, r->disp_bad1};
+      for (int i = 0; i < 6; ++i)
+        if (std::isfinite(v[i])) sums[i] += v[i], ++counts[i];
+      ms += r->total_ms;
+    }
+    auto mean = [&](int i, int d) { return counts[i] ? F(sums[i] / counts[i], d) : std::string("-"); };
+    md << "| " << m << " | " << runs.size() << " | " << mean(0, 3) << " | " << mean(1, 0) << " | " << mean(2, 0) << " | "
+       << mean(3, 0) << " | " << mean(4, 3) << " | " << mean(5, 1) << " | " << F(runs.empty() ? NAN : ms / runs.size(), 0)
+       << " |\n";
+  }
+  md << "\n";
+
+  if (!plots.empty()) {
+    md << "## Plots\n\n";
+    for (const auto& p : plots) md << "![" << p << "](" << p << ")\n\n";
+  }
+  md << "Machine-readable: `summary.json` (these aggregates), `runs.csv` / `runs.json` (one row per pair and method).\n";
+  return md.str();
+}
+
+}  // namespace stepover::eval

@@ -1,0 +1,380 @@
+#include "eval/sweep.h"
+
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace stepover::eval {
+namespace fs = std::filesystem;
+using ojson = nlohmann::ordered_json;
+using json = nlohmann::json;
+
+namespace {
+
+uint64_t SplitMix64(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+int Digits(int n) {
+  int d = 1;
+  while (n >= 10) n /= 10, ++d;
+  return d;
+}
+
+std::string ZeroPad(int v, int width) {
+  std::string s = std::to_string(v);
+  return std::string(width > int(s.size()) ? width - s.size() : 0, '0') + s;
+}
+
+std::string LevelLabel(const json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+
+// "a.b[0].c" -> {"a", "b", 0, "c"} (indices as numbers).
+struct PathToken {
+  std::string key;
+  int index = -1;
+};
+bool SplitPath(const std::string& path, std::vector<PathToken>& out) {
+  out.clear();
+  size_t i = 0;
+  while (i < path.size()) {
+    if (path[i] == '[') {
+      const size_t close = path.find(']', i);
+      if (close == std::string::npos || close == i + 1) return false;
+      for (size_t k = i + 1; k < close; ++k)
+        if (!std::isdigit(static_cast<unsigned char>(path[k]))) return false;
+      out.push_back({"", std::atoi(path.substr(i + 1, close - i - 1).c_str())});
+      i = close + 1;
+      if (i < path.size() && path[i] == '.') ++i;
+    } else {
+      size_t end = path.find_first_of(".[", i);
+      if (end == std::string::npos) end = path.size();
+      if (end == i) return false;
+      out.push_back({path.substr(i, end - i), -1});
+      i = end;
+      if (i < path.size() && path[i] == '.') ++i;
+    }
+  }
+  return !out.empty();
+}
+
+void CheckName(const std::string& name, const std::string& file) {
+  bool ok = !name.empty();
+  for (char c : name)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.')) ok = false;
+  if (!ok) throw InputError(file, "name", "a non-empty name of letters, digits, '_', '-', '.'");
+}
+
+}  // namespace
+
+uint64_t HashString(const std::string& s) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : s) h = (h ^ c) * 0x100000001b3ULL;
+  return SplitMix64(h);
+}
+
+uint64_t SceneSeed(const std::string& sweep_name, int cell, int draw) {
+  // 32 bits keep the seed exact in every JSON reader.
+  return HashString(sweep_name + "|seed|" + std::to_string(cell) + "|" + std::to_string(draw)) & 0xffffffffULL;
+}
+
+int Sweep::NumCells() const {
+  long n = 1;
+  for (const auto& f : grid) n *= static_cast<long>(f.levels.size());
+  return static_cast<int>(n);
+}
+
+json GetJsonPath(const json& j, const std::string& path) {
+  std::vector<PathToken> tokens;
+  if (!SplitPath(path, tokens)) return nullptr;
+  const json* cur = &j;
+  for (const auto& t : tokens) {
+    if (t.index >= 0) {
+      if (!cur->is_array() || t.index >= static_cast<int>(cur->size())) return nullptr;
+      cur = &(*cur)[t.index];
+    } else {
+      if (!cur->is_object() || !cur->contains(t.key)) return nullptr;
+      cur = &(*cur)[t.key];
+    }
+  }
+  return *cur;
+}
+
+void FlattenJson(const json& j, const std::string& prefix, std::vector<std::pair<std::string, json>>& out) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it)
+      FlattenJson(it.value(), prefix.empty() ? it.key() : prefix + "." + it.key(), out);
+  } else if (j.is_array()) {
+    bool numeric = !j.empty();
+    for (const auto& e : j) numeric = numeric && e.is_number();
+    if (numeric || j.empty()) {
+      out.emplace_back(prefix, j);
+    } else {
+      for (size_t i = 0; i < j.size(); ++i) FlattenJson(j[i], prefix + "[" + std::to_string(i) + "]", out);
+    }
+  } else {
+    out.emplace_back(prefix, j);
+  }
+}
+
+Sweep LoadSweep(const std::string& path) {
+  const std::string text = ReadFile(path);
+  render::ParseJsonText(text, path);  // syntax errors with line and column
+  // Ordered: the file's factor order fixes the cell order (the last varies fastest).
+  return ParseSweep(ojson::parse(text), path, fs::path(path).parent_path().string());
+}
+
+Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& base_dir) {
+  Sweep s;
+  s.file = file;
+  if (!doc.is_object()) throw InputError(file, "", "a JSON object with name, base, grid, random");
+  static const std::set<std::string> kKeys = {"name", "base", "set", "grid", "random", "description"};
+  for (auto it = doc.begin(); it != doc.end(); ++it)
+    if (!kKeys.count(it.key()))
+      throw InputError(file, it.key(), "one of name, base, set, grid, random, description (unknown key)");
+  if (!doc.contains("name") || !doc["name"].is_string()) throw InputError(file, "name", "a string");
+  s.name = doc["name"].get<std::string>();
+  CheckName(s.name, file);
+  if (doc.contains("description") && !doc["description"].is_string())
+    throw InputError(file, "description", "a string");
+  if (!doc.contains("base") || !doc["base"].is_string() || doc["base"].get<std::string>().empty())
+    throw InputError(file, "base", "the path of the base scene file (relative to the sweep file)");
+  {
+    fs::path base = doc["base"].get<std::string>();
+    if (base.is_relative()) base = fs::path(base_dir.empty() ? "." : base_dir) / base;
+    s.base_file = base.lexically_normal().string();
+    if (!fs::exists(s.base_file)) throw InputError(file, "base", "an existing scene file (" + s.base_file + " not found)");
+    s.base = render::ParseJsonText(ReadFile(s.base_file), s.base_file);
+    if (!s.base.is_object()) throw InputError(s.base_file, "", "a JSON object (a scene)");
+  }
+
+  auto check_path = [&](const std::string& path, const json& value, const std::string& key) {
+    std::vector<PathToken> tokens;
+    if (!SplitPath(path, tokens)) throw InputError(file, key, "a scene path such as lights.sun.irradiance or boxes[0].yaw");
+    if (tokens[0].key == "name") throw InputError(file, key, "a scene path other than name (scene names derive from the sweep)");
+    json probe = s.base;
+    render::SetJsonPath(probe, path, value, file + " (" + key + ")");
+  };
+
+  // Extension: `set` applies the same overrides to every scene (e.g. render.spp).
+  if (doc.contains("set")) {
+    const ojson& st = doc["set"];
+    if (!st.is_object()) throw InputError(file, "set", "an object of scene path -> value applied to every scene");
+    for (auto it = st.begin(); it != st.end(); ++it) {
+      const json value = json::parse(it.value().dump());
+      check_path(it.key(), value, "set." + it.key());
+      s.fixed.emplace_back(it.key(), value);
+    }
+  }
+
+  if (doc.contains("grid")) {
+    const ojson& g = doc["grid"];
+    if (!g.is_object()) throw InputError(file, "grid", "an object of factor -> list of values");
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      const std::string key = "grid." + it.key();
+      const ojson& values = it.value();
+      if (!values.is_array() || values.empty()) throw InputError(file, key, "a non-empty list of values");
+      GridFactor f;
+      f.name = it.key();
+      auto is_named = [](const ojson& v) {
+        return v.is_object() && v.size() == 2 && v.contains("name") && v.contains("set");
+      };
+      f.named_levels = is_named(values[0]);
+      std::set<std::string> labels;
+      for (size_t i = 0; i < values.size(); ++i) {
+        const std::string vkey = key + "[" + std::to_string(i) + "]";
+        const ojson& v = values[i];
+        GridLevel level;
+        if (f.named_levels) {
+          if (!is_named(v)) throw InputError(file, vkey, "a named level {\"name\": ..., \"set\": {path: value}} like the factor's first");
+          if (!v["name"].is_string() || v["name"].get<std::string>().empty())
+            throw InputError(file, vkey + ".name", "a non-empty string");
+          if (!v["set"].is_object() || v["set"].empty())
+            throw InputError(file, vkey + ".set", "a non-empty object of scene path -> value");
+          level.label = v["name"].get<std::string>();
+          level.value = level.label;
+          for (auto kv = v["set"].begin(); kv != v["set"].end(); ++kv) {
+            const json value = json::parse(kv.value().dump());
+            check_path(kv.key(), value, vkey + ".set." + kv.key());
+            level.set.emplace_back(kv.key(), value);
+          }
+        } else {
+          if (is_named(v)) throw InputError(file, vkey, "a plain value like the factor's first (or make every value a named level)");
+          const json value = json::parse(v.dump());
+          check_path(f.name, value, key);
+          level.value = value;
+          level.label = LevelLabel(value);
+          level.set.emplace_back(f.name, value);
+        }
+        if (!labels.insert(level.label).second) throw InputError(file, vkey, "a level distinct from the others");
+        f.levels.push_back(std::move(level));
+      }
+      s.grid.push_back(std::move(f));
+    }
+  }
+  if (s.NumCells() > 10000000) throw InputError(file, "grid", "at most 10 million cells");
+
+  if (doc.contains("random")) {
+    const ojson& r = doc["random"];
+    if (!r.is_object()) throw InputError(file, "random", "an object with count and ranges");
+    for (auto it = r.begin(); it != r.end(); ++it)
+      if (it.key() != "count" && it.key() != "ranges") throw InputError(file, "random." + it.key(), "count or ranges (unknown key)");
+    if (r.contains("count")) {
+      if (!r["count"].is_number_integer() || r["count"].get<long>() < 0 || r["count"].get<long>() > 100000)
+        throw InputError(file, "random.count", "an integer in [0, 100000]");
+      s.random_count = r["count"].get<int>();
+    }
+    if (r.contains("ranges")) {
+      if (!r["ranges"].is_object()) throw InputError(file, "random.ranges", "an object of scene path -> [lo, hi]");
+      for (auto it = r["ranges"].begin(); it != r["ranges"].end(); ++it) {
+        const std::string key = "random.ranges." + it.key();
+        const ojson& v = it.value();
+        if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number() ||
+            v[0].get<double>() > v[1].get<double>())
+          throw InputError(file, key, "[lo, hi] with lo <= hi");
+        RandomRange range;
+        range.path = it.key();
+        range.lo = v[0].get<double>();
+        range.hi = v[1].get<double>();
+        range.integer = v[0].is_number_integer() && v[1].is_number_integer();
+        check_path(range.path, range.lo, key);
+        for (const auto& f : s.grid)
+          for (const auto& l : f.levels)
+            for (const auto& kv : l.set)
+              if (kv.first == range.path) throw InputError(file, key, "a path that no grid factor also sets");
+        s.ranges.push_back(range);
+      }
+    }
+    if (s.random_count > 0 && s.ranges.empty()) throw InputError(file, "random.ranges", "at least one range when count > 0");
+  }
+  if (static_cast<long>(s.NumCells()) * s.DrawsPerCell() > 10000000)
+    throw InputError(file, "random.count", "at most 10 million scenes in all");
+  return s;
+}
+
+SweepItem ExpandItem(const Sweep& sweep, int index) {
+  STEPOVER_CHECK(index >= 0 && index < sweep.NumScenes());
+  SweepItem item;
+  item.index = index;
+  item.cell = index / sweep.DrawsPerCell();
+  item.draw = sweep.random_count > 0 ? index % sweep.DrawsPerCell() : -1;
+  item.name = sweep.name + "_" + ZeroPad(item.cell, Digits(std::max(0, sweep.NumCells() - 1)));
+  if (item.draw >= 0) item.name += "_r" + ZeroPad(item.draw, Digits(sweep.random_count - 1));
+  item.scene_json = sweep.base;
+  item.scene_json["name"] = item.name;
+  item.scene_json["seed"] = SceneSeed(sweep.name, item.cell, item.draw);
+  // Cell -> level per factor, the last factor fastest (row-major).
+  for (const auto& kv : sweep.fixed) render::SetJsonPath(item.scene_json, kv.first, kv.second, sweep.file);
+  int rest = item.cell;
+  std::vector<int> level(sweep.grid.size());
+  for (int f = static_cast<int>(sweep.grid.size()) - 1; f >= 0; --f) {
+    const int n = static_cast<int>(sweep.grid[f].levels.size());
+    level[f] = rest % n;
+    rest /= n;
+  }
+  const std::string where = sweep.file + " (scene " + item.name + ")";
+  for (size_t f = 0; f < sweep.grid.size(); ++f) {
+    const GridLevel& l = sweep.grid[f].levels[level[f]];
+    item.factors.emplace_back(sweep.grid[f].name, l.value);
+    for (const auto& kv : l.set) {
+      render::SetJsonPath(item.scene_json, kv.first, kv.second, where);
+      item.keys.push_back(kv);
+    }
+  }
+  for (const auto& r : sweep.ranges) {
+    uint64_t state = HashString(sweep.name + "|random|" + std::to_string(item.cell) + "|" + std::to_string(item.draw) +
+                                "|" + r.path);
+    const double u = static_cast<double>(SplitMix64(state) >> 11) * (1.0 / 9007199254740992.0);  // [0, 1)
+    json value;
+    if (r.integer) {
+      const long lo = static_cast<long>(r.lo), hi = static_cast<long>(r.hi);
+      value = std::min(hi, lo + static_cast<long>(std::floor(u * double(hi - lo + 1))));
+    } else {
+      value = r.lo + u * (r.hi - r.lo);
+    }
+    render::SetJsonPath(item.scene_json, r.path, value, where);
+    item.factors.emplace_back(r.path, value);
+    item.keys.emplace_back(r.path, value);
+  }
+  const json& seed = item.scene_json["seed"];
+  item.seed = seed.is_number_unsigned() || seed.is_number_integer() ? seed.get<uint64_t>() : 0;
+  return item;
+}
+
+std::vector<SweepItem> ExpandSweep(const Sweep& sweep) {
+  std::vector<SweepItem> items;
+  items.reserve(sweep.NumScenes());
+  for (int i = 0; i < sweep.NumScenes(); ++i) items.push_back(ExpandItem(sweep, i));
+  return items;
+}
+
+std::vector<int> ShardIndices(int num_scenes, int shard, int num_shards) {
+  STEPOVER_CHECK(num_shards >= 1 && shard >= 0 && shard < num_shards);
+  std::vector<int> out;
+  for (int i = shard; i < num_scenes; i += num_shards) out.push_back(i);
+  return out;
+}
+
+render::Scene BuildScene(const Sweep& sweep, const SweepItem& item) {
+  const std::string base_dir = fs::path(sweep.base_file).parent_path().string();
+  return render::ParseScene(item.scene_json, sweep.file + " (scene " + item.name + ", base " + sweep.base_file + ")",
+                            base_dir);
+}
+
+Shard ResolveShard(const std::string& flag, int num_shards_flag) {
+  auto parse_int = [](const char* s, long& v) {
+    if (!s || !*s) return false;
+    char* end = nullptr;
+    v = std::strtol(s, &end, 10);
+    return *end == '\0';
+  };
+  Shard shard;
+  if (!flag.empty()) {
+    const size_t slash = flag.find('/');
+    long k = -1, n = -1;
+    if (slash == std::string::npos || !parse_int(flag.substr(0, slash).c_str(), k) ||
+        !parse_int(flag.substr(slash + 1).c_str(), n) || n < 1 || k < 0 || k >= n)
+      throw InputError("--shard", "", "K/N with 0 <= K < N (got '" + flag + "')");
+    shard.index = static_cast<int>(k), shard.count = static_cast<int>(n), shard.source = "--shard";
+    return shard;
+  }
+  const char* slurm_id = std::getenv("SLURM_ARRAY_TASK_ID");
+  const char* slurm_count = std::getenv("SLURM_ARRAY_TASK_COUNT");
+  if (slurm_id && slurm_count) {
+    long id, count, min = 0;
+    if (!parse_int(slurm_id, id) || !parse_int(slurm_count, count) || count < 1)
+      throw InputError("SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT", "", "integers");
+    const char* slurm_min = std::getenv("SLURM_ARRAY_TASK_MIN");
+    if (slurm_min && !parse_int(slurm_min, min)) throw InputError("SLURM_ARRAY_TASK_MIN", "", "an integer");
+    if (id - min < 0 || id - min >= count)
+      throw InputError("SLURM_ARRAY_TASK_ID", "", "a contiguous array (--array=0-" + std::to_string(count - 1) + ")");
+    shard.index = static_cast<int>(id - min), shard.count = static_cast<int>(count), shard.source = "slurm";
+    return shard;
+  }
+  const char* k8s = std::getenv("JOB_COMPLETION_INDEX");
+  if (k8s) {
+    long id;
+    if (!parse_int(k8s, id) || id < 0) throw InputError("JOB_COMPLETION_INDEX", "", "a non-negative integer");
+    if (num_shards_flag < 1)
+      throw InputError("--shards", "", "the number of shards (the job's completions), since JOB_COMPLETION_INDEX is set");
+    if (id >= num_shards_flag) throw InputError("JOB_COMPLETION_INDEX", "", "an index below --shards");
+    shard.index = static_cast<int>(id), shard.count = num_shards_flag, shard.source = "kubernetes";
+    return shard;
+  }
+  if (num_shards_flag > 1)
+    throw InputError("--shards", "", "--shard K/N, or JOB_COMPLETION_INDEX set (Kubernetes indexed job)");
+  shard.source = "default";
+  return shard;
+}
+
+}  // namespace stepover::eval
