@@ -2,3 +2,8 @@ stepover_add_library(stepover_render
   SOURCES scene.cc camera_rig.cc embree_scene.cc textures.cc renderer.cc sensor.cc ground_truth.cc stereo_pair.cc
   DEPS stepover_core opencv_imgcodecs opencv_imgproc opencv_calib3d
   PRIVATE_DEPS embree TBB::tbb)
+
+# Render tests (tests/render/; scene_parse_test.cc and fuzz/ are registered by the parser's owner).
+foreach(t floor_gt geometry)
+  stepover_add_test(render/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/render/${t}_test.cc DEPS stepover_render TIMEOUT 120)
+endforeach()
