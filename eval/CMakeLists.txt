@@ -3,3 +3,9 @@ stepover_add_library(stepover_eval
   DEPS stepover_pipeline stepover_render stepover_core)
 # The evaluation suite (issue 5): the default sweep is found relative to the source tree.
 set_source_files_properties(evaluate.cc PROPERTIES COMPILE_DEFINITIONS "STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\"")
+
+# Real data (issue 6).
+stepover_add_test(eval/disparity_metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/disparity_metrics_test.cc
+  DEPS stepover_eval TIMEOUT 120)
+stepover_add_test(eval/real_matchers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/real_matchers_test.cc
+  DEPS stepover_eval TIMEOUT 120)
