@@ -1,5 +1,7 @@
 stepover_add_library(stepover_pipeline
   SOURCES measurement.cc rectify.cc stereo_calibration.cc
+    stereo_input.cc hsi_segmentation.cc sparse_matching.cc region_growing.cc height_from_disparity.cc
+    triangulation.cc extents.cc paper_method.cc debug_output.cc matching_image.cc
   DEPS stepover_core opencv_features2d opencv_calib3d opencv_imgproc)
 
 stepover_add_test(pipeline/stereo_calibration SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/stereo_calibration_test.cc

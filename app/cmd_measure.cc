@@ -1,0 +1,138 @@
+// stepover measure DIR [--method paper|robust] [--out FILE] [--debug DIR] [--robot FILE]:
+// measures the obstacle in a stereo pair (contract: measurement.json).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "app/command.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/threads.h"
+#include "pipeline/debug_output.h"
+#include "pipeline/measurement.h"
+#include "pipeline/paper_method.h"
+#include "pipeline/robust_debug.h"
+#include "pipeline/robust_method.h"
+#include "pipeline/stereo_input.h"
+
+namespace stepover::app {
+namespace {
+
+struct MeasureArgs {
+  std::string dir;
+  std::string method = "paper";
+  std::string out;
+  std::string debug;
+  std::string robot;
+  int threads = 0;
+  bool quiet = false;
+};
+
+// The robot block: {"max_step_height", "max_step_length", "foot_length", "clearance"},
+// either at the top level of `j` or under "robot". Unknown keys are an error.
+RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std::string& prefix) {
+  RobotSpec r;
+  if (!j.is_object()) throw InputError(file, prefix.empty() ? "robot" : prefix, "an object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
+    double* field = nullptr;
+    if (it.key() == "max_step_height") field = &r.max_step_height;
+    else if (it.key() == "max_step_length") field = &r.max_step_length;
+    else if (it.key() == "foot_length") field = &r.foot_length;
+    else if (it.key() == "clearance") field = &r.clearance;
+    else throw InputError(file, key, "one of max_step_height, max_step_length, foot_length, clearance");
+    if (!it.value().is_number() || it.value().get<double>() < 0)
+      throw InputError(file, key, "a non-negative number (metres)");
+    *field = it.value().get<double>();
+  }
+  return r;
+}
+
+nlohmann::json ReadJson(const std::string& path) {
+  const std::string text = ReadFile(path);
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, "", std::string("valid JSON (") + e.what() + ")");
+  }
+}
+
+// --robot FILE, else DIR/truth.json's scene.robot, else the defaults.
+RobotSpec LoadRobot(const MeasureArgs& a, std::string* source) {
+  if (!a.robot.empty()) {
+    const nlohmann::json j = ReadJson(a.robot);
+    *source = a.robot;
+    if (j.is_object() && j.contains("robot")) return ParseRobot(j["robot"], a.robot, "robot");
+    return ParseRobot(j, a.robot, "");
+  }
+  const std::string truth = (std::filesystem::path(a.dir) / "truth.json").string();
+  if (std::filesystem::exists(truth)) {
+    const nlohmann::json j = ReadJson(truth);
+    if (j.contains("scene") && j["scene"].is_object() && j["scene"].contains("robot")) {
+      *source = truth;
+      return ParseRobot(j["scene"]["robot"], truth, "scene.robot");
+    }
+  }
+  *source = "default";
+  return RobotSpec{};
+}
+
+CommandRegistrar reg(
+    "measure", "Measure the obstacle in a stereo pair (left.png, right.png, calib.yml) and write measurement.json",
+    [](CLI::App& sub) -> Runner {
+      auto a = std::make_shared<MeasureArgs>();
+      sub.add_option("dir", a->dir, "Folder with left.png, right.png, calib.yml (rendered or from a real camera)")
+          ->required();
+      sub.add_option("--method", a->method, "paper (the paper's pipeline) or robust (floor fit + robust box fit)")
+          ->check(CLI::IsMember({"paper", "robust"}));
+      sub.add_option("--out", a->out, "Output measurement.json (default: DIR/measurement.json)");
+      sub.add_option("--debug", a->debug,
+                     "Folder for debug output: mask overlay, matches before/after RANSAC, disparity colour map, "
+                     "point cloud PLY");
+      sub.add_option("--robot", a->robot,
+                     "Robot JSON (max_step_height, max_step_length, foot_length, clearance; top level or under "
+                     "\"robot\"); default: DIR/truth.json's scene.robot, else built-in defaults");
+      AddThreadsOption(sub, a->threads);
+      sub.add_flag("--quiet", a->quiet, "No summary on stderr");
+      return [a]() -> int {
+        ThreadLimit limit(a->threads);
+        if (a->threads > 0) cv::setNumThreads(a->threads);
+        const pipeline::StereoInput input = pipeline::LoadStereoInput(a->dir);
+        std::string robot_source;
+        const RobotSpec robot = LoadRobot(*a, &robot_source);
+        pipeline::Measurement m;
+        if (a->method == "paper") {
+          pipeline::PaperOptions options;
+          options.robot = robot;
+          pipeline::PaperDetails details;
+          m = pipeline::MeasurePaper(input, options, &details);
+          if (!a->debug.empty()) pipeline::WritePaperDebug(a->debug, input, details);
+        } else {
+          pipeline::RobustOptions options;
+          options.robot = robot;
+          pipeline::RobustDetails details;
+          m = pipeline::MeasureRobust(input, options, &details);
+          if (!a->debug.empty()) pipeline::WriteRobustDebug(a->debug, input, m, details);
+        }
+        const std::string out = a->out.empty() ? (std::filesystem::path(a->dir) / "measurement.json").string() : a->out;
+        pipeline::WriteMeasurement(out, m);
+        if (!a->quiet) {
+          if (m.obstacles.empty())
+            std::fprintf(stderr, "measure (%s): no obstacle: %s (%.0f ms) -> %s\n", m.method.c_str(),
+                         m.reason.c_str(), m.total_ms, out.c_str());
+          else
+            std::fprintf(stderr,
+                         "measure (%s): length %.4f m, width %.4f m, height %.4f m, %s (robot: %s) in %.0f ms -> %s\n",
+                         m.method.c_str(), m.obstacles[0].length, m.obstacles[0].width, m.obstacles[0].height,
+                         m.obstacles[0].decision.crossable ? "crossable" : "not crossable", robot_source.c_str(),
+                         m.total_ms, out.c_str());
+        }
+        return 0;
+      };
+    });
+
+}  // namespace
+}  // namespace stepover::app

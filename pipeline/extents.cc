@@ -1,0 +1,147 @@
+#include "pipeline/extents.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/geometry.h"
+#include "pipeline/stage_timer.h"
+
+namespace stepover::pipeline {
+
+void ExtentsOptions::Check() const {
+  STEPOVER_CHECK(max_height_factor > 1 && outlier_margin >= 0);
+  STEPOVER_CHECK(trim_fraction >= 0 && trim_fraction < 0.25);
+  STEPOVER_CHECK(min_points >= 3);
+}
+
+nlohmann::json Extents::Figures() const {
+  return {{"LX", LX},         {"LY", LY},
+          {"LZ", LZ},         {"ratio", {ratio[0], ratio[1], ratio[2]}},
+          {"yaw_deg", yaw_deg}, {"points_in", points_in},
+          {"points_used", points_used}, {"scaled_by_height", scaled_by_height}};
+}
+
+namespace {
+// Value at fraction q of the sorted values (q in [0, 1]).
+double Quantile(std::vector<double>& v, double q) {
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::floor(q * (v.size() - 1) + 0.5)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+}  // namespace
+
+Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
+                       const ExtentsOptions& o) {
+  o.Check();
+  StageTimer timer;
+  Extents e;
+  e.points_in = static_cast<int>(points.size());
+  if (!calib.floor_plane) {
+    e.reason = "extents: calib.yml has no floor_plane, so there is no floor-aligned frame for LX, LY, LZ";
+    e.ms = timer.ms();
+    return e;
+  }
+  const cv::Vec4d& fp = *calib.floor_plane;
+  Plane plane;
+  plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]).normalized();
+  plane.d = fp[3];
+  const FloorFrame frame = MakeFloorFrame(plane);
+
+  // Floor frame, height filter.
+  std::vector<Eigen::Vector3d> q;
+  q.reserve(points.size());
+  const double zmax = height > 0 ? o.max_height_factor * height : 1e9;
+  for (const auto& p : points) {
+    const Eigen::Vector3d f = frame.FromCamera(p);
+    if (f.allFinite() && f.z() >= o.min_height && f.z() <= zmax) q.push_back(f);
+  }
+  // Stray matches along the line of sight: per floor axis, keep the points within the
+  // central 96 % widened by `outlier_margin` of its width on each side.
+  if (q.size() >= static_cast<size_t>(o.min_points)) {
+    double lo[2], hi[2];
+    for (int a = 0; a < 2; ++a) {
+      std::vector<double> v;
+      for (const auto& p : q) v.push_back(p[a]);
+      const double q0 = Quantile(v, 0.02), q1 = Quantile(v, 0.98);
+      lo[a] = q0 - o.outlier_margin * (q1 - q0);
+      hi[a] = q1 + o.outlier_margin * (q1 - q0);
+    }
+    std::vector<Eigen::Vector3d> kept;
+    for (const auto& p : q)
+      if (p.x() >= lo[0] && p.x() <= hi[0] && p.y() >= lo[1] && p.y() <= hi[1]) kept.push_back(p);
+    q.swap(kept);
+  }
+  e.points_used = static_cast<int>(q.size());
+  if (e.points_used < o.min_points) {
+    e.reason = "extents: only " + std::to_string(e.points_used) + " obstacle points after filtering (need " +
+               std::to_string(o.min_points) + ")";
+    e.ms = timer.ms();
+    return e;
+  }
+
+  // Orientation of the footprint: the minimum-area rectangle of the points' XY.
+  double theta = 0;
+  if (o.align_to_footprint) {
+    std::vector<cv::Point2f> xy;
+    for (const auto& p : q) xy.emplace_back(static_cast<float>(p.x() * 1000.0), static_cast<float>(p.y() * 1000.0));
+    const cv::RotatedRect rr = cv::minAreaRect(xy);
+    // The direction of one side, from the corners (independent of OpenCV's angle convention).
+    cv::Point2f c4[4];
+    rr.points(c4);
+    theta = std::atan2(c4[1].y - c4[0].y, c4[1].x - c4[0].x);
+  }
+  const double c = std::cos(theta), s = std::sin(theta);
+  std::vector<double> ax, ay, az;
+  for (const auto& p : q) {
+    ax.push_back(c * p.x() + s * p.y());
+    ay.push_back(-s * p.x() + c * p.y());
+    az.push_back(p.z());
+  }
+  const double t = o.trim_fraction;
+  const double x0 = Quantile(ax, t), x1 = Quantile(ax, 1 - t);
+  const double y0 = Quantile(ay, t), y1 = Quantile(ay, 1 - t);
+  const double z0 = Quantile(az, t), z1 = Quantile(az, 1 - t);
+  e.LX = x1 - x0;
+  e.LY = y1 - y0;
+  e.LZ = z1 - z0;
+  if (!(e.LZ > 1e-6)) {
+    e.reason = "extents: the obstacle's points have no vertical extent (LZ = 0)";
+    e.ms = timer.ms();
+    return e;
+  }
+  e.ratio = {e.LX / e.LZ, e.LY / e.LZ, 1.0};
+  // The paper: real length and width = ratio * PH; otherwise the metric extents.
+  const double scale = (o.scale_by_height && height > 0) ? height / e.LZ : 1.0;
+  e.scaled_by_height = scale != 1.0;
+  double sx = e.LX * scale, sy = e.LY * scale;
+  e.height = height > 0 ? height : e.LZ;
+  e.length = std::max(sx, sy);
+  e.width = std::min(sx, sy);
+  // Footprint: the rectangle (scaled about its centre to the reported size) on z = 0.
+  const double cxa = 0.5 * (x0 + x1), cya = 0.5 * (y0 + y1);
+  const double hx = 0.5 * sx, hy = 0.5 * sy;
+  const double lx[4] = {-hx, hx, hx, -hx}, ly[4] = {-hy, -hy, hy, hy};
+  double xmin = 1e300, xmax = -1e300;
+  for (int k = 0; k < 4; ++k) {
+    const double a = cxa + lx[k], b = cya + ly[k];
+    e.footprint[k] = Eigen::Vector3d(c * a - s * b, s * a + c * b, 0.0);
+    xmin = std::min(xmin, e.footprint[k].x());
+    xmax = std::max(xmax, e.footprint[k].x());
+  }
+  e.distance = xmin;
+  e.extent_along_walk = xmax - xmin;
+  // The yaw of the length axis from the walking direction, in (-90, 90].
+  double yaw = Rad2Deg(theta) + (sx >= sy ? 0.0 : 90.0);
+  while (yaw > 90) yaw -= 180;
+  while (yaw <= -90) yaw += 180;
+  e.yaw_deg = yaw;
+  e.ok = std::isfinite(e.length) && std::isfinite(e.width) && std::isfinite(e.height);
+  if (!e.ok) e.reason = "extents: non-finite dimensions";
+  e.ms = timer.ms();
+  return e;
+}
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,103 @@
+#pragma once
+// Stage 1 of the paper (sec. III, eqs. 1-4): colour segmentation in HSI against a floor
+// reference patch, plus the points the paper leaves open (circular hue, undefined hue
+// at low saturation, cast shadows, clean-up, choice of the obstacle component).
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "core/calib.h"
+
+namespace stepover::pipeline {
+
+struct HsiSegmentationOptions {
+  // Floor reference patch (eq. 2), M x N pixels. Negative = automatic: a strip at the
+  // bottom centre of the image, `patch_width_frac` x `patch_height_frac` of its size,
+  // `patch_bottom_margin` pixels above the bottom row.
+  int patch_x = -1, patch_y = -1, patch_width = -1, patch_height = -1;
+  double patch_width_frac = 0.3;
+  double patch_height_frac = 0.08;
+  int patch_bottom_margin = 4;
+  // Neighbourhood W of eq. 3 (the paper: 4x4).
+  int neighbourhood = 4;
+  // Thresholds of eq. 4: hue difference HT (degrees) and saturation difference ST.
+  double hue_threshold = 20.0;
+  double saturation_threshold = 0.08;
+  // Open point 1: hue is an angle. true: circular means (of unit hue vectors) and
+  // circular differences (350 deg apart = 10 deg); false: the paper's literal |h - HA|.
+  bool circular_hue = true;
+  // Open point 2: below this saturation (pixel mean or floor's SA) hue is undefined and
+  // F is not used; the pixel is judged by G and, when `intensity_fallback`, by its
+  // intensity relative to the floor's (|i - IA| / IA >= intensity_threshold).
+  // 0 disables the rule (the paper: hue always used).
+  double min_saturation_for_hue = 0.04;
+  bool intensity_fallback = true;
+  double intensity_threshold = 0.25;
+  // Open point 3: cast shadows lower I at similar chromaticity. A pixel flagged only
+  // because of a shadow (i / IA in [shadow_min_ratio, shadow_max_ratio] and normalised
+  // rg-chromaticity within shadow_chroma_tol of the floor's) stays floor.
+  bool shadow_handling = true;
+  double shadow_min_ratio = 0.15;
+  double shadow_max_ratio = 0.9;
+  double shadow_chroma_tol = 0.035;
+  // Morphological clean-up: opening then closing with an elliptical kernel (pixels,
+  // odd; 0 = none), and filling holes inside the obstacle.
+  int open_kernel = 5;
+  int close_kernel = 7;
+  bool fill_holes = true;
+  // Connected components smaller than this (pixels) are dropped.
+  int min_component_area = 150;
+  // The walking path: half width (m) about the floor frame's X axis (needs the calib's
+  // floor plane); without one, the central `path_width_frac` of the image columns.
+  double path_half_width = 0.25;
+  double path_width_frac = 0.6;
+
+  void Check() const;
+};
+
+// The floor reference of eq. 2, as measured in one image.
+struct FloorReference {
+  cv::Rect patch;
+  double hue_mean = 0;         // HA, degrees
+  double saturation_mean = 0;  // SA
+  double intensity_mean = 0;   // IA (for the low-saturation and shadow rules), [0,1]
+  cv::Vec2d chroma{1.0 / 3, 1.0 / 3};  // mean normalised (r, g)
+  bool hue_defined = true;     // SA >= min_saturation_for_hue
+};
+
+struct HsiSegmentation {
+  cv::Mat mask;          // CV_8U, 255 = the chosen obstacle component
+  cv::Mat candidates;    // CV_8U, 255 = every obstacle pixel after clean-up (all components)
+  cv::Mat segmented;     // the input with the background set to black (as in the paper)
+  FloorReference floor;
+  int components = 0;    // components kept after the area filter
+  int mask_area = 0;
+  cv::Rect bbox;
+  int shadow_pixels = 0;        // flagged by eq. 4 but kept as floor by the shadow rule
+  int hue_undefined_pixels = 0; // judged without hue
+  bool found = false;
+  std::string reason;    // why no obstacle was found
+  double ms = 0;
+  nlohmann::json Figures() const;
+};
+
+// Raw per-pixel HSI of eq. 1 (CV_32FC3: H degrees [0,360), S [0,1], I [0,1]) of a BGR image.
+cv::Mat BgrToHsi(const cv::Mat& bgr);
+
+// Eqs. 1-4 + clean-up + choice of the obstacle. `calib` (optional) gives the floor plane
+// for the walking path; `reference` (optional) reuses another image's floor reference.
+HsiSegmentation SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,
+                                const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr);
+
+// The right image's mask: segment `right_bgr` with the left image's floor reference and
+// keep the component that overlaps most the left mask swept left by [0, max_disparity].
+HsiSegmentation SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentation& left,
+                                     const HsiSegmentationOptions& options, double max_disparity);
+
+// The left mask swept left by every disparity in [min_disparity, max_disparity]: where
+// the obstacle can appear in the right image of a rectified pair.
+cv::Mat SweepMaskLeft(const cv::Mat& mask, int min_disparity, int max_disparity);
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,33 @@
+#pragma once
+// The grey images the matchers see. The paper matches "the obstacle region"; on a
+// saturated-colour object the luma (0.299 R + 0.587 G + 0.114 B) throws away most of
+// the texture's contrast, so the colour can be projected on its principal axis inside
+// the mask instead (the direction in which texture and shading move the colour), and
+// SIFT's input can be locally contrast-normalised.
+#include <opencv2/core.hpp>
+
+namespace stepover::pipeline {
+
+struct MatchingImageOptions {
+  enum class Grey { kLuma, kPrincipal };
+  // kLuma: OpenCV's BGR2GRAY; kPrincipal: projection on the first principal axis of the
+  // left image's colours inside the mask (the same axis for both images).
+  Grey grey = Grey::kLuma;
+  // SIFT input only: subtract a Gaussian-blurred copy (sigma px) and divide by the local
+  // standard deviation (same sigma) + `normalise_floor`, mapped to 8 bits. 0 = off.
+  double normalise_sigma = 0.0;
+  double normalise_floor = 0.5;
+
+  void Check() const;
+};
+
+struct MatchingImages {
+  cv::Mat left, right;          // CV_32F grey (for correlation)
+  cv::Mat left_8u, right_8u;    // CV_8U (for SIFT)
+  cv::Vec3d axis{0.114, 0.587, 0.299};  // BGR weights used
+};
+
+MatchingImages MakeMatchingImages(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const cv::Mat& mask_left,
+                                  const MatchingImageOptions& options);
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,62 @@
+#pragma once
+// Stage 4 of the paper (sec. V): dense matching by region growing. Best-first match
+// propagation (Lhuillier & Quan) from the sparse matches as seeds: a priority queue on
+// the ZNCC score, each accepted match proposing its neighbours at the same disparity
+// +/- 1 (disparity continuity), each right pixel used once (uniqueness), textureless
+// windows refused, then a parabola through the scores for the sub-pixel disparity.
+// Runs inside a mask (the obstacle) or over a full frame (empty mask).
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+namespace stepover::pipeline {
+
+struct RegionGrowingOptions {
+  // Correlation window (2 r + 1)^2.
+  int window_radius = 2;
+  // Least ZNCC to accept a propagated match, and a seed.
+  double min_zncc = 0.8;
+  double min_seed_zncc = 0.7;
+  // Disparity continuity: a neighbour is tried at the parent's disparity +/- this (px).
+  int max_disparity_step = 1;
+  // Textureless rejection: least standard deviation of grey levels (0..255) in the
+  // window, in both images.
+  double min_texture = 1.5;
+  // Each right pixel is matched at most once.
+  bool uniqueness = true;
+  // Accept only disparities where the score is a local maximum over d-1, d, d+1 (a
+  // match on a slope of the correlation curve is not refined but dropped).
+  bool require_peak = true;
+  // Sub-pixel refinement by a parabola through the ZNCC at d-1, d, d+1.
+  bool subpixel = true;
+  // Allowed disparity range (px); a match outside is refused.
+  double min_disparity = 0.0;
+  double max_disparity = 1e9;
+  // Eight-connected propagation (false: four neighbours).
+  bool eight_connected = false;
+
+  void Check() const;
+};
+
+struct DenseSeed {
+  cv::Point2f left;  // left pixel
+  float disparity = 0;
+};
+
+struct DenseDisparity {
+  cv::Mat disparity;  // CV_32F, inf where no match
+  cv::Mat score;      // CV_32F ZNCC of the accepted match, 0 where none
+  int seeds_given = 0, seeds_used = 0;
+  int matched = 0;          // pixels with a disparity
+  int mask_area = 0;        // pixels that could be matched
+  long long zncc_evaluations = 0;
+  double ms = 0;
+  nlohmann::json Figures() const;
+};
+
+// `left`, `right`: CV_8UC1 or CV_8UC3 (converted to grey); `mask`: CV_8U or empty.
+DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                           const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& options);
+
+}  // namespace stepover::pipeline

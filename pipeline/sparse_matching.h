@@ -1,0 +1,73 @@
+#pragma once
+// Stage 2 of the paper (sec. IV.A): SIFT keypoints in the obstacle region of both
+// images, descriptor matching (Lowe's ratio test + mutual check), then the rectified
+// rig's same-row constraint and RANSAC on the fundamental matrix to drop false matches.
+// An empty mask means the whole image (used over full frames by `stereo --method grow`).
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+namespace stepover::pipeline {
+
+struct SparseMatchingOptions {
+  // cv::SIFT parameters (0 features = keep all).
+  int max_features = 0;
+  int octave_layers = 3;
+  double contrast_threshold = 0.002;  // far below SIFT's 0.04: a small, weakly textured obstacle has few strong blobs
+  double edge_threshold = 10.0;
+  double sigma = 1.6;
+  // Lowe's ratio test on the two nearest descriptors.
+  double ratio = 0.8;
+  // Keep a match only when it is also the right keypoint's best match.
+  bool mutual_check = true;
+  // Rectified rig: |y_left - y_right| <= row_tolerance (px), and a disparity in
+  // [min_disparity, max_disparity] (x_left - x_right).
+  double row_tolerance = 1.5;
+  double min_disparity = 0.0;
+  double max_disparity = 1e9;
+  // RANSAC (cv::findFundamentalMat FM_RANSAC): inlier distance to the epipolar line (px)
+  // and confidence. Needs >= 8 matches; with fewer, only the row constraint applies.
+  bool ransac = true;
+  double ransac_threshold = 1.0;
+  double ransac_confidence = 0.999;
+  int ransac_max_iters = 2000;
+  // Disparity refinement of the final matches (SIFT's keypoint positions are off by up to
+  // ~1 px on weak texture): ZNCC over a (2 r + 1)^2 window along the left pixel's row,
+  // at the SIFT disparity +/- refine_search px, parabola through the best three scores.
+  // A match whose best score is below refine_min_zncc or at the end of the search is
+  // dropped. 0 radius = off (the paper: keypoint positions as they come).
+  int refine_radius = 4;
+  int refine_search = 2;
+  double refine_min_zncc = 0.5;
+  // Seed of OpenCV's RNG before RANSAC (determinism).
+  uint64_t seed = 1;
+
+  void Check() const;
+};
+
+struct SparseMatch {
+  cv::Point2f left, right;
+  float disparity = 0;  // left.x - right.x
+  float distance = 0;   // descriptor distance
+  float size = 0;       // keypoint size (left)
+};
+
+struct SparseMatches {
+  std::vector<cv::KeyPoint> keypoints_left, keypoints_right;
+  std::vector<SparseMatch> putative;   // after ratio + mutual checks
+  std::vector<SparseMatch> row_consistent;  // after the same-row constraint
+  std::vector<SparseMatch> ransac_inliers;  // after RANSAC
+  std::vector<SparseMatch> inliers;    // the final matches (after the disparity refinement, if on)
+  cv::Mat fundamental;                 // 3x3 CV_64F, empty when RANSAC was not run
+  int refine_rejected = 0;
+  double detect_ms = 0, match_ms = 0, ransac_ms = 0, refine_ms = 0, ms = 0;
+  nlohmann::json Figures() const;
+};
+
+// `mask_left`, `mask_right`: CV_8U (non-zero = search there) or empty (whole image).
+// Images: CV_8UC1 or CV_8UC3 (converted to grey).
+SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
+                          const cv::Mat& mask_right, const SparseMatchingOptions& options);
+
+}  // namespace stepover::pipeline
