@@ -77,17 +77,27 @@ double TilesPattern(uint64_t seed, double u, double v) {
 }
 
 double WoodPattern(uint64_t seed, double u, double v) {
-  // Planks cut along u from a log whose axis runs along u: growth rings are
-  // distance from the axis, wobbled by low-frequency noise; grain is noise
-  // stretched 40:1 along u. One period = the ring spacing times 8.
-  const double ring_freq = 8.0;
-  const double off = 1.7 + 0.3 * Unit(HashCombine(seed, 3));  // log axis offset (periods)
-  const double wobble = 0.15 * GradientNoise(HashCombine(seed, 1), 0.5 * u, 2.0 * v);
-  const double r = std::abs(v + off + wobble) * ring_freq;
+  // A plank floor: planks one period wide across v, laid along u, ends staggered
+  // every 6 periods, thin dark joints. Each plank is cut from its own log: growth
+  // rings are the distance from a log axis parallel to u (centre offset across and
+  // below the plank's face), wobbled by low-frequency noise; grain is noise
+  // stretched 40:1 along u; each plank gets its own tone.
+  const double joint = 0.015;  // joint width, in periods
+  const int64_t row = static_cast<int64_t>(std::floor(v));
+  const double stagger = Unit(Lattice(seed, row, 77)) * 6.0;
+  const double along = (u + stagger) / 6.0;
+  const int64_t piece = static_cast<int64_t>(std::floor(along));
+  const double fv = v - std::floor(v), fu = (along - std::floor(along)) * 6.0;
+  if (fv < joint || fv > 1 - joint || fu < joint || fu > 6 - joint) return 0.15;
+  const uint64_t plank = Lattice(HashCombine(seed, 5), row, piece);
+  const double centre = Unit(plank) * 1.6 - 0.3, depth = 0.3 + 1.2 * Unit(Mix64(plank));
+  const double wobble = 0.04 * GradientNoise(HashCombine(seed, plank), 0.7 * u, 3.0 * v);
+  const double r = std::hypot(fv - centre + wobble, depth) * 7.0;  // ~7 rings per period
   const double ring = 0.5 + 0.5 * std::cos(6.283185307179586 * r);
-  const double sharp = std::pow(ring, 3.0);  // thin dark latewood, wide earlywood
-  const double grain = 0.5 + 0.5 * GradientNoise(HashCombine(seed, 2), 1.5 * u, 60.0 * v);
-  return std::clamp(0.85 - 0.45 * sharp + 0.25 * (grain - 0.5), 0.0, 1.0);
+  const double late = std::pow(ring, 4.0);  // thin dark latewood, wide earlywood
+  const double grain = 0.5 + 0.5 * GradientNoise(HashCombine(seed, 2), 0.6 * u, 25.0 * v);
+  const double tone = 0.8 + 0.2 * Unit(Mix64(plank + 1));
+  return std::clamp(tone * (0.9 - 0.35 * late) + 0.2 * (grain - 0.5), 0.0, 1.0);
 }
 
 cv::Vec3d EvaluateTexture(const Texture& tex, uint64_t seed, double u, double v) {
