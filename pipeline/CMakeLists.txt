@@ -6,3 +6,5 @@ stepover_add_library(stepover_pipeline
 
 stepover_add_test(pipeline/stereo_calibration SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/stereo_calibration_test.cc
   DEPS stepover_pipeline TIMEOUT 120)
+stepover_add_test(pipeline/rectify SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/rectify_test.cc
+  DEPS stepover_pipeline stepover_render opencv_video TIMEOUT 120)
