@@ -3,13 +3,18 @@
 #include "pipeline/stereo_calibration.h"
 
 #include "core/error.h"
+#include "pipeline/rectify.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace stepover::pipeline {
 namespace {
@@ -54,6 +59,27 @@ TEST(StereoCalibration, BouguetReference) {
               "(%.2f, %.2f) c (%.2f, %.2f); T (%.3f, %.3f, %.3f) mm\n",
               r.rms, r.rms_left, r.rms_right, r.pairs_used, r.pairs.size(), c.K1(0, 0), c.K1(1, 1), c.K1(0, 2),
               c.K1(1, 2), c.K2(0, 0), c.K2(1, 1), c.K2(0, 2), c.K2(1, 2), c.T[0] * 1e3, c.T[1] * 1e3, c.T[2] * 1e3);
+
+  // Calibrate -> rectify on the real pairs: the board's corners land on the same rows
+  // of the rectified left and right images (the rig's epipolar geometry is right).
+  double worst_mean = 0;
+  int checked = 0;
+  for (size_t i = 0; i < left.size(); ++i) {
+    if (!r.pairs[i].used) continue;
+    const RectifiedPair rp = Rectify(cv::imread(left[i], cv::IMREAD_GRAYSCALE),
+                                     cv::imread(right[i], cv::IMREAD_GRAYSCALE), c);
+    std::vector<cv::Point2f> cl, cr;
+    if (!cv::findChessboardCorners(rp.left, o.board, cl) || !cv::findChessboardCorners(rp.right, o.board, cr)) continue;
+    cv::cornerSubPix(rp.left, cl, cv::Size(11, 11), cv::Size(-1, -1), {3, 30, 0.01});
+    cv::cornerSubPix(rp.right, cr, cv::Size(11, 11), cv::Size(-1, -1), {3, 30, 0.01});
+    double sum = 0;
+    for (size_t k = 0; k < cl.size(); ++k) sum += std::abs(cl[k].y - cr[k].y);
+    worst_mean = std::max(worst_mean, sum / cl.size());
+    ++checked;
+  }
+  std::printf("rectified chessboards: %d pairs, worst mean row error %.3f px\n", checked, worst_mean);
+  EXPECT_GE(checked, 8);
+  EXPECT_LT(worst_mean, 0.5);
 }
 
 TEST(StereoCalibration, RejectsPairsWithoutBoardAndTooFewPairs) {
