@@ -25,10 +25,17 @@ class RandomStream {
   uint64_t NextU64() { return Mix64(key_ ^ Mix64(++counter_)); }
   // Uniform in [0, 1) with 53 random bits.
   double Uniform() { return static_cast<double>(NextU64() >> 11) * (1.0 / 9007199254740992.0); }
-  // Standard normal (Box-Muller; both values from fresh uniforms keep it stateless).
+  // Standard normal (Box-Muller, one value per pair of uniforms).
   double Normal() {
     const double u1 = 1.0 - Uniform(), u2 = Uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+  // Two independent standard normals from one pair of uniforms (Box-Muller).
+  void Normal2(double* g0, double* g1) {
+    const double u1 = 1.0 - Uniform(), u2 = Uniform();
+    const double r = std::sqrt(-2.0 * std::log(u1)), a = 6.283185307179586 * u2;
+    *g0 = r * std::cos(a);
+    *g1 = r * std::sin(a);
   }
 
  private:

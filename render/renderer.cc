@@ -173,9 +173,14 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
     for (int k = 0; k < nshadow; ++k) {
       Eigen::Vector3d l = L;
       if (disc > 0) {
-        // Uniform in the sun's disc (tangent-plane approximation; the disc is < 1 deg).
-        const double rr = disc * std::sqrt(rng.Uniform()), phi = 2 * kPi * rng.Uniform();
-        l = (L + rr * std::cos(phi) * La + rr * std::sin(phi) * Lb).normalized();
+        // Uniform in the sun's disc (tangent-plane approximation; the disc is < 1 deg),
+        // by rejection from the square: no trigonometry, and still a pure function
+        // of the sample's stream.
+        double a, b;
+        do {
+          a = 2 * rng.Uniform() - 1, b = 2 * rng.Uniform() - 1;
+        } while (a * a + b * b > 1);
+        l = (L + disc * a * La + disc * b * Lb).normalized();
       }
       const double cosi = n.dot(l);
       if (cosi <= 0) continue;

@@ -54,7 +54,8 @@ cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed,
           double sig = std::min(1.0, std::max(0.0, L[c] * gain));  // saturation at full well
           if (opt.noise) {
             // Draw both normals always, so streams do not depend on the settings.
-            const double g_shot = rng.Normal(), g_read = rng.Normal();
+            double g_shot, g_read;
+            rng.Normal2(&g_shot, &g_read);
             if (s.full_well > 0) sig += std::sqrt(sig / s.full_well) * g_shot;
             sig += read_sigma * g_read;
           }

@@ -31,9 +31,15 @@ double GradientNoise(uint64_t seed, double x, double y) {
   const double fx = std::floor(x), fy = std::floor(y);
   const int64_t i = static_cast<int64_t>(fx), j = static_cast<int64_t>(fy);
   const double rx = x - fx, ry = y - fy;
+  // Perlin's trick: gradients from a fixed set of 16 unit directions picked by the
+  // lattice hash (no trigonometry per lookup).
+  static const double kGrad[16][2] = {
+      {1.0, 0.0}, {0.92388, 0.38268}, {0.70711, 0.70711}, {0.38268, 0.92388}, {0.0, 1.0}, {-0.38268, 0.92388},
+      {-0.70711, 0.70711}, {-0.92388, 0.38268}, {-1.0, 0.0}, {-0.92388, -0.38268}, {-0.70711, -0.70711},
+      {-0.38268, -0.92388}, {0.0, -1.0}, {0.38268, -0.92388}, {0.70711, -0.70711}, {0.92388, -0.38268}};
   auto grad = [&](int64_t a, int64_t b, double dx, double dy) {
-    const double ang = 6.283185307179586 * Unit(Lattice(seed, a, b));
-    return std::cos(ang) * dx + std::sin(ang) * dy;
+    const double* g = kGrad[Lattice(seed, a, b) >> 60];
+    return g[0] * dx + g[1] * dy;
   };
   const double n00 = grad(i, j, rx, ry), n10 = grad(i + 1, j, rx - 1, ry);
   const double n01 = grad(i, j + 1, rx, ry - 1), n11 = grad(i + 1, j + 1, rx - 1, ry - 1);
