@@ -18,11 +18,10 @@
 namespace stepover::pipeline {
 
 struct PaperOptions {
-  // The paper's defaults differ from the full-frame ones in the dense matcher only: a
-  // 7x7 window, ZNCC >= 0.7 and almost no texture floor, since an obstacle's faces are
-  // weakly textured (measured on paper_box: results/bench_pipeline.md).
+  // The paper's defaults differ from the full-frame ones in the dense matcher only:
+  // ZNCC >= 0.7 and almost no texture floor, since an obstacle's faces are weakly
+  // textured (measured on paper_box: results/bench_pipeline.md).
   PaperOptions() {
-    growing.window_radius = 3;
     growing.min_zncc = 0.7;
     growing.min_texture = 0.2;
   }

@@ -1,5 +1,6 @@
 #include "pipeline/region_growing.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <queue>
@@ -17,6 +18,7 @@ void RegionGrowingOptions::Check() const {
   STEPOVER_CHECK(max_disparity_step >= 0);
   STEPOVER_CHECK(min_texture >= 0);
   STEPOVER_CHECK(max_disparity >= min_disparity);
+  STEPOVER_CHECK(outlier_radius >= 0 && outlier_threshold > 0);
 }
 
 nlohmann::json DenseDisparity::Figures() const {
@@ -25,6 +27,7 @@ nlohmann::json DenseDisparity::Figures() const {
           {"dense_points", matched},
           {"mask_area", mask_area},
           {"coverage", mask_area > 0 ? static_cast<double>(matched) / mask_area : 0.0},
+          {"outliers_dropped", outliers_dropped},
           {"zncc_evaluations", zncc_evaluations}};
 }
 
@@ -194,6 +197,31 @@ DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::
       out.score.at<float>(y, x) = c0;
       ++out.matched;
     }
+  // Median outlier filter: wrong patches of a few pixels and window-straddling edges.
+  if (o.outlier_radius > 0) {
+    const int r = o.outlier_radius;
+    cv::Mat keep = out.disparity.clone();
+    std::vector<float> nb;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float d = out.disparity.at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        nb.clear();
+        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+          for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) {
+            const float v = out.disparity.at<float>(yy, xx);
+            if (std::isfinite(v)) nb.push_back(v);
+          }
+        std::nth_element(nb.begin(), nb.begin() + nb.size() / 2, nb.end());
+        if (std::abs(d - nb[nb.size() / 2]) > o.outlier_threshold) {
+          keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
+          out.score.at<float>(y, x) = 0;
+          ++out.outliers_dropped;
+          --out.matched;
+        }
+      }
+    out.disparity = keep;
+  }
   out.zncc_evaluations = m.evaluations;
   out.ms = timer.ms();
   return out;

@@ -33,6 +33,10 @@ struct RegionGrowingOptions {
   // Allowed disparity range (px); a match outside is refused.
   double min_disparity = 0.0;
   double max_disparity = 1e9;
+  // Outlier filter after the growth: a disparity more than `outlier_threshold` px from
+  // the median of its (2 r + 1)^2 neighbourhood's disparities is dropped (0 r = off).
+  int outlier_radius = 3;
+  double outlier_threshold = 1.0;
   // Eight-connected propagation (false: four neighbours).
   bool eight_connected = false;
 
@@ -49,6 +53,7 @@ struct DenseDisparity {
   cv::Mat score;      // CV_32F ZNCC of the accepted match, 0 where none
   int seeds_given = 0, seeds_used = 0;
   int matched = 0;          // pixels with a disparity
+  int outliers_dropped = 0; // by the median filter
   int mask_area = 0;        // pixels that could be matched
   long long zncc_evaluations = 0;
   double ms = 0;

@@ -67,6 +67,7 @@ bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const SparseMatchingOpt
     if (best < 0 || z[k] > z[best]) best = k;
   }
   if (z[best] < o.refine_min_zncc || best == 0 || best == n - 1) return false;
+  if (z[best - 1] <= -2 || z[best + 1] <= -2) return false;  // a window left the image
   double off = 0;
   const double den = z[best - 1] - 2 * z[best] + z[best + 1];
   if (den < -1e-12) off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den, -0.5, 0.5);

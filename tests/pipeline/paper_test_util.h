@@ -1,0 +1,59 @@
+#pragma once
+// Scenes rendered inside the paper-pipeline tests, and the measures they compare.
+// "Clean" paper_box: scenes/paper_box.json with the sensor noise off (read_sigma 0,
+// full_well 0) and 16 samples per pixel (at 4 spp the box texture's sub-pixel speckle
+// leaves Monte Carlo noise that differs between the two views).
+#include <cmath>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "pipeline/stereo_input.h"
+#include "render/scene.h"
+#include "render/stereo_pair.h"
+
+namespace stepover::pipeline::paper_testing {
+
+inline render::Scene LoadTestScene(const std::string& name) {
+  return render::LoadScene(std::string(STEPOVER_SOURCE_DIR) + "/scenes/" + name + ".json");
+}
+
+inline render::Scene CleanPaperBox() {
+  render::Scene s = LoadTestScene("paper_box");
+  s.sensor.read_sigma = 0.0;
+  s.sensor.full_well = 0.0;
+  s.render.spp = 16;
+  return s;
+}
+
+inline render::StereoPair Render(const render::Scene& scene) {
+  render::RenderOptions ro;
+  ro.progress = false;
+  return render::RenderStereoPair(scene, ro);
+}
+
+inline StereoInput ToInput(const render::StereoPair& pair) {
+  StereoInput in;
+  in.dir = "(rendered)";
+  in.left = pair.left;
+  in.right = pair.right;
+  if (in.left.depth() != CV_8U) {
+    in.left.convertTo(in.left, CV_8U, 1.0 / 257.0);
+    in.right.convertTo(in.right, CV_8U, 1.0 / 257.0);
+  }
+  in.calib = pair.calib;
+  return in;
+}
+
+// Box k's ground-truth mask (mask_left == k) as CV_8U 255.
+inline cv::Mat GtMask(const cv::Mat& mask16, int k = 1) {
+  cv::Mat m = (mask16 == k);
+  return m;
+}
+
+inline double IoU(const cv::Mat& a, const cv::Mat& b) {
+  const double i = cv::countNonZero(a & b), u = cv::countNonZero(a | b);
+  return u > 0 ? i / u : 0.0;
+}
+
+}  // namespace stepover::pipeline::paper_testing
