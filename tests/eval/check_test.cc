@@ -1,0 +1,167 @@
+// stepover check: metrics over selected runs, `where` selectors, and the exit codes
+// of the binary (0 all ok, 1 a broken bound named, 2 malformed bounds or summary).
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "eval/check.h"
+#include "eval/metrics.h"
+
+namespace stepover::eval {
+namespace {
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+std::string TmpDir(const std::string& name) {
+  const char* t = std::getenv("STEPOVER_TEST_TMP");
+  fs::path p = fs::path(t ? t : "/tmp") / ("check_test_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+// Ten runs of "robust" with height errors 1..10 mm at read_sigma 0..9, one missed.
+RunTable MakeTable() {
+  RunTable t;
+  for (int i = 0; i < 10; ++i) {
+    RunRecord r;
+    r.scene = "s" + std::to_string(i);
+    r.method = "robust";
+    r.factors = {{"noise", i < 5 ? "low" : "high"}};
+    r.keys = {{"sensor.noise.read_sigma", double(i)}};
+    r.true_dim[0] = 0.1, r.true_dim[1] = 0.05, r.true_dim[2] = 0.1;
+    r.gt_crossable = true;
+    r.clearance = 0.02;
+    r.detected = i != 9;
+    r.meas_dim[0] = 0.1, r.meas_dim[1] = 0.05, r.meas_dim[2] = 0.1 + 0.001 * (i + 1);
+    r.crossable = true;
+    r.step_height = r.meas_dim[2] + 0.02;
+    t.AddRun(r);
+  }
+  // One underestimate: unsafe (step height below true height + clearance).
+  t.runs[0].meas_dim[2] = 0.099;
+  t.runs[0].step_height = 0.119;
+  t.base_keys = {{"camera.width", 640}};
+  return t;
+}
+
+Bound B(const std::string& metric, const std::string& axis, double max, json where = json::object()) {
+  Bound b;
+  b.method = "robust";
+  b.metric = metric;
+  b.axis = axis;
+  b.has_max = true;
+  b.max = max;
+  b.where = where;
+  return b;
+}
+
+TEST(Check, MetricsAndSelectors) {
+  const RunTable t = MakeTable();
+  // Detected height errors: 1 (run 0), 2..9 mm -> mean 5, max 9; p95 over 9 values.
+  auto r = CheckBounds(t, {B("abs_error_mm.mean", "height", 5.01), B("abs_error_mm.max", "height", 8.9),
+                           B("abs_error_mm.p95", "height", 100), B("abs_error_mm.mean", "length", 0.0)});
+  EXPECT_NEAR(r[0].value, 5.0, 1e-9);
+  EXPECT_TRUE(r[0].ok);
+  EXPECT_EQ(r[0].n, 10);
+  EXPECT_NEAR(r[1].value, 9.0, 1e-9);
+  EXPECT_FALSE(r[1].ok);
+  EXPECT_NEAR(r[2].value, 8.6, 1e-9);  // 95th percentile of 1..9: 1 + 0.95 * 8
+  EXPECT_TRUE(r[3].ok);
+  // Selectors: a numeric range on a scene key, a string on a factor, a base key.
+  r = CheckBounds(t, {B("abs_error_mm.max", "height", 3.01, {{"sensor.noise.read_sigma", {0, 2}}}),
+                      B("abs_error_mm.max", "height", 3.0, {{"noise", "high"}}),
+                      B("abs_error_mm.max", "height", 9.0, {{"camera.width", {600, 700}}}),
+                      B("abs_error_mm.max", "height", 9.0, {{"noise", "none"}})});
+  EXPECT_EQ(r[0].n, 3);
+  EXPECT_NEAR(r[0].value, 3.0, 1e-9);
+  EXPECT_TRUE(r[0].ok);
+  EXPECT_EQ(r[1].n, 5);
+  EXPECT_FALSE(r[1].ok);
+  EXPECT_EQ(r[2].n, 10);
+  EXPECT_EQ(r[3].n, 0);
+  EXPECT_FALSE(r[3].ok);  // no run: broken, never vacuously ok
+  // Rates.
+  Bound det = B("detection_rate", "", 0);
+  det.has_max = false, det.has_min = true, det.min = 0.95;
+  r = CheckBounds(t, {det, B("unsafe_rate", "", 0.05), B("rel_error_pct.max", "all", 9.01)});
+  EXPECT_NEAR(r[0].value, 0.9, 1e-12);
+  EXPECT_FALSE(r[0].ok);
+  EXPECT_NE(r[0].Line().find("BROKEN"), std::string::npos);
+  EXPECT_NEAR(r[1].value, 0.1, 1e-12);
+  EXPECT_FALSE(r[1].ok);
+  EXPECT_NEAR(r[2].value, 9.0, 1e-9);
+  EXPECT_TRUE(r[2].ok);
+}
+
+TEST(Check, RunsJsonRoundTrip) {
+  const RunTable t = MakeTable();
+  const RunTable back = RunsFromJson(RunsJson(t), "runs.json");
+  ASSERT_EQ(back.runs.size(), t.runs.size());
+  EXPECT_EQ(back.factor_names, t.factor_names);
+  EXPECT_DOUBLE_EQ(back.runs[3].meas_dim[2], t.runs[3].meas_dim[2]);
+  EXPECT_EQ(back.runs[9].detected, false);
+  EXPECT_EQ(back.runs[4].Lookup("sensor.noise.read_sigma"), 4.0);
+}
+
+TEST(Check, BadBoundsAreInputErrors) {
+  auto bad = [](const std::string& text, const std::string& key) {
+    try {
+      ParseBounds(json::parse(text), "b.json");
+      ADD_FAILURE() << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
+  bad(R"({"bound": []})", "bound");
+  bad(R"({"bounds": [{"metric": "abs_error_mm.p95", "max": 1}]})", "bounds[0].axis");
+  bad(R"({"bounds": [{"metric": "abs_error.p95", "axis": "height", "max": 1}]})", "bounds[0].metric");
+  bad(R"({"bounds": [{"metric": "detection_rate"}]})", "bounds[0]");
+  bad(R"({"bounds": [{"metric": "unsafe_rate", "max": 0, "where": {"x": [3, 1]}}]})", "bounds[0].where.x");
+  bad(R"({"bounds": [{"metric": "unsafe_rate", "maximum": 0}]})", "bounds[0].maximum");
+}
+
+// Runs the stepover binary; returns the exit code and stdout.
+int RunStepover(const std::string& args, std::string* out) {
+  const std::string cmd = std::string(STEPOVER_BINARY) + " " + args + " 2>/dev/null";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf;
+  out->clear();
+  while (p && std::fgets(buf.data(), buf.size(), p)) *out += buf.data();
+  const int status = ::pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(CheckBinary, ExitCodes) {
+  const std::string dir = TmpDir("binary");
+  WriteFileAtomic(dir + "/runs.json", RunsJson(MakeTable()).dump());
+  WriteFileAtomic(dir + "/summary.json", json({{"sweep", "synthetic"}, {"overall", json::object()}}).dump());
+  WriteFileAtomic(dir + "/ok.json", R"({"bounds": [
+    {"method": "robust", "metric": "abs_error_mm.max", "axis": "height", "max": 3.01, "where": {"sensor.noise.read_sigma": [0, 2]}},
+    {"method": "robust", "metric": "detection_rate", "min": 0.85}]})");
+  WriteFileAtomic(dir + "/broken.json", R"({"bounds": [
+    {"method": "robust", "metric": "abs_error_mm.max", "axis": "height", "max": 3.01, "where": {"sensor.noise.read_sigma": [0, 2]}},
+    {"method": "robust", "metric": "abs_error_mm.p95", "axis": "height", "max": 2.0}]})");
+  WriteFileAtomic(dir + "/malformed.json", R"({"bounds": [{"method": "robust", "metric": "abs_error_mm.p95", "max": 2.0}]})");
+  WriteFileAtomic(dir + "/notjson.json", R"({"bounds": [)");
+  std::string out;
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/ok.json", &out), 0) << out;
+  EXPECT_NE(out.find("ok     robust abs_error_mm.max[height]"), std::string::npos) << out;
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/broken.json", &out), 1) << out;
+  EXPECT_NE(out.find("BROKEN robust abs_error_mm.p95[height]: 8.6"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 of 2 bounds broken"), std::string::npos) << out;
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/malformed.json", &out), 2);
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/notjson.json", &out), 2);
+  EXPECT_EQ(RunStepover("check " + dir + "/ok.json --bounds " + dir + "/ok.json", &out), 2);  // not a summary
+  EXPECT_EQ(RunStepover("check " + dir + "/missing.json --bounds " + dir + "/ok.json", &out), 2);
+}
+
+}  // namespace
+}  // namespace stepover::eval
