@@ -32,7 +32,7 @@ CommandRegistrar reg("eval-real", "Score the dense matchers and the calibration 
   sub.add_option("--data", a->data,
                  "Real data folder (default: $STEPOVER_REAL_DATA, else ../shared/data/real from the project root)");
   sub.add_option("--out", a->out, "Output folder: report.md, results.json")->capture_default_str();
-  sub.add_option("--datasets", a->datasets, "Comma list of middlebury2014Q, middlebury2003, eth3d, or all")
+  sub.add_option("--datasets", a->datasets, "Comma list of middlebury2014Q, middlebury2003, eth3d, middlebury2005_06, middlebury2001, or all")
       ->capture_default_str();
   sub.add_option("--methods", a->methods, "Comma list of grow, opencv-sgbm, sgbm (report column order)")
       ->capture_default_str();

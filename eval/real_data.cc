@@ -93,6 +93,41 @@ std::vector<RealPair> ListRealPairs(const std::string& data_dir, const std::stri
       pairs.push_back(p);
     }
   }
+  if (Wants(datasets, "middlebury2005_06")) {
+    const fs::path d = root / "middlebury2005_2006_thirdsize";
+    for (const auto& s : SortedSubdirs(d)) {
+      RealPair p;
+      p.dataset = "middlebury2005_06";
+      p.scene = s;
+      p.left = (d / s / "view1.png").string();
+      p.right = (d / s / "view5.png").string();
+      p.gt = (d / s / "disp1.png").string();
+      p.gt_scale = 3;  // third size, 0 = unknown
+      p.ndisp = 96;    // the encoding's bound: 255 / 3 = 85 px
+      pairs.push_back(p);
+    }
+  }
+  if (Wants(datasets, "middlebury2001")) {
+    const fs::path d = root / "middlebury2001";
+    for (const auto& s : SortedSubdirs(d)) {
+      RealPair p;
+      p.dataset = "middlebury2001";
+      p.scene = s;
+      if (s == "tsukuba") {
+        p.left = (d / s / "scene1.row3.col3.ppm").string();
+        p.right = (d / s / "scene1.row3.col4.ppm").string();
+        p.gt = (d / s / "truedisp.row3.col3.pgm").string();
+        p.gt_scale = 16;
+      } else {
+        p.left = (d / s / "im2.ppm").string();
+        p.right = (d / s / "im6.ppm").string();
+        p.gt = (d / s / "disp2.pgm").string();
+        p.gt_scale = 8;
+      }
+      p.ndisp = 32;  // the encoding's bound: 255 / 8 < 32 px (tsukuba 255 / 16)
+      pairs.push_back(p);
+    }
+  }
   if (Wants(datasets, "eth3d")) {
     const fs::path d = root / "eth3d_two_view";
     for (const auto& s : SortedSubdirs(d)) {
@@ -175,7 +210,9 @@ std::string RealReportMarkdown(const std::vector<RealPairResult>& results, const
        "over every evaluated pixel with holes counted bad; **avgerr** (px) over covered pixels; **cov** = "
        "covered / evaluated. Evaluated pixels: non-occluded (`mask0nocc.png` = 255) with known GT for "
        "Middlebury 2014; known GT (0 = unknown) for 2003 (no occlusion mask shipped); known GT (inf = "
-       "unknown) for ETH3D. Disparity search [0, ndisp): calib.txt's ndisp for 2014, 64 for 2003 and ETH3D. "
+       "unknown) for ETH3D; every pixel with known GT (occluded ones included; no masks shipped) for 2001 and "
+       "2005/06. Disparity search [0, ndisp): calib.txt's ndisp for 2014, 64 for 2003 and ETH3D, the GT "
+       "encoding's bound for 2001 (32) and 2005/06 (96). "
        "No disparity is clipped or interpolated. **ms** = matching time (wall clock) with the thread count listed under Machine.\n\n";
   o << "Methods:\n";
   for (const auto& m : options.methods) o << "- " << MethodLabel(m) << "\n";

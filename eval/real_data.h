@@ -17,7 +17,7 @@
 namespace stepover::eval {
 
 struct RealPair {
-  std::string dataset;  // "middlebury2014Q", "middlebury2003", "eth3d"
+  std::string dataset;  // "middlebury2014Q", "middlebury2003", "eth3d", "middlebury2005_06", "middlebury2001"
   std::string scene;    // folder name, e.g. "Adirondack"
   std::string left, right, gt, mask;  // files; mask empty when the dataset has none
   double gt_scale = 0;  // integer GT scale (0 for PFM)
@@ -26,7 +26,8 @@ struct RealPair {
 };
 
 // The pairs present under `data_dir` for `datasets` (comma list of "middlebury2014Q",
-// "middlebury2003", "eth3d", or "all"), in a fixed order. Missing folders are skipped.
+// "middlebury2003", "middlebury2005_06", "middlebury2001", "eth3d", or "all"), in that
+// order, scenes sorted by name. Missing folders are skipped.
 std::vector<RealPair> ListRealPairs(const std::string& data_dir, const std::string& datasets = "all");
 
 struct LoadedRealPair {
