@@ -119,10 +119,14 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
   options.Check();
   const auto t0 = Clock::now();
   EvalResult result;
-  const int n = sweep.NumScenes();
+  std::vector<int> indices = options.only;
+  if (indices.empty())
+    for (int i = 0; i < sweep.NumScenes(); ++i) indices.push_back(i);
+  const int n = static_cast<int>(indices.size());
   std::vector<SweepItem> items;
   items.reserve(n);
-  for (int i = 0; i < n; ++i) {
+  for (int i : indices) {
+    if (i < 0 || i >= sweep.NumScenes()) throw InputError(sweep.file, "", "a scene index below " + std::to_string(sweep.NumScenes()));
     items.push_back(ExpandItem(sweep, i));
     BuildScene(sweep, items.back());  // every scene valid before any work (exit 2 now)
   }

@@ -38,6 +38,7 @@ struct EvalOptions {
   bool plots = true;              // gnuplot PNGs and the contact sheet
   bool progress = true;           // progress on stderr
   int threads = 0;                // recorded in the environment (the caller sets the ThreadLimit)
+  std::vector<int> only;          // evaluate only these scene indices (benchmarks); empty = all
   void Check() const;
 };
 
