@@ -1,0 +1,91 @@
+#pragma once
+// The box fit of the robust method (issue 4.5). Initial box: cv::minAreaRect of the
+// obstacle points projected on the floor and a high percentile of their heights. Then
+// Ceres refines (centre x, y, yaw, length, width, height) of a box standing on the
+// floor, minimising a robust (Cauchy or Huber) point-to-surface distance over the
+// faces the cameras see, plus a free-space term: the rays to floor points seen past
+// the box must not pass through it (the only evidence for the hidden faces). The
+// 1-sigma of length, width and height comes from ceres::Covariance. Ceres stays in box_fit.cc.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "core/geometry.h"
+
+namespace stepover::pipeline {
+
+struct BoxFitOptions {
+  double height_percentile = 0.98;  // initial height: this quantile of the points' heights
+  std::string loss = "cauchy";      // "cauchy", "huber" or "none"
+  double loss_scale = 0.002;        // robust loss scale (m): about the points' noise
+  bool free_space = true;           // add the free-space rays
+  double free_space_margin = 0.03;  // floor points within this of the initial footprint give rays (m)
+  double free_space_stop = 0.004;   // a ray stops this short of its floor point (m): floor noise
+  double free_space_weight = 1.0;   // weight of a ray's residual against a surface point's
+  // Silhouette term (when the context has a silhouette): every boundary pixel of the
+  // obstacle's mask should lie on the outline of the projected box (the convex hull of
+  // its 8 projected corners). Residuals in px, times mean depth / f (metres), times this.
+  double silhouette_weight = 10.0;
+  int max_silhouette_points = 4000;
+  // Weight of a point's in-plane excess (how far beyond a face's edge it lies) against
+  // its distance to the face's plane: with a silhouette the outline places the edges
+  // and points near edges (SGBM's fattened borders) should not; 1 = plain point-to-face.
+  double edge_excess_weight = 0.3;
+  int max_points = 20000;           // obstacle points used (evenly subsampled beyond)
+  int max_rays = 20000;             // free-space rays used
+  int max_iterations = 100;         // Ceres iterations
+  bool covariance = true;           // compute the 1-sigma from ceres::Covariance
+  // ceres::Covariance treats every residual as independent; neighbouring points share
+  // a matching window, so the covariance is inflated by this many points per
+  // independent sample (about the SGBM window area over the voxel footprint).
+  double correlated_points = 9.0;
+  // Systematic terms added in quadrature: edge position (px) for length/width, and
+  // disparity bias (px) for height, turned into metres at the box's depth. The edges
+  // come from a binary mask: +-0.5 px quantisation, and the HSI segmentation's 4x4
+  // neighbourhood mean grows it by ~0.7 px (measured on paper_box), so ~1 px each.
+  double edge_sigma_px = 1.0;
+  double disparity_bias_px = 0.05;
+  void Check() const;
+};
+
+// Where the cameras are (floor frame), for visibility and free-space rays.
+struct BoxFitContext {
+  Eigen::Vector3d left_center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d right_center = Eigen::Vector3d::Zero();
+  double focal = 600;      // px
+  double baseline = 0.06;  // m
+  // Optional silhouette: boundary pixels of the obstacle's mask in the left image, and
+  // what projects the floor frame into it (camera = R^T x + origin; pinhole fx, fy, cx, cy).
+  std::vector<Eigen::Vector2d> silhouette;
+  std::vector<Eigen::Vector2d> silhouette_right;  // the same in the right image (may be empty)
+  double cx_right = 319.5;                        // the right view's principal point x
+  Eigen::Matrix3d floor_to_camera_R = Eigen::Matrix3d::Identity();  // FloorFrame::R
+  Eigen::Vector3d floor_origin = Eigen::Vector3d::Zero();           // FloorFrame::origin
+  double fx = 600, fy = 600, cx = 319.5, cy = 239.5;
+};
+
+struct BoxFitResult {
+  bool ok = false;
+  std::string reason;
+  Box initial;              // from minAreaRect + percentile (floor frame)
+  Box box;                  // the Ceres fit, size_x >= size_y (floor frame)
+  double sigma_length = 0, sigma_width = 0, sigma_height = 0;  // 1-sigma (m), 0 when !covariance_ok
+  bool covariance_ok = false;
+  double sigma_length_cov = 0, sigma_width_cov = 0, sigma_height_cov = 0;  // the covariance part alone
+  int points = 0, rays = 0, silhouette_points = 0, visible_faces = 0, iterations = 0;
+  double silhouette_rms_px = 0;  // RMS distance of the mask outline to the fitted box's (px)
+  double initial_cost = 0, final_cost = 0;
+  double residual_scale = 0;  // robust (MAD) scale of the surface distances (m)
+  double mean_depth = 0;      // of the obstacle points from the left camera (m)
+  double ms = 0;
+  nlohmann::json Figures() const;
+};
+
+// `obstacle`: the cluster (floor frame); `floor`: floor points (floor frame), whose
+// rays near the box give the free-space term.
+BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vector<Eigen::Vector3d>& floor,
+                    const BoxFitContext& context, const BoxFitOptions& options);
+
+}  // namespace stepover::pipeline

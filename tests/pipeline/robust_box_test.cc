@@ -1,0 +1,71 @@
+// The robust method on the paper's box (issue 4): each of length, width, height within
+// 2 mm of the truth on a clean render, the reported 1-sigma finite and the error within
+// 3 sigma; within 4 mm with read noise 4 DN and JPEG 80.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "tests/pipeline/robust_test_util.h"
+
+namespace stepover::pipeline {
+namespace {
+
+using testing::InputFromPair;
+using testing::LoadRepoScene;
+using testing::Render;
+using testing::TruthOf;
+
+void ExpectBox(const Measurement& m, const testing::TruthBox& t, double tol, bool check_sigma) {
+  ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
+  const Obstacle& o = m.obstacles[0];
+  EXPECT_GE(o.length, o.width);
+  const double got[3] = {o.length, o.width, o.height}, want[3] = {t.length, t.width, t.height};
+  const std::optional<double> sig[3] = {o.sigma_length, o.sigma_width, o.sigma_height};
+  const char* axis[3] = {"length", "width", "height"};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(got[k], want[k], tol) << axis[k];
+    if (!check_sigma) continue;
+    ASSERT_TRUE(sig[k].has_value()) << axis[k];
+    EXPECT_TRUE(std::isfinite(*sig[k]) && *sig[k] > 0) << axis[k];
+    EXPECT_LE(std::abs(got[k] - want[k]), 3 * *sig[k]) << axis[k] << ": error beyond 3 sigma (" << *sig[k] << ")";
+  }
+  // The JSON carries the sigmas and no NaN.
+  const std::string json = m.ToJson().dump();
+  EXPECT_EQ(json.find("NaN"), std::string::npos);
+  EXPECT_EQ(json.find("null"), std::string::npos) << json;
+}
+
+TEST(RobustBox, CleanPaperBoxWithin2mm) {
+  const render::StereoPair pair = Render(LoadRepoScene("paper_box", 4));
+  RobustOptions options;
+  RobustDetails details;
+  const Measurement m = MeasureRobust(InputFromPair(pair), options, &details);
+  ExpectBox(m, TruthOf(pair), 0.002, true);
+  // Every stage reports its time.
+  for (const char* s : {"roi", "sgbm", "point_cloud", "floor_fit", "cluster", "box_fit", "decision"}) {
+    ASSERT_NE(m.Stage(s), nullptr) << s;
+    EXPECT_GE(m.Stage(s)->ms, 0) << s;
+  }
+  EXPECT_GT(details.box.silhouette_points, 100);
+  // The decision is the core rule applied to the measured box.
+  const Obstacle& o = m.obstacles[0];
+  const Decision d = Decide(options.robot, o.height, o.extent_along_walk);
+  EXPECT_EQ(o.decision.crossable, d.crossable);
+  EXPECT_NEAR(o.decision.step_height, d.step_height, 1e-12);
+  // Distance ahead and extent against the truth (footprint from the fitted floor).
+  const auto& tb = pair.truth.at("boxes").at(0);
+  EXPECT_NEAR(o.distance, tb.at("distance_ahead").get<double>(), 0.004);
+  EXPECT_NEAR(o.extent_along_walk, tb.at("extent_along_walk").get<double>(), 0.004);
+}
+
+TEST(RobustBox, NoisyJpegPaperBoxWithin4mm) {
+  render::Scene s = LoadRepoScene("paper_box", 4);
+  s.sensor.read_sigma = 4.0;
+  s.sensor.jpeg_quality = 80;
+  const render::StereoPair pair = Render(s);
+  const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{});
+  ExpectBox(m, TruthOf(pair), 0.004, false);
+}
+
+}  // namespace
+}  // namespace stepover::pipeline

@@ -1,0 +1,50 @@
+#pragma once
+// Shared by the robust method's tests: scenes from scenes/*.json (or built in code),
+// rendered in the test, turned into the pipeline's input.
+#include <cmath>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "pipeline/robust_method.h"
+#include "pipeline/stereo_input.h"
+#include "render/scene.h"
+#include "render/stereo_pair.h"
+
+namespace stepover::pipeline::testing {
+
+inline render::Scene LoadRepoScene(const std::string& name, int spp = 2) {
+  render::Scene s = render::LoadScene(std::string(STEPOVER_SOURCE_DIR) + "/scenes/" + name + ".json");
+  s.render.spp = spp;
+  return s;
+}
+
+inline StereoInput InputFromPair(const render::StereoPair& pair) {
+  StereoInput in;
+  in.dir = "(rendered in the test)";
+  in.left = pair.left;
+  in.right = pair.right;
+  if (in.left.depth() != CV_8U) {
+    in.left.convertTo(in.left, CV_8U, 1.0 / 257.0);
+    in.right.convertTo(in.right, CV_8U, 1.0 / 257.0);
+  }
+  in.calib = pair.calib;
+  return in;
+}
+
+struct TruthBox {
+  double length = 0, width = 0, height = 0;
+};
+
+inline TruthBox TruthOf(const render::StereoPair& pair, int k = 0) {
+  const auto& b = pair.truth.at("boxes").at(k);
+  return {b.at("length").get<double>(), b.at("width").get<double>(), b.at("height").get<double>()};
+}
+
+inline render::StereoPair Render(const render::Scene& scene) {
+  render::RenderOptions ro;
+  ro.progress = false;
+  return render::RenderStereoPair(scene, ro);
+}
+
+}  // namespace stepover::pipeline::testing
