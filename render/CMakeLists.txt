@@ -4,6 +4,6 @@ stepover_add_library(stepover_render
   PRIVATE_DEPS embree TBB::tbb)
 
 # Render tests (tests/render/; scene_parse_test.cc and fuzz/ are registered by the parser's owner).
-foreach(t floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures)
+foreach(t floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures shading)
   stepover_add_test(render/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/render/${t}_test.cc DEPS stepover_render embree TBB::tbb TIMEOUT 120)
 endforeach()
