@@ -1,0 +1,123 @@
+// Per-run metrics on a constructed pair: segmentation IoU, dense-disparity EPE and
+// bad-t in the true box, the analytic budget, the decision and unsafe verdicts, and
+// the aggregate statistics.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/calib.h"
+#include "eval/metrics.h"
+
+namespace stepover::eval {
+namespace {
+using json = nlohmann::json;
+
+render::StereoPair MakePair() {
+  render::StereoPair p;
+  p.calib = MakeParallelRig(200, 100, 600, 600, 99.5, 49.5, 0.06);
+  p.mask_left = cv::Mat(100, 200, CV_16UC1, cv::Scalar(0));
+  p.mask_left(cv::Rect(50, 20, 40, 50)).setTo(1);    // 2000 px, box 1 (far)
+  p.mask_left(cv::Rect(120, 20, 20, 20)).setTo(2);   // box 2 (near): the true obstacle
+  p.disp0 = cv::Mat(100, 200, CV_32FC1, cv::Scalar(72.0f));
+  p.depth_left = cv::Mat(100, 200, CV_32FC1, cv::Scalar(0.5f));
+  json far = {{"length", 0.3}, {"width", 0.2}, {"height", 0.1}, {"corners_left", {{0, 0, 0.9}, {0, 0, 1.0}}}};
+  json near = {{"length", 0.1}, {"width", 0.05}, {"height", 0.12}, {"corners_left", {{0, 0, 0.45}, {0, 0, 0.6}}}};
+  p.truth = {{"scene", {{"name", "t"}, {"robot", {{"clearance", 0.02}}}}},
+             {"boxes", {far, near}},
+             {"decision", {{"crossable", true}, {"step_height", 0.14}, {"step_length", 0.27}}}};
+  return p;
+}
+
+TEST(Metrics, RunFromConstructedPair) {
+  const render::StereoPair pair = MakePair();
+  pipeline::Measurement m;
+  m.method = "paper";
+  m.mask = cv::Mat(100, 200, CV_8UC1, cv::Scalar(0));
+  m.mask(cv::Rect(125, 20, 20, 20)).setTo(255);  // shifted 5 px: IoU = 300 / 500
+  m.disparity = cv::Mat(100, 200, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  m.disparity(cv::Rect(120, 20, 20, 10)).setTo(72.3f);  // error 0.3
+  m.disparity(cv::Rect(120, 30, 20, 10)).setTo(73.5f);  // error 1.5
+  pipeline::Obstacle o;
+  o.length = 0.102, o.width = 0.049, o.height = 0.118;
+  o.decision = {true, 0.138, 0.27};
+  m.obstacles.push_back(o);
+  m.stages.push_back({"segmentation", 2.0, {{"mask_area", 400}}});
+  m.stages.push_back({"sparse_matching", 5.0, {{"keypoints", 128}, {"matches", 31}, {"inliers", 30}}});
+  m.stages.push_back({"floor_fit", 1.0, {{"inliers", 999}}});
+  m.total_ms = 8.0;
+  const RunRecord r = MakeRun(pair, m, MetricsOptions{});
+  EXPECT_DOUBLE_EQ(r.true_dim[0], 0.1);  // the nearer box
+  EXPECT_DOUBLE_EQ(r.true_dim[2], 0.12);
+  EXPECT_NEAR(r.seg_iou, 300.0 / 500.0, 1e-12);
+  EXPECT_EQ(r.keypoints, 128);
+  EXPECT_EQ(r.matches, 31);
+  EXPECT_EQ(r.inliers, 30);  // from the matching stage, not the floor fit
+  EXPECT_NEAR(r.disp_epe, 0.9, 1e-5);
+  EXPECT_NEAR(r.disp_bad05, 50.0, 1e-9);
+  EXPECT_NEAR(r.disp_bad1, 50.0, 1e-9);
+  EXPECT_NEAR(r.disp_bad2, 0.0, 1e-9);
+  EXPECT_NEAR(r.disp_coverage, 1.0, 1e-12);
+  EXPECT_NEAR(r.obstacle_z, 0.5, 1e-7);
+  EXPECT_NEAR(r.sigma_z_budget, 0.25 * 0.1 / 36.0, 1e-9);  // Z^2 sigma_d / (f B)
+  EXPECT_NEAR(r.sigma_z_epe, 0.25 * 0.9 / 36.0, 1e-7);
+  EXPECT_NEAR(r.ErrorMm(0), 2.0, 1e-9);
+  EXPECT_NEAR(r.ErrorPct(2), -100.0 * 0.002 / 0.12, 1e-9);
+  EXPECT_TRUE(r.DecisionCorrect());
+  // Height under-estimated by 2 mm: the 0.138 m lift is below 0.12 + 0.02.
+  EXPECT_TRUE(r.Unsafe());
+  RunRecord safe = r;
+  safe.step_height = 0.141;
+  EXPECT_FALSE(safe.Unsafe());
+  RunRecord wrong = safe;
+  wrong.gt_crossable = false;
+  EXPECT_TRUE(wrong.Unsafe());
+  EXPECT_FALSE(wrong.DecisionCorrect());
+  RunRecord miss = r;
+  miss.detected = false;
+  EXPECT_FALSE(miss.Unsafe());
+  EXPECT_FALSE(miss.DecisionCorrect());
+
+  // Aggregates: a miss lowers the detection rate and the decision accuracy, not the errors.
+  const GroupStats s = ComputeStats({&r, &safe, &miss, &wrong});
+  EXPECT_EQ(s.n, 4);
+  EXPECT_EQ(s.detected, 3);
+  EXPECT_DOUBLE_EQ(s.detection_rate, 0.75);
+  EXPECT_DOUBLE_EQ(s.decision_accuracy, 0.5);
+  EXPECT_DOUBLE_EQ(s.unsafe_rate, 0.5);
+  EXPECT_EQ(s.axis[3].n, 9);
+  EXPECT_NEAR(s.axis[0].abs_mean, 2.0, 1e-9);
+  EXPECT_NEAR(s.axis[2].signed_mean, -2.0, 1e-9);
+  double v = 0;
+  EXPECT_TRUE(MetricValue(s, "abs_error_mm.max", "all", v));
+  EXPECT_NEAR(v, 2.0, 1e-9);
+  EXPECT_FALSE(MetricValue(s, "abs_error_mm.max", "depth", v));
+}
+
+TEST(Metrics, PercentileInterpolates) {
+  EXPECT_TRUE(std::isnan(Percentile({}, 95)));
+  EXPECT_DOUBLE_EQ(Percentile({3}, 95), 3);
+  EXPECT_DOUBLE_EQ(Percentile({4, 1, 3, 2}, 50), 2.5);
+  EXPECT_DOUBLE_EQ(Percentile({0, 10}, 95), 9.5);
+}
+
+TEST(Metrics, CsvHasOneRowPerRunAndFactorColumns) {
+  RunTable t;
+  RunRecord r;
+  r.scene = "a";
+  r.method = "paper";
+  r.factors = {{"lighting", "dim"}, {"noise", "read2"}};
+  r.true_dim[0] = 0.1, r.true_dim[1] = 0.05, r.true_dim[2] = 0.1;
+  r.stage_ms = {{"segmentation", 1.5}};
+  t.AddRun(r);
+  r.method = "robust";
+  r.stage_ms = {{"sgbm", 3.0}};
+  t.AddRun(r);
+  const std::string csv = RunsCsv(t);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3);
+  EXPECT_EQ(csv.rfind("scene,index,method,lighting,noise,true_length_m", 0), 0u);
+  EXPECT_NE(csv.find("ms_segmentation,ms_sgbm,ms_total"), std::string::npos);
+  EXPECT_NE(csv.find("a,0,paper,dim,read2,0.1,0.05,0.1"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace stepover::eval
