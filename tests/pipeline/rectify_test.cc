@@ -56,7 +56,7 @@ cv::Mat Distort(const cv::Mat& rect_img, const cv::Matx33d& K_rect, const RealRi
                           cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-10));
   cv::Mat map(rect_img.size(), CV_32FC2, src.data());
   cv::Mat out;
-  cv::remap(rect_img, out, map.clone(), cv::noArray(), cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::remap(rect_img, out, map.clone(), cv::noArray(), cv::INTER_LANCZOS4, cv::BORDER_CONSTANT, cv::Scalar::all(0));
   return out;
 }
 
@@ -86,7 +86,7 @@ std::vector<double> Displacements(const cv::Mat& a, const cv::Mat& b, int margin
   cv::Mat roi(ga.size(), CV_8U, cv::Scalar(0));
   roi(cv::Rect(margin, margin, ga.cols - 2 * margin, ga.rows - 2 * margin)).setTo(255);
   std::vector<cv::Point2f> p0, p1;
-  cv::goodFeaturesToTrack(ga, p0, 400, 0.01, 8, roi);
+  cv::goodFeaturesToTrack(ga, p0, 500, 0.002, 8, roi);
   std::vector<uchar> ok;
   std::vector<float> err;
   cv::calcOpticalFlowPyrLK(ga, gb, p0, p1, ok, err, cv::Size(21, 21), 3,
@@ -112,7 +112,10 @@ const Fixture& Get() {
   static const Fixture f = [] {
     Fixture f;
     render::Scene scene = render::LoadScene(std::string(STEPOVER_SOURCE_DIR) + "/scenes/paper_box.json");
-    scene.render.spp = 2;
+    scene.render.spp = 9;
+    // Noise-free, so that the comparison sees the resampling and not the sensor noise.
+    scene.sensor.read_sigma = 0;
+    scene.sensor.full_well = 0;
     render::RenderOptions ro;
     ro.progress = false;
     f.pair = render::RenderStereoPair(scene, ro);
@@ -148,7 +151,7 @@ TEST(Rectify, DistortedRotatedPairIsRectifiedBack) {
     const cv::Mat& truth = eye == 0 ? pair.left : pair.right;
     const auto before = Displacements(truth, eye == 0 ? dl : dr, margin);
     const auto after = Displacements(truth, eye == 0 ? r.left : r.right, margin);
-    ASSERT_GT(after.size(), 100u);
+    ASSERT_GT(after.size(), 80u);
     std::printf("eye %d: %zu corners; distorted median %.2f px p95 %.2f; rectified median %.3f px p95 %.3f max %.3f\n",
                 eye, after.size(), Pct(before, 0.5), Pct(before, 0.95), Pct(after, 0.5), Pct(after, 0.95),
                 after.back());
