@@ -1,12 +1,20 @@
 // The paper's region-growing matcher against OpenCV SGBM_3WAY (block 5) on every
 // Middlebury 2014 trainingQ scene present, non-occluded pixels (issue 6): its bad-2
 // over the pixels it covers must be no worse, in the same run.
+#include <sys/wait.h>
+
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
 
+#include "core/image_io.h"
 #include "eval/real_data.h"
+#include "eval/real_stereo.h"
 
 namespace stepover::eval {
 namespace {
@@ -41,6 +49,62 @@ TEST(RealMatchers, GrowNoWorseThanSgbmOnMiddlebury2014Q) {
   // The reference matches the issue's measurement (9.9 % covered, 23.4 % all) closely.
   EXPECT_NEAR(sgbm_bad, 9.9, 1.5);
   EXPECT_NEAR(sgbm_all, 23.4, 2.0);
+}
+
+std::string RunStepover(const std::string& args, int* rc) {
+  const std::string cmd = std::string(STEPOVER_BINARY) + " " + args + " 2>/dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+  *rc = WEXITSTATUS(pclose(p));
+  return out;
+}
+
+// `stepover stereo` (calib.txt gives ndisp) then `stepover evaldisp` reproduce the
+// library's numbers on 2014 Teddy.
+TEST(RealMatchers, StereoThenEvaldispCommands) {
+  const std::string q = std::string(STEPOVER_REAL_DATA) + "/middlebury2014_MiddEval3_trainingQ/Teddy/";
+  const char* tmp = std::getenv("STEPOVER_TEST_TMP");
+  const std::string out = std::string(tmp ? tmp : "/tmp") + "/eval_real_teddy_sgbm.pfm";
+  int rc = -1;
+  RunStepover("stereo " + q + "im0.png " + q + "im1.png --calib " + q + "calib.txt --method opencv-sgbm --out " + out,
+              &rc);
+  ASSERT_EQ(rc, 0);
+  const std::string js = RunStepover("evaldisp " + out + " " + q + "disp0GT.pfm --mask " + q + "mask0nocc.png", &rc);
+  ASSERT_EQ(rc, 0) << js;
+  const nlohmann::json j = nlohmann::json::parse(js);
+
+  const auto pairs = ListRealPairs(STEPOVER_REAL_DATA, "middlebury2014Q");
+  const RealPair* teddy = nullptr;
+  for (const auto& p : pairs)
+    if (p.scene == "Teddy") teddy = &p;
+  ASSERT_NE(teddy, nullptr);
+  EXPECT_EQ(teddy->ndisp, 64);
+  const LoadedRealPair l = LoadRealPair(*teddy);
+  StereoMatcherOptions o;
+  o.method = "opencv-sgbm";
+  o.ndisp = teddy->ndisp;
+  const cv::Mat lib = RunStereoMatcher(l.left, l.right, o).disparity;
+  const DisparityMetrics m = EvaluateDisparity(lib, l.gt, l.mask);
+  EXPECT_NEAR(j["bad"]["2"]["valid"].get<double>(), m.BadValid(2), 1e-9);
+  EXPECT_NEAR(j["coverage"].get<double>(), m.coverage, 1e-12);
+  EXPECT_EQ(j["evaluated"].get<long>(), m.evaluated);
+  // The PFM round trip: the same disparities, inf where the library has no match.
+  const cv::Mat d = ReadPfm(out);
+  const float inf = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(cv::countNonZero((d == inf) != (lib == inf)), 0);
+  EXPECT_GT(cv::countNonZero(d == inf), 0);
+  cv::Mat a = d.clone(), b = lib.clone();
+  a.setTo(0, d == inf);
+  b.setTo(0, lib == inf);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  // Bad input is exit 2.
+  RunStepover("stereo " + q + "im0.png " + q + "im1.png --calib " + q + "calib.txt --method nope --out " + out, &rc);
+  EXPECT_EQ(rc, 2);
+  RunStepover("stereo " + q + "im0.png " + q + "im1.png --calib " + q + "disp0GT.pfm --out " + out, &rc);
+  EXPECT_EQ(rc, 2);
 }
 
 }  // namespace

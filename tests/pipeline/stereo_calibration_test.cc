@@ -5,7 +5,10 @@
 #include "core/error.h"
 #include "pipeline/rectify.h"
 
+#include <sys/wait.h>
+
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -88,6 +91,27 @@ TEST(StereoCalibration, RejectsPairsWithoutBoardAndTooFewPairs) {
   EXPECT_THROW(CalibrateStereo(l, r, {"a", "b", "c"}), InputError);
   EXPECT_THROW(CalibrateStereo(std::vector<std::string>{dir + "/left01.jpg"}, std::vector<std::string>{}),
                InputError);
+}
+
+// `stepover calibrate` writes a calib.yml that ReadCalibYml accepts, with the same rig.
+TEST(StereoCalibration, CalibrateCommand) {
+  const std::string dir = std::string(STEPOVER_REAL_DATA) + "/opencv_stereo_chessboard";
+  const char* tmp = std::getenv("STEPOVER_TEST_TMP");
+  const std::string out = std::string(tmp ? tmp : "/tmp") + "/calibrate_cmd_calib.yml";
+  const std::string cmd = std::string(STEPOVER_BINARY) + " calibrate '" + dir + "/left*.jpg' '" + dir +
+                          "/right*.jpg' --board 9x6 --square 0.03 --out " + out + " > /dev/null 2>&1";
+  ASSERT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 0);
+  const StereoCalib c = ReadCalibYml(out);
+  EXPECT_NEAR(c.K1(0, 0), 533.5, 0.01 * 533.5);
+  EXPECT_NEAR(cv::norm(c.T) * 1000.0, 99.8, 0.01 * 99.8);
+  EXPECT_FALSE(c.IsRectified());  // distortion and R1/R2 from the real rig
+  // Bad board spec and a glob matching nothing: exit 2.
+  const std::string bad = std::string(STEPOVER_BINARY) + " calibrate '" + dir + "/left*.jpg' '" + dir +
+                          "/right*.jpg' --board 9by6 --out " + out + " > /dev/null 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(bad.c_str())), 2);
+  const std::string none = std::string(STEPOVER_BINARY) + " calibrate '" + dir + "/nothing*.jpg' '" + dir +
+                           "/right*.jpg' --out " + out + " > /dev/null 2>&1";
+  EXPECT_EQ(WEXITSTATUS(std::system(none.c_str())), 2);
 }
 
 }  // namespace
