@@ -83,7 +83,7 @@ RefineTriangulationResult RefineTriangulation(RawPoints* points, const StereoCal
   for (size_t i = 0; i < n; ++i) {
     const cv::Vec3f& m = points->uvd[i];
     xl[i] = Eigen::Vector2d(m[0], m[1]);
-    xr[i] = Eigen::Vector2d(m[0] - m[2], m[1]);
+    xr[i] = Eigen::Vector2d(double(m[0]) - double(m[2]), m[1]);  // in double: float rounding is 1e-7 m
     X[i] = TriangulateLinear(calib.P1, calib.P2, xl[i], xr[i]);
     res.linear_vs_closed_form_mm = std::max(res.linear_vs_closed_form_mm, 1000 * (X[i] - points->xyz[i]).norm());
     ss_lin += Reprojection2(calib.P1, X[i], xl[i]) + Reprojection2(calib.P2, X[i], xr[i]);

@@ -50,7 +50,7 @@ TEST(RobustRefineTriangulation, ExactMatchesStayPut) {
   // The float pixel coordinates round the matches: linear and closed form agree to them.
   for (size_t i = 0; i < raw.size(); ++i) {
     const cv::Vec3f& m = raw.uvd[i];
-    const Eigen::Vector3d lin = TriangulateLinear(calib.P1, calib.P2, {m[0], m[1]}, {m[0] - m[2], m[1]});
+    const Eigen::Vector3d lin = TriangulateLinear(calib.P1, calib.P2, {m[0], m[1]}, {double(m[0]) - double(m[2]), m[1]});
     const double z = calib.DepthFromDisparity(m[2]);
     const Eigen::Vector3d closed((m[0] - 319.5) * z / 600, (m[1] - 239.5) * z / 600, z);
     EXPECT_LT((lin - closed).norm(), 1e-9);
