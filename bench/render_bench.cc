@@ -129,7 +129,7 @@ long CastRaw(const Scene& s, const EmbreeScene& e, bool single, double* embree_m
             InitRay(shadow.back(), o, (L + disc * a * L.unitOrthogonal() + disc * b * L.cross(L.unitOrthogonal())).normalized(), INFINITY);
           }
         }
-        occluded(shadow, false);
+        occluded(shadow, true);  // as the renderer: one direction, nearby origins
         if (eye == 0)
           for (const RTCRayHit& h : centre) {
             if (h.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;

@@ -190,7 +190,8 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
       owner.push_back(static_cast<int>(i));
     }
   }
-  embree_.Occluded(shadows, false);
+  // Sun rays of one tile share (nearly) one direction and nearby origins: coherent.
+  embree_.Occluded(shadows, true);
   for (size_t k = 0; k < shadows.size(); ++k) {
     if (shadows[k].tfar < 0) continue;  // Embree sets tfar = -inf for occluded rays
     const int i = owner[k];

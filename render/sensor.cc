@@ -44,6 +44,18 @@ cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed,
   const double read_sigma = s.read_sigma / levels;
   const bool srgb = s.gamma != "linear";
   cv::Mat out(lin.rows, lin.cols, opt.quantise ? (bits <= 8 ? CV_8UC3 : CV_16UC3) : CV_32FC3);
+  // Gamma + quantisation in one step: code k covers the linear values whose encoded
+  // value rounds to k, i.e. [decode((k - 0.5) / levels), decode((k + 0.5) / levels)),
+  // so a binary search over these thresholds replaces a pow() per channel.
+  std::vector<double> thresholds;
+  if (opt.quantise && srgb) {
+    thresholds.resize(static_cast<size_t>(levels));
+    for (size_t k = 0; k < thresholds.size(); ++k) thresholds[k] = SrgbDecode((k + 0.5) / levels);
+  }
+  auto code = [&](double sig) -> int {
+    if (!srgb) return static_cast<int>(std::lround(sig * levels));
+    return static_cast<int>(std::upper_bound(thresholds.begin(), thresholds.end(), sig) - thresholds.begin());
+  };
   tbb::parallel_for(tbb::blocked_range<int>(0, lin.rows, 4), [&](const tbb::blocked_range<int>& r) {
     for (int y = r.begin(); y != r.end(); ++y) {
       for (int x = 0; x < lin.cols; ++x) {
@@ -59,17 +71,17 @@ cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed,
             if (s.full_well > 0) sig += std::sqrt(sig / s.full_well) * g_shot;
             sig += read_sigma * g_read;
           }
-          sig = std::clamp(sig, 0.0, 1.0);
-          v[c] = srgb ? SrgbEncode(sig) : sig;
+          v[c] = std::clamp(sig, 0.0, 1.0);
         }
         if (!opt.quantise) {
+          for (int c = 0; c < 3; ++c) v[c] = srgb ? SrgbEncode(v[c]) : v[c];
           out.at<cv::Vec3f>(y, x) = cv::Vec3f(float(v[0]), float(v[1]), float(v[2]));
         } else if (bits <= 8) {
           cv::Vec3b& o = out.at<cv::Vec3b>(y, x);
-          for (int c = 0; c < 3; ++c) o[c] = static_cast<uint8_t>(std::lround(v[c] * levels));
+          for (int c = 0; c < 3; ++c) o[c] = static_cast<uint8_t>(code(v[c]));
         } else {
           cv::Vec3w& o = out.at<cv::Vec3w>(y, x);
-          for (int c = 0; c < 3; ++c) o[c] = static_cast<uint16_t>(std::lround(v[c] * levels));
+          for (int c = 0; c < 3; ++c) o[c] = static_cast<uint16_t>(code(v[c]));
         }
       }
     }
