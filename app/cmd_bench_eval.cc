@@ -76,8 +76,11 @@ CommandRegistrar reg("bench-eval", "Benchmark the evaluation: wall time, pairs/s
        << ". Render = wall time of the render phases, measure = of the measuring phases (both methods).\n\n"
        << ToMarkdown(CurrentEnvironment(threads.empty() ? 0 : threads.back())) << "\n\n"
        << "Load average at start (the machine is shared): " << LoadAverage() << ".\n\n"
-       << "| threads | pairs | wall s | pairs/s | render s | measure s | render ms/pair | measure ms/run | speed-up |\n"
-       << "|---|---|---|---|---|---|---|---|---|\n";
+       << "Wall times are contaminated by the other users' load; the CPU seconds (all threads of this process) "
+          "are not, and CPU / threads is what an idle machine would take at perfect scaling.\n\n"
+       << "| threads | pairs | wall s | pairs/s | render wall s | measure wall s | CPU s | render CPU s | measure CPU s "
+          "| render ms/pair | measure ms/run | wall speed-up |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     double base_wall = 0;
     for (int t : threads) {
       ThreadLimit limit(t);
@@ -86,9 +89,10 @@ CommandRegistrar reg("bench-eval", "Benchmark the evaluation: wall time, pairs/s
       const eval::EvalTiming& tm = r.timing;
       if (base_wall == 0) base_wall = tm.wall_ms;
       char row[512];
-      std::snprintf(row, sizeof(row), "| %d | %d | %.1f | %.2f | %.1f | %.1f | %.0f | %.0f | %.2fx |\n", t, tm.pairs,
-                    tm.wall_ms / 1000, tm.pairs / (tm.wall_ms / 1000), tm.render_wall_ms / 1000,
-                    tm.measure_wall_ms / 1000, tm.render_ms_sum / std::max(1, tm.pairs),
+      std::snprintf(row, sizeof(row), "| %d | %d | %.1f | %.2f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.0f | %.2fx |\n",
+                    t, tm.pairs, tm.wall_ms / 1000, tm.pairs / (tm.wall_ms / 1000), tm.render_wall_ms / 1000,
+                    tm.measure_wall_ms / 1000, tm.cpu_s, tm.render_cpu_s, tm.measure_cpu_s,
+                    tm.render_ms_sum / std::max(1, tm.pairs),
                     tm.measure_ms_sum / std::max(1, tm.runs), base_wall / tm.wall_ms);
       md << row;
       std::fprintf(stderr, "bench-eval: %d threads done: %s", t, row);

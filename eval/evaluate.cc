@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <mutex>
 
+#include <sys/resource.h>
+
 #include <oneapi/tbb/parallel_for.h>
 #include <opencv2/imgproc.hpp>
 
@@ -31,6 +33,13 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// CPU seconds of the whole process (user + system, every thread).
+double ProcessCpuSeconds() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 cv::Mat To8Bit(const cv::Mat& img) {
   if (img.depth() == CV_8U) return img;
@@ -99,7 +108,10 @@ json EvalTiming::ToJson() const {
           {"render_ms_per_pair", pairs > reused ? render_ms_sum / (pairs - reused) : 0.0},
           {"measure_ms_per_run", runs ? measure_ms_sum / runs : 0.0},
           {"pairs_per_s", wall_ms > 0 ? pairs / (wall_ms / 1000.0) : 0.0},
-          {"reused_from_dataset", reused}};
+          {"reused_from_dataset", reused},
+          {"cpu_s", cpu_s},
+          {"render_cpu_s", render_cpu_s},
+          {"measure_cpu_s", measure_cpu_s}};
 }
 
 std::string LevelLabelOf(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
@@ -118,6 +130,7 @@ std::vector<const RunRecord*> SelectRuns(const RunTable& t, const std::string& m
 EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, const EvalOptions& options) {
   options.Check();
   const auto t0 = Clock::now();
+  const double cpu0 = ProcessCpuSeconds();
   EvalResult result;
   std::vector<int> indices = options.only;
   if (indices.empty())
@@ -157,6 +170,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     // Render (or read back) the batch.
     std::vector<Loaded> loaded(count);
     const auto tr = Clock::now();
+    const double cr = ProcessCpuSeconds();
     tbb::parallel_for(0, count, 1, [&](int k) {
       const SweepItem& item = items[start + k];
       Loaded& l = loaded[k];
@@ -182,6 +196,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
       l.robot = RobotOf(l.pair.truth);
     });
     result.timing.render_wall_ms += MsSince(tr);
+    result.timing.render_cpu_s += ProcessCpuSeconds() - cr;
     for (const Loaded& l : loaded) {
       if (l.reused) ++result.timing.reused;
       else result.timing.render_ms_sum += l.pair.render_ms;
@@ -191,6 +206,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     std::vector<RunRecord> runs(static_cast<size_t>(count) * m);
     std::vector<cv::Mat> masks(runs.size());
     const auto tm = Clock::now();
+    const double cm = ProcessCpuSeconds();
     tbb::parallel_for(0, count * m, 1, [&](int t) {
       const int k = t / m, j = t % m;
       const SweepItem& item = items[start + k];
@@ -218,6 +234,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
       if (options.progress) progress.Add();
     });
     result.timing.measure_wall_ms += MsSince(tm);
+    result.timing.measure_cpu_s += ProcessCpuSeconds() - cm;
     for (auto& r : runs) {
       result.timing.measure_ms_sum += r.total_ms;
       result.table.AddRun(std::move(r));
@@ -242,6 +259,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
   result.timing.runs = n * m;
   result.timing.threads = options.threads;
   result.timing.wall_ms = MsSince(t0);
+  result.timing.cpu_s = ProcessCpuSeconds() - cpu0;
   if (!options.dataset_dir.empty()) WriteManifest(options.dataset_dir, sweep, kitti_dataset);
   result.summary = Summarize(sweep, result.table, result.timing, options.threads);
   return result;

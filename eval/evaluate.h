@@ -56,6 +56,9 @@ struct EvalTiming {
   double render_wall_ms = 0, measure_wall_ms = 0;  // wall time of the render / measure phases
   double render_ms_sum = 0, measure_ms_sum = 0;    // summed per pair / per run
   int reused = 0;                                  // pairs read back from the dataset
+  // Process CPU time (all threads) of each phase: robust to a shared machine's load,
+  // cpu / threads is the wall time an idle machine would need at perfect scaling.
+  double cpu_s = 0, render_cpu_s = 0, measure_cpu_s = 0;
   nlohmann::json ToJson() const;
 };
 

@@ -86,7 +86,8 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   md << ToMarkdown(CurrentEnvironment(tm.threads)) << "\n\n";
   md << "Timing: " << F(tm.wall_ms / 1000.0, 1) << " s wall on " << tm.threads << " threads (" << F(tm.pairs / std::max(1e-9, tm.wall_ms / 1000.0), 2)
      << " pairs/s): rendering " << F(tm.render_wall_ms / 1000.0, 1) << " s, measuring " << F(tm.measure_wall_ms / 1000.0, 1)
-     << " s";
+     << " s. CPU time " << F(tm.cpu_s, 1) << " s (render " << F(tm.render_cpu_s, 1) << " s, measure "
+     << F(tm.measure_cpu_s, 1) << " s); the wall time depends on the machine's other load, the CPU time much less";
   if (tm.reused) md << " (" << tm.reused << " pairs read back from the dataset)";
   md << ".\n\n";
   md << "Errors are measured minus true, in mm (and % of the true dimension); mean, p95 and max of the absolute error "
@@ -141,7 +142,8 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
         if (pass == 1 || ref) sel.push_back(r);
       }
       const GroupStats s = ComputeStats(sel);
-      md << "| " << m << ", " << (pass == 0 ? "reference conditions" : "all conditions") << " | " << s.n;
+      md << "| " << m << ", " << (pass == 0 ? "reference conditions" : "all conditions") << " | " << s.n << " ("
+         << s.detected << " detected)";
       const double truth[3] = {9.85, 4.75, 11.98};
       for (int a = 0; a < 3; ++a) md << " | " << F(truth[a] + s.axis[a].signed_mean / 10.0, 2);
       for (int a = 0; a < 3; ++a)
