@@ -178,8 +178,10 @@ class TableReporter : public benchmark::ConsoleReporter {
     for (const Run& r : runs) {
       if (r.run_type != Run::RT_Iteration) continue;
       std::string name = r.benchmark_name();
-      const auto suffix = name.find("/real_time");
-      if (suffix != std::string::npos) name.erase(suffix);
+      for (const char* suffix : {"/process_time", "/real_time"}) {
+        const auto at = name.find(suffix);
+        if (at != std::string::npos) name.erase(at);
+      }
       Row& row = rows[name];
       row.ms = r.real_accumulated_time / static_cast<double>(r.iterations) * 1e3;  // seconds in total
       row.cpu_ms = r.cpu_accumulated_time / static_cast<double>(r.iterations) * 1e3;
@@ -224,16 +226,23 @@ int main(int argc, char** argv) {
   const Config configs[] = {{640, 1}, {640, 4}, {1280, 1}, {1280, 4}};
   for (const Config& c : configs) {
     const std::string tag = std::to_string(c.width) + "x" + (c.width == 1280 ? "720" : "480") + "/spp" + std::to_string(c.spp);
-    benchmark::RegisterBenchmark(("render/" + tag).c_str(), BM_Render, c.width, c.spp)->Unit(benchmark::kMillisecond)->UseRealTime();
-    benchmark::RegisterBenchmark(("embree_streams/" + tag).c_str(), BM_Raw, c.width, c.spp, false)->Unit(benchmark::kMillisecond)->UseRealTime();
-    benchmark::RegisterBenchmark(("embree_1/" + tag).c_str(), BM_Raw, c.width, c.spp, true)->Unit(benchmark::kMillisecond)->UseRealTime();
+    benchmark::RegisterBenchmark(("render/" + tag).c_str(), BM_Render, c.width, c.spp)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+    benchmark::RegisterBenchmark(("embree_streams/" + tag).c_str(), BM_Raw, c.width, c.spp, false)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
+    benchmark::RegisterBenchmark(("embree_1/" + tag).c_str(), BM_Raw, c.width, c.spp, true)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
   }
   TableReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
   std::ostringstream o;
-  o << "# Render benchmark: paper_box, one stereo pair\n\n" << ToMarkdown(env) << "\n"
+  // A shared machine inflates wall-clock figures: record how busy it was.
+  std::string load = "unknown";
+  try {
+    load = ReadFile("/proc/loadavg");
+    load = load.substr(0, load.find(' ', load.find(' ', load.find(' ') + 1) + 1));
+  } catch (...) {
+  }
+  o << "# Render benchmark: paper_box, one stereo pair\n\n" << ToMarkdown(env) << "Load average (1, 5, 15 min) at the end of the run: " << load << ".\n\n"
     << "`render`: RenderStereoPair (both eyes: pixel-centre ground-truth rays, jittered samples, soft-shadow rays, "
        "shading and textures, sensor, occlusion mask; no file writing). `embree streams`: Embree alone casting the "
        "same rays as rtcIntersect1M/rtcOccluded1M streams per tile (no shading). `embree 1`: the same rays, one "
