@@ -106,12 +106,12 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   std::vector<bool> taken(clusters.size(), false);
   taken[best] = true;
   Rect2 acc = rect[best];
-  for (bool grew = options.merge_distance > 0; grew;) {
+  for (bool grew = options.merge_distance > 0 || options.merge_all; grew;) {
     grew = false;
     for (size_t c = 0; c < clusters.size(); ++c) {
       if (taken[c]) continue;
       const double m = options.merge_distance;
-      if (rect[c].x0 > acc.x1 + m || rect[c].x1 < acc.x0 - m || rect[c].y0 > acc.y1 + m || rect[c].y1 < acc.y0 - m)
+      if (!options.merge_all && (rect[c].x0 > acc.x1 + m || rect[c].x1 < acc.x0 - m || rect[c].y0 > acc.y1 + m || rect[c].y1 < acc.y0 - m))
         continue;
       taken[c] = true, grew = true, ++res.merged;
       acc.x0 = std::min(acc.x0, rect[c].x0), acc.x1 = std::max(acc.x1, rect[c].x1);

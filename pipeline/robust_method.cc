@@ -14,6 +14,7 @@ namespace stepover::pipeline {
 void RobustOptions::Check() const {
   if (use_segmentation) segmentation.Check();
   STEPOVER_CHECK(roi_margin_frac >= 0 && roi_margin_px >= 0);
+  STEPOVER_CHECK(roi_min_width_frac >= 0 && roi_min_width_frac <= 1);
   STEPOVER_CHECK(mask_dilate_px >= 0 && ring_inner_px >= 0 && ring_outer_px > ring_inner_px);
   STEPOVER_CHECK(matcher == "sgbm" || matcher == "region_growing");
   sgbm.Check();
@@ -51,8 +52,30 @@ cv::Mat ObstacleMask(const std::vector<Eigen::Vector3d>& pts_floor, const FloorF
 
 }  // namespace
 
+namespace {
+Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, RobustDetails* details);
+}  // namespace
+
 Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options, RobustDetails* details) {
   options.Check();
+  Measurement m = MeasureOnce(input, options, details);
+  if (m.obstacles.empty() && options.unrefined_fallback && options.sgbm.refine_radius > 0 &&
+      options.precomputed_disparity.empty()) {
+    RobustOptions o = options;
+    o.sgbm.refine_radius = 0;
+    Measurement again = MeasureOnce(input, o, details);
+    if (!again.obstacles.empty()) {
+      again.total_ms += m.total_ms;
+      again.stages.insert(again.stages.begin(),
+                          {"refined_attempt", m.total_ms, {{"reason", m.reason}, {"fallback", "unrefined SGBM"}}});
+      return again;
+    }
+  }
+  return m;
+}
+
+namespace {
+Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, RobustDetails* details) {
   StageTimer total;
   RobustDetails local;
   RobustDetails& d = details ? *details : local;
@@ -78,7 +101,14 @@ Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options
         const cv::Rect b = d.segmentation.bbox;
         const int mx = std::max(options.roi_margin_px, static_cast<int>(options.roi_margin_frac * b.width));
         const int my = std::max(options.roi_margin_px, static_cast<int>(options.roi_margin_frac * b.height));
-        roi = cv::Rect(b.x - mx, b.y - my, b.width + 2 * mx, b.height + 2 * my) & cv::Rect(0, 0, size.width, size.height);
+        int x0 = b.x - mx, x1 = b.x + b.width + mx, y0 = b.y - my, y1 = b.y + b.height + my;
+        if (options.roi_to_bottom) y1 = size.height;
+        const int min_w = static_cast<int>(options.roi_min_width_frac * size.width);
+        if (x1 - x0 < min_w) {
+          const int grow = (min_w - (x1 - x0) + 1) / 2;
+          x0 -= grow, x1 += grow;
+        }
+        roi = cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, size.width, size.height);
       }
     }
     d.roi = roi;
@@ -165,7 +195,9 @@ Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options
     d.obstacle_cloud = BuildPointCloud(inside, options.cloud);
     candidates = &d.obstacle_cloud.cloud;
   }
-  d.cluster = ClusterObstacle(*candidates, d.frame, options.cluster);
+  ObstacleClusterOptions co = options.cluster;
+  co.merge_all = co.merge_all || gated;  // the mask already chose one obstacle
+  d.cluster = ClusterObstacle(*candidates, d.frame, co);
   d.cluster.ms += d.obstacle_cloud.ms;
   if (gated) d.cluster.floor_points.clear();
   {
@@ -255,5 +287,6 @@ Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options
   m.obstacles.push_back(o);
   return finish("");
 }
+}  // namespace
 
 }  // namespace stepover::pipeline

@@ -31,6 +31,11 @@ struct RobustOptions {
   HsiSegmentationOptions segmentation;
   double roi_margin_frac = 0.6;
   int roi_margin_px = 48;
+  // The floor fit needs floor: the ROI also reaches down to the image's bottom row (the
+  // floor between the robot and the obstacle) and is at least this fraction of the
+  // image width, centred on the obstacle.
+  bool roi_to_bottom = true;
+  double roi_min_width_frac = 0.5;
   // With a segmentation, only pixels inside its mask dilated by this (px) can be
   // obstacle points: SGBM's foreground fattening (which the left-right check cannot
   // see, both views agree on it) spreads the box's disparity over the floor beside it.
@@ -47,6 +52,9 @@ struct RobustOptions {
   // Also the right image's outline (pipeline/hsi_segmentation.h SegmentRightFromLeft):
   // a second view of the far edges.
   bool silhouette_right = true;
+  // When the refined disparities leave no obstacle (dim, noisy images: every window
+  // flat), measure again from SGBM's own sub-pixel disparities.
+  bool unrefined_fallback = true;
   // Dense matcher: "sgbm" (cv::StereoSGBM + LR check), or "region_growing" (the paper's
   // matcher, pipeline/region_growing.h, seeded from the SGBM disparities on a grid).
   std::string matcher = "sgbm";

@@ -37,8 +37,8 @@ struct SgbmOptions {
   // whose window is flatter than refine_min_std grey levels, are dropped. 0 = off.
   int refine_radius = 4;
   int refine_search = 2;
-  double refine_min_zncc = 0.85;
-  double refine_min_std = 1.5;
+  double refine_min_zncc = 0.7;
+  double refine_min_std = 1.0;
   int refine_lk_iterations = 3;
   void Check() const;
 };
