@@ -1,4 +1,9 @@
 
+# Robust vs paper method on the ten rendered scenes (issue 4's closing note; not a test).
+add_executable(robust_vs_paper robust_vs_paper.cc)
+target_link_libraries(robust_vs_paper PRIVATE stepover_pipeline stepover_render stepover_core)
+target_compile_definitions(robust_vs_paper PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
 # Render benchmark (issue 2): renderer vs Embree alone (streams and one ray at a time).
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE stepover_render stepover_core embree TBB::tbb benchmark::benchmark)
