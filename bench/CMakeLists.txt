@@ -8,3 +8,8 @@ target_compile_definitions(robust_vs_paper PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE stepover_render stepover_core embree TBB::tbb benchmark::benchmark)
 target_compile_definitions(render_bench PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The paper's method: per-stage ms on one thread, SIFT in the mask vs full frame (issue 3).
+add_executable(bench_pipeline bench_pipeline.cc)
+target_link_libraries(bench_pipeline PRIVATE stepover_pipeline stepover_render stepover_core)
+target_compile_definitions(bench_pipeline PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -15,13 +15,14 @@ void ExtentsOptions::Check() const {
   STEPOVER_CHECK(max_height_factor > 1 && outlier_margin >= 0);
   STEPOVER_CHECK(trim_fraction >= 0 && trim_fraction < 0.25);
   STEPOVER_CHECK(min_points >= 3);
+  STEPOVER_CHECK(footprint_min_height_frac >= 0 && footprint_min_height_frac < 1);
 }
 
 nlohmann::json Extents::Figures() const {
   return {{"LX", LX},         {"LY", LY},
           {"LZ", LZ},         {"ratio", {ratio[0], ratio[1], ratio[2]}},
           {"yaw_deg", yaw_deg}, {"points_in", points_in},
-          {"points_used", points_used}, {"scaled_by_height", scaled_by_height}};
+          {"points_used", points_used}, {"points_footprint", points_footprint}, {"scaled_by_height", scaled_by_height}};
 }
 
 namespace {
@@ -82,24 +83,37 @@ Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height
     return e;
   }
 
-  // Orientation of the footprint: the minimum-area rectangle of the points' XY.
+  // The points that define the footprint (LX, LY); every point counts for LZ.
+  std::vector<Eigen::Vector3d> top;
+  const double zcut = height > 0 ? o.footprint_min_height_frac * height : -1e9;
+  for (const auto& p : q)
+    if (p.z() >= zcut) top.push_back(p);
+  if (top.size() < static_cast<size_t>(o.min_points)) top = q;
+  e.points_footprint = static_cast<int>(top.size());
+  // Orientation of the footprint: the rectangle of least area over the points' XY,
+  // with 1 % trimmed at each end of both sides (cv::minAreaRect's hull is at the mercy
+  // of single stray points), searched in 0.5 deg steps over [0, 90).
   double theta = 0;
   if (o.align_to_footprint) {
-    std::vector<cv::Point2f> xy;
-    for (const auto& p : q) xy.emplace_back(static_cast<float>(p.x() * 1000.0), static_cast<float>(p.y() * 1000.0));
-    const cv::RotatedRect rr = cv::minAreaRect(xy);
-    // The direction of one side, from the corners (independent of OpenCV's angle convention).
-    cv::Point2f c4[4];
-    rr.points(c4);
-    theta = std::atan2(c4[1].y - c4[0].y, c4[1].x - c4[0].x);
+    double best_area = 1e300;
+    std::vector<double> u(top.size()), v(top.size());
+    for (int k = 0; k < 180; ++k) {
+      const double th = Deg2Rad(0.5 * k), ct = std::cos(th), st = std::sin(th);
+      for (size_t i = 0; i < top.size(); ++i) {
+        u[i] = ct * top[i].x() + st * top[i].y();
+        v[i] = -st * top[i].x() + ct * top[i].y();
+      }
+      const double area = (Quantile(u, 0.99) - Quantile(u, 0.01)) * (Quantile(v, 0.99) - Quantile(v, 0.01));
+      if (area < best_area) best_area = area, theta = th;
+    }
   }
   const double c = std::cos(theta), s = std::sin(theta);
   std::vector<double> ax, ay, az;
-  for (const auto& p : q) {
+  for (const auto& p : top) {
     ax.push_back(c * p.x() + s * p.y());
     ay.push_back(-s * p.x() + c * p.y());
-    az.push_back(p.z());
   }
+  for (const auto& p : q) az.push_back(p.z());
   const double t = o.trim_fraction;
   const double x0 = Quantile(ax, t), x1 = Quantile(ax, 1 - t);
   const double y0 = Quantile(ay, t), y1 = Quantile(ay, 1 - t);

@@ -28,6 +28,11 @@ struct ExtentsOptions {
   // Per floor axis, points beyond the central 96 % widened by this fraction of its
   // width on each side are dropped (stray matches along the line of sight).
   double outlier_margin = 0.1;
+  // The footprint (orientation, LX, LY) from the points at least this fraction of PH
+  // above the floor: a box's top face and the upper half of its sides lie over the
+  // footprint, while window-straddling matches at the silhouette land on the floor
+  // behind it and inflate the extents (0 = every point, the paper's literal reading).
+  double footprint_min_height_frac = 0.5;
   // Fraction of points ignored at each end when taking min/max (0 = the paper's
   // Xmax - Xmin).
   double trim_fraction = 0.002;
@@ -46,7 +51,7 @@ struct Extents {
   std::array<Eigen::Vector3d, 4> footprint;  // floor frame, z = 0
   double distance = 0;                 // nearest footprint corner ahead (floor X), m
   double extent_along_walk = 0;        // footprint extent along floor X, m
-  int points_in = 0, points_used = 0;
+  int points_in = 0, points_used = 0, points_footprint = 0;
   bool scaled_by_height = false;       // length/width = ratio * PH
   double ms = 0;
   nlohmann::json Figures() const;

@@ -22,7 +22,7 @@ void HsiSegmentationOptions::Check() const {
   STEPOVER_CHECK(intensity_threshold > 0);
   STEPOVER_CHECK(shadow_min_ratio >= 0 && shadow_min_ratio < shadow_max_ratio && shadow_max_ratio <= 1);
   STEPOVER_CHECK(shadow_chroma_tol >= 0);
-  STEPOVER_CHECK(open_kernel >= 0 && close_kernel >= 0);
+  STEPOVER_CHECK(open_kernel >= 0 && close_kernel >= 0 && boundary_refine >= 0);
   STEPOVER_CHECK(min_component_area >= 1);
   STEPOVER_CHECK(path_half_width > 0 && path_width_frac > 0 && path_width_frac <= 1);
 }
@@ -224,6 +224,30 @@ bool PixelOnFloor(const StereoCalib& calib, double u, double v, Eigen::Vector3d*
   return true;
 }
 
+// Pixel-accurate border: in a band inside the border, drop the pixels that eq. 4 calls
+// floor on their own values (no neighbourhood mean), then keep the largest piece.
+void RefineBoundary(const cv::Mat& bgr, const cv::Mat& hsi, const FloorReference& floor,
+                    const HsiSegmentationOptions& o, cv::Mat* mask) {
+  HsiSegmentationOptions single = o;
+  single.neighbourhood = 1;
+  const Means raw_means = NeighbourhoodMeans(bgr, hsi, single);
+  int sh = 0, hu = 0;
+  const cv::Mat raw = Classify(raw_means, floor, single, &sh, &hu);
+  cv::Mat inner;
+  cv::erode(*mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
+            o.boundary_refine);
+  cv::Mat band = *mask & ~inner;
+  mask->setTo(0, band & ~raw);
+  // Isolated specks left in the band go; the largest piece is the obstacle.
+  cv::Mat labels, stats, cents;
+  const int n = cv::connectedComponentsWithStats(*mask, labels, stats, cents, 4, CV_32S);
+  int best = 0, area = 0;
+  for (int k = 1; k < n; ++k)
+    if (stats.at<int>(k, cv::CC_STAT_AREA) > area) best = k, area = stats.at<int>(k, cv::CC_STAT_AREA);
+  *mask = best > 0 ? (labels == best) : cv::Mat::zeros(mask->size(), CV_8U);
+  if (o.fill_holes) FillHoles(*mask);
+}
+
 struct Component {
   int label = 0, area = 0;
   cv::Rect bbox;
@@ -298,7 +322,8 @@ HsiSegmentation SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions
   } else {
     out.mask.setTo(255, labels == comps[best].label);
     if (o.fill_holes) FillHoles(out.mask);
-    out.found = true;
+    if (o.boundary_refine > 0) RefineBoundary(bgr, hsi, out.floor, o, &out.mask);
+    out.found = cv::countNonZero(out.mask) > 0;
   }
   out.mask_area = cv::countNonZero(out.mask);
   out.bbox = out.found ? cv::boundingRect(out.mask) : cv::Rect();

@@ -47,6 +47,10 @@ struct HsiSegmentationOptions {
   int open_kernel = 5;
   int close_kernel = 7;
   bool fill_holes = true;
+  // The 4x4 means of eq. 3 widen the obstacle by about two pixels; within this many
+  // pixels of the chosen component's border, keep only the pixels that eq. 4 also calls
+  // obstacle on their own (unaveraged) hue and saturation. 0 = off (the paper).
+  int boundary_refine = 3;
   // Connected components smaller than this (pixels) are dropped.
   int min_component_area = 150;
   // The walking path: half width (m) about the floor frame's X axis (needs the calib's

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -19,6 +20,7 @@ void RegionGrowingOptions::Check() const {
   STEPOVER_CHECK(min_texture >= 0);
   STEPOVER_CHECK(max_disparity >= min_disparity);
   STEPOVER_CHECK(outlier_radius >= 0 && outlier_threshold > 0);
+  STEPOVER_CHECK(subpixel_steps >= 0 && subpixel_steps <= 64);
 }
 
 nlohmann::json DenseDisparity::Figures() const {
@@ -103,6 +105,28 @@ class Matcher {
     return static_cast<float>((sum - n * sl_.mean.at<float>(y, x) * sr_.mean.at<float>(y, x - d)) * il * ir);
   }
   long long evaluations = 0;
+
+  // ZNCC against the right image linearly interpolated at x - dd (dd real).
+  float ZnccInterp(int x, int y, double dd) {
+    const double xr = x - dd;
+    const int x0 = static_cast<int>(std::floor(xr));
+    const float a = static_cast<float>(xr - x0);
+    if (y - r_ < 0 || y + r_ >= L_.rows || x - r_ < 0 || x + r_ >= L_.cols || x0 - r_ < 0 || x0 + r_ + 1 >= R_.cols)
+      return -2.0f;
+    ++evaluations;
+    double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
+    for (int dy = -r_; dy <= r_; ++dy) {
+      const float* l = L_.ptr<float>(y + dy) + x;
+      const float* rr = R_.ptr<float>(y + dy) + x0;
+      for (int dx = -r_; dx <= r_; ++dx) {
+        const double u = l[dx], v = (1.0f - a) * rr[dx] + a * rr[dx + 1];
+        sl += u, sr += v, sll += u * u, srr += v * v, slr += u * v;
+      }
+    }
+    const double n = (2 * r_ + 1) * (2 * r_ + 1);
+    const double den = std::sqrt(std::max(0.0, sll - sl * sl / n) * std::max(0.0, srr - sr * sr / n));
+    return den > 1e-9 ? static_cast<float>((slr - sl * sr / n) / den) : -2.0f;
+  }
 
  private:
   cv::Mat L_, R_;
@@ -192,6 +216,25 @@ DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::
       if (o.subpixel && have_both) {
         const float den = cm - 2.0f * c0 + cp;
         if (den < -1e-6f) dd += std::clamp(0.5f * (cm - cp) / den, -0.5f, 0.5f);
+        if (o.subpixel_steps > 0) {
+          // Fine search on the interpolated right image around the parabola's estimate.
+          const int K = o.subpixel_steps;
+          const double step = 1.0 / K;
+          std::vector<float> z(2 * K + 1);
+          int best = -1;
+          for (int k = -K; k <= K; ++k) {
+            z[k + K] = m.ZnccInterp(x, y, dd + k * step * 0.5);
+            if (best < 0 || z[k + K] > z[best]) best = k + K;
+          }
+          if (best > 0 && best < 2 * K && z[best - 1] > -2.0f && z[best + 1] > -2.0f) {
+            const float den2 = z[best - 1] - 2.0f * z[best] + z[best + 1];
+            double off = 0;
+            if (den2 < -1e-9f) off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den2, -0.5, 0.5);
+            dd = static_cast<float>(dd + (best - K + off) * step * 0.5);
+          } else if (best >= 0 && z[best] > -2.0f) {
+            dd = static_cast<float>(dd + (best - K) * step * 0.5);
+          }
+        }
       }
       out.disparity.at<float>(y, x) = dd;
       out.score.at<float>(y, x) = c0;

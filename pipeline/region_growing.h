@@ -28,8 +28,12 @@ struct RegionGrowingOptions {
   // Accept only disparities where the score is a local maximum over d-1, d, d+1 (a
   // match on a slope of the correlation curve is not refined but dropped).
   bool require_peak = true;
-  // Sub-pixel refinement by a parabola through the ZNCC at d-1, d, d+1.
+  // Sub-pixel refinement: a parabola through the ZNCC at d-1, d, d+1, then (when
+  // `subpixel_steps` > 0) the ZNCC against the linearly interpolated right image at
+  // d + k / subpixel_steps around it, |k| <= subpixel_steps, and a parabola through the
+  // best three of those (less pixel-locking than the integer parabola alone).
   bool subpixel = true;
+  int subpixel_steps = 0;
   // Allowed disparity range (px); a match outside is refused.
   double min_disparity = 0.0;
   double max_disparity = 1e9;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
+#include <utility>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
@@ -13,10 +15,11 @@
 namespace stepover::pipeline {
 
 void SparseMatchingOptions::Check() const {
-  STEPOVER_CHECK(max_features >= 0 && octave_layers >= 1);
+  STEPOVER_CHECK(max_features >= 0 && octave_layers >= 1 && crop_margin >= 0);
   STEPOVER_CHECK(contrast_threshold > 0 && edge_threshold > 0 && sigma > 0);
   STEPOVER_CHECK(ratio > 0 && ratio <= 1);
   STEPOVER_CHECK(row_tolerance >= 0 && max_disparity >= min_disparity);
+  STEPOVER_CHECK(refine_min_mask_fraction >= 0 && refine_min_mask_fraction <= 1);
   STEPOVER_CHECK(refine_radius >= 0 && refine_search >= 1 && refine_min_zncc > -1 && refine_min_zncc < 1);
   STEPOVER_CHECK(ransac_threshold > 0 && ransac_confidence > 0 && ransac_confidence < 1 && ransac_max_iters > 0);
 }
@@ -56,8 +59,16 @@ double Zncc(const cv::Mat& L, const cv::Mat& R, int x, int y, int d, int r) {
 }
 
 // The refined match on the integer left pixel, or false when it is dropped.
-bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const SparseMatchingOptions& o, SparseMatch* m) {
+bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const SparseMatchingOptions& o,
+                     SparseMatch* m) {
   const int x = static_cast<int>(std::lround(m->left.x)), y = static_cast<int>(std::lround(m->left.y));
+  // The window must lie (almost) inside the mask: one straddling the silhouette mixes
+  // the obstacle's disparity with the background's.
+  if (!mask.empty()) {
+    const int r = o.refine_radius;
+    const cv::Rect win = cv::Rect(x - r, y - r, 2 * r + 1, 2 * r + 1) & cv::Rect(0, 0, mask.cols, mask.rows);
+    if (cv::countNonZero(mask(win)) < o.refine_min_mask_fraction * (2 * r + 1) * (2 * r + 1)) return false;
+  }
   const int d0 = static_cast<int>(std::lround(m->disparity));
   const int n = 2 * o.refine_search + 1;
   std::vector<double> z(n);
@@ -68,9 +79,9 @@ bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const SparseMatchingOpt
   }
   if (z[best] < o.refine_min_zncc || best == 0 || best == n - 1) return false;
   if (z[best - 1] <= -2 || z[best + 1] <= -2) return false;  // a window left the image
-  double off = 0;
   const double den = z[best - 1] - 2 * z[best] + z[best + 1];
-  if (den < -1e-12) off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den, -0.5, 0.5);
+  if (den >= -1e-9) return false;  // no peak to refine
+  const double off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den, -0.5, 0.5);
   const double d = d0 - o.refine_search + best + off;
   m->left = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
   m->right = cv::Point2f(static_cast<float>(x - d), static_cast<float>(y));
@@ -93,8 +104,20 @@ SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::M
   cv::Ptr<cv::SIFT> sift = cv::SIFT::create(o.max_features, o.octave_layers, o.contrast_threshold, o.edge_threshold,
                                             o.sigma);
   cv::Mat dl, dr;
-  sift->detectAndCompute(gl, mask_left, out.keypoints_left, dl);
-  sift->detectAndCompute(gr, mask_right, out.keypoints_right, dr);
+  auto detect = [&](const cv::Mat& img, const cv::Mat& mask, std::vector<cv::KeyPoint>& kps, cv::Mat& desc) {
+    cv::Rect roi(0, 0, img.cols, img.rows);
+    if (!mask.empty() && o.crop_to_mask) {
+      const cv::Rect bb = cv::boundingRect(mask);
+      if (bb.area() == 0) return;
+      roi = cv::Rect(bb.x - o.crop_margin, bb.y - o.crop_margin, bb.width + 2 * o.crop_margin,
+                     bb.height + 2 * o.crop_margin) &
+            roi;
+    }
+    sift->detectAndCompute(img(roi), mask.empty() ? cv::Mat() : mask(roi), kps, desc);
+    for (auto& k : kps) k.pt += cv::Point2f(static_cast<float>(roi.x), static_cast<float>(roi.y));
+  };
+  detect(gl, mask_left, out.keypoints_left, dl);
+  detect(gr, mask_right, out.keypoints_right, dr);
   out.detect_ms = t_detect.ms();
 
   StageTimer t_match;
@@ -146,11 +169,14 @@ SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::M
 
   StageTimer t_refine;
   if (o.refine_radius > 0) {
+    std::set<std::pair<int, int>> seen;  // SIFT gives one keypoint per orientation: one match per pixel
     for (SparseMatch s : out.ransac_inliers) {
-      if (RefineDisparity(gl, gr, o, &s) && s.disparity >= o.min_disparity && s.disparity <= o.max_disparity)
-        out.inliers.push_back(s);
-      else
+      if (RefineDisparity(gl, gr, mask_left, o, &s) && s.disparity >= o.min_disparity &&
+          s.disparity <= o.max_disparity) {
+        if (seen.insert({static_cast<int>(s.left.x), static_cast<int>(s.left.y)}).second) out.inliers.push_back(s);
+      } else {
         ++out.refine_rejected;
+      }
     }
   } else {
     out.inliers = out.ransac_inliers;

@@ -17,6 +17,11 @@ struct SparseMatchingOptions {
   double contrast_threshold = 0.002;  // far below SIFT's 0.04: a small, weakly textured obstacle has few strong blobs
   double edge_threshold = 10.0;
   double sigma = 1.6;
+  // With a mask: run SIFT on the mask's bounding box widened by `crop_margin` px only
+  // (OpenCV builds the scale pyramid over the whole image it is given and applies the
+  // mask to the keypoints afterwards, so without the crop the mask saves little time).
+  bool crop_to_mask = true;
+  int crop_margin = 24;
   // Lowe's ratio test on the two nearest descriptors.
   double ratio = 0.8;
   // Keep a match only when it is also the right keypoint's best match.
@@ -40,6 +45,9 @@ struct SparseMatchingOptions {
   int refine_radius = 4;
   int refine_search = 2;
   double refine_min_zncc = 0.5;
+  // ... and a match whose window is less than this fraction inside the left mask (when
+  // there is one) is dropped; so is one whose scores have no peak.
+  double refine_min_mask_fraction = 0.9;
   // Seed of OpenCV's RNG before RANSAC (determinism).
   uint64_t seed = 1;
 

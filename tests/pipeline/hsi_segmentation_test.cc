@@ -44,7 +44,7 @@ TEST(HsiSegmentation, CircularHue) {
 }
 
 TEST(HsiSegmentation, PaperBoxIoU) {
-  const render::StereoPair clean = Render(CleanPaperBox());
+  const render::StereoPair& clean = CleanPaperBoxPair();
   const HsiSegmentation seg = SegmentObstacle(clean.left, HsiSegmentationOptions{}, &clean.calib);
   ASSERT_TRUE(seg.found) << seg.reason;
   const double iou = IoU(seg.mask, GtMask(clean.mask_left));
@@ -59,6 +59,7 @@ TEST(HsiSegmentation, PaperBoxIoU) {
   render::Scene noisy = CleanPaperBox();
   noisy.sensor.read_sigma = 4.0;
   noisy.sensor.full_well = 6000;
+  noisy.render.spp = 4;  // the scene's own
   const render::StereoPair np = Render(noisy);
   const HsiSegmentation sn = SegmentObstacle(np.left, HsiSegmentationOptions{}, &np.calib);
   ASSERT_TRUE(sn.found) << sn.reason;

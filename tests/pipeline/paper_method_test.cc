@@ -37,7 +37,7 @@ TEST(PaperMethod, FloorDisparityMatchesRenderedFloor) {
 }
 
 TEST(PaperMethod, PaperBoxDimensions) {
-  const render::StereoPair p = Render(CleanPaperBox());
+  const render::StereoPair& p = CleanPaperBoxPair();
   PaperDetails d;
   const Measurement m = MeasurePaper(ToInput(p), PaperOptions{}, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;

@@ -1,8 +1,9 @@
 #pragma once
 // Scenes rendered inside the paper-pipeline tests, and the measures they compare.
 // "Clean" paper_box: scenes/paper_box.json with the sensor noise off (read_sigma 0,
-// full_well 0) and 16 samples per pixel (at 4 spp the box texture's sub-pixel speckle
-// leaves Monte Carlo noise that differs between the two views).
+// full_well 0) and 64 samples per pixel: the box's texture is weak (about +/-2 grey
+// levels), and at the scene's 4 spp its sub-pixel speckle leaves Monte Carlo noise that
+// differs between the two views and dominates it.
 #include <cmath>
 #include <string>
 
@@ -22,7 +23,7 @@ inline render::Scene CleanPaperBox() {
   render::Scene s = LoadTestScene("paper_box");
   s.sensor.read_sigma = 0.0;
   s.sensor.full_well = 0.0;
-  s.render.spp = 16;
+  s.render.spp = 64;
   return s;
 }
 
@@ -30,6 +31,12 @@ inline render::StereoPair Render(const render::Scene& scene) {
   render::RenderOptions ro;
   ro.progress = false;
   return render::RenderStereoPair(scene, ro);
+}
+
+// The clean pair, rendered once per test binary.
+inline const render::StereoPair& CleanPaperBoxPair() {
+  static const render::StereoPair pair = Render(CleanPaperBox());
+  return pair;
 }
 
 inline StereoInput ToInput(const render::StereoPair& pair) {

@@ -14,7 +14,7 @@ namespace {
 using namespace paper_testing;
 
 TEST(RegionGrowing, PaperBoxDisparityInMask) {
-  const render::StereoPair p = Render(CleanPaperBox());
+  const render::StereoPair& p = CleanPaperBoxPair();
   PaperDetails d;
   MeasurePaper(ToInput(p), PaperOptions{}, &d);
   ASSERT_TRUE(d.seg_left.found);

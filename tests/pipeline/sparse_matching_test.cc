@@ -15,7 +15,7 @@ namespace {
 using namespace paper_testing;
 
 TEST(SparseMatching, PaperBoxInliersAgreeWithGroundTruth) {
-  const render::StereoPair p = Render(CleanPaperBox());
+  const render::StereoPair& p = CleanPaperBoxPair();
   const HsiSegmentation sl = SegmentObstacle(p.left, HsiSegmentationOptions{}, &p.calib);
   ASSERT_TRUE(sl.found);
   const HsiSegmentation sr = SegmentRightFromLeft(p.right, sl, HsiSegmentationOptions{}, 120);
