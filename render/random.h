@@ -22,7 +22,8 @@ class RandomStream {
  public:
   RandomStream(uint64_t seed, uint64_t a, uint64_t b = 0, uint64_t c = 0, uint64_t d = 0)
       : key_(HashCombine(HashCombine(HashCombine(HashCombine(Mix64(seed), a), b), c), d)) {}
-  uint64_t NextU64() { return Mix64(key_ ^ Mix64(++counter_)); }
+  // splitmix64's sequence started at the key: one mix per number.
+  uint64_t NextU64() { return Mix64(key_ + (++counter_) * 0x9e3779b97f4a7c15ull); }
   // Uniform in [0, 1) with 53 random bits.
   double Uniform() { return static_cast<double>(NextU64() >> 11) * (1.0 / 9007199254740992.0); }
   // Standard normal (Box-Muller, one value per pair of uniforms).

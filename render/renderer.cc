@@ -1,6 +1,7 @@
 #include "render/renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -86,7 +87,13 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
 
   // 1. Ground truth: the ray through each pixel's centre, distance recomputed in
   //    double against the plane of the triangle Embree hit.
-  std::vector<RTCRayHit> rays(static_cast<size_t>(w) * h);
+  // Per-thread buffers, reused from tile to tile (every element is overwritten).
+  thread_local std::vector<RTCRayHit> rays;
+  thread_local std::vector<cv::Vec3d> albedo, sample_radiance;
+  thread_local std::vector<RTCRay> shadows;
+  thread_local std::vector<float> cosines;
+  thread_local std::vector<int> owner;
+  rays.resize(static_cast<size_t>(w) * h);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x)
       InitRayHit(rays[(y - y0) * w + (x - x0)], C, pose.R * PixelDirection(cam, x, y));
@@ -136,17 +143,21 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
   Basis(L, La, Lb);
   const double disc = std::tan(Deg2Rad(scene_.sun.angular_diameter) / 2);
   const int nshadow = disc > 0 ? std::max(1, scene_.render.shadow_rays) : 1;
+  // Vogel's spiral: nshadow points with equal area each, uniform over the unit disc.
+  thread_local std::vector<std::array<double, 2>> spiral;
+  spiral.resize(nshadow);
+  for (int k = 0; k < nshadow; ++k) {
+    const double r = std::sqrt((k + 0.5) / nshadow), phi = k * 2.399963229728653;  // golden angle
+    spiral[k] = {r * std::cos(phi), r * std::sin(phi)};
+  }
   const cv::Vec3d sun_rgb = scene_.sun.color * scene_.sun.irradiance * kInvPi;
   const cv::Vec3d amb_rgb = scene_.ambient.color * scene_.ambient.radiance;
 
-  std::vector<cv::Vec3d> albedo(rays.size());
-  std::vector<RTCRay> shadows;
-  std::vector<float> cosines;
-  std::vector<int> owner;
-  shadows.reserve(rays.size() * nshadow);
-  cosines.reserve(rays.size() * nshadow);
-  owner.reserve(rays.size() * nshadow);
-  std::vector<cv::Vec3d> sample_radiance(rays.size());
+  albedo.resize(rays.size());
+  sample_radiance.resize(rays.size());
+  shadows.clear();
+  cosines.clear();
+  owner.clear();
   for (size_t i = 0; i < rays.size(); ++i) {
     const RTCRayHit& rh = rays[i];
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
@@ -170,16 +181,13 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
     const int sx = x0 + static_cast<int>(pixel % w), sy = y0 + static_cast<int>(pixel / w);
     RandomStream rng(scene_.seed, kPixelSamples + 16 + eye, sx, sy, i % spp);
     const Eigen::Vector3d org = P + n * kSurfaceOffset;
+    // The sun's disc (tangent-plane approximation; it is < 1 deg wide): the
+    // stratified spiral points, turned by a random angle per sample.
+    const double turn = 2 * kPi * rng.Uniform(), ct = std::cos(turn), st = std::sin(turn);
     for (int k = 0; k < nshadow; ++k) {
       Eigen::Vector3d l = L;
       if (disc > 0) {
-        // Uniform in the sun's disc (tangent-plane approximation; the disc is < 1 deg),
-        // by rejection from the square: no trigonometry, and still a pure function
-        // of the sample's stream.
-        double a, b;
-        do {
-          a = 2 * rng.Uniform() - 1, b = 2 * rng.Uniform() - 1;
-        } while (a * a + b * b > 1);
+        const double a = ct * spiral[k][0] - st * spiral[k][1], b = st * spiral[k][0] + ct * spiral[k][1];
         l = (L + disc * a * La + disc * b * Lb).normalized();
       }
       const double cosi = n.dot(l);

@@ -61,15 +61,16 @@ cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed,
       for (int x = 0; x < lin.cols; ++x) {
         const cv::Vec3f& L = lin.at<cv::Vec3f>(y, x);
         RandomStream rng(seed, kSensorStream + eye, x, y);
-        double v[3];
+        double v[3], g[4] = {0, 0, 0, 0};
+        // Shot and read noise are independent Gaussians, so their sum is one
+        // Gaussian of the summed variance: one normal per channel (two Box-Muller
+        // pairs per pixel), drawn whatever the settings so streams never shift.
+        if (opt.noise) rng.Normal2(&g[0], &g[1]), rng.Normal2(&g[2], &g[3]);
         for (int c = 0; c < 3; ++c) {
           double sig = std::min(1.0, std::max(0.0, L[c] * gain));  // saturation at full well
           if (opt.noise) {
-            // Draw both normals always, so streams do not depend on the settings.
-            double g_shot, g_read;
-            rng.Normal2(&g_shot, &g_read);
-            if (s.full_well > 0) sig += std::sqrt(sig / s.full_well) * g_shot;
-            sig += read_sigma * g_read;
+            const double shot_var = s.full_well > 0 ? sig / s.full_well : 0.0;
+            sig += std::sqrt(shot_var + read_sigma * read_sigma) * g[c];
           }
           v[c] = std::clamp(sig, 0.0, 1.0);
         }

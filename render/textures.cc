@@ -10,8 +10,10 @@ namespace {
 
 inline double Fade(double t) { return t * t * t * (t * (t * 6 - 15) + 10); }
 inline double Lerp(double a, double b, double t) { return a + (b - a) * t; }
+// One mix per lattice point (textures are evaluated for every sample, so this is hot):
+// the two coordinates are spread by odd 64-bit constants, then mixed with the seed.
 inline uint64_t Lattice(uint64_t seed, int64_t i, int64_t j) {
-  return HashCombine(HashCombine(seed, static_cast<uint64_t>(i)), static_cast<uint64_t>(j));
+  return Mix64(seed ^ (static_cast<uint64_t>(i) * 0x9e3779b97f4a7c15ull + static_cast<uint64_t>(j) * 0xc2b2ae3d27d4eb4full));
 }
 inline double Unit(uint64_t h) { return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0); }
 inline double Fract(double x) { return x - std::floor(x); }
