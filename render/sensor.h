@@ -8,7 +8,9 @@
 //   shot noise: the well holds N = s * full_well electrons; Poisson(N) is drawn in
 //     the Gaussian approximation N + sqrt(N) * g, i.e. variance s / full_well;
 //   read noise: Gaussian with sigma = read_sigma / (2^bit_depth - 1), i.e.
-//     `read_sigma` grey levels of the output at full scale, added after shot noise.
+//     `read_sigma` grey levels of the output at full scale.
+// Both are independent Gaussians, so they are drawn as one normal per channel with
+// the summed variance (the same distribution, half the random draws).
 // So var(noisy - clean) = s / full_well + (read_sigma / (2^b - 1))^2 before
 // clamping, gamma and quantisation (SensorNoiseVariance). Each eye has its own
 // stream keyed by (seed, eye, x, y, channel): byte-identical for any thread count.
