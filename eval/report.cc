@@ -78,7 +78,10 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   const std::vector<std::string> methods = Methods(t);
   std::ostringstream md;
   md << "# stepover evaluation: `" << sweep.name << "`\n\n";
-  md << "Regenerate with `stepover eval " << sweep.file << "`. " << tm.pairs << " stereo pairs x " << methods.size()
+  const bool is_default = sweep.file.size() >= 26 && sweep.file.compare(sweep.file.size() - 26, 26, "scenes/sweeps/default.json") == 0;
+  md << "Regenerate with `" << (is_default ? std::string("stepover eval` (the default sweep, `") + sweep.file + "`, into `results/`)"
+                                            : "stepover eval " + sweep.file + "`")
+     << ". " << tm.pairs << " stereo pairs x " << methods.size()
      << " methods = " << t.runs.size() << " runs. Base scene `" << sweep.base_file << "`; grid factors:";
   for (const auto& f : sweep.grid) md << " `" << f.name << "` (" << f.levels.size() << " levels)";
   if (sweep.random_count > 0) md << "; " << sweep.random_count << " random draws per cell";
