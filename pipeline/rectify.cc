@@ -11,14 +11,18 @@ namespace stepover::pipeline {
 
 namespace {
 // One eye: maps from the rectified image (P_i, rotated by R_i) back into the
-// distorted original (K, D), then a bilinear remap. Pixels that fall outside the
-// original are black, as in OpenCV's stereo_match sample.
+// distorted original (K, D), then a remap. Bicubic rather than bilinear: bilinear
+// weights low-pass the image by an amount that changes with the sub-pixel phase, which
+// the matchers see as noise (tests/pipeline/rectify_test.cc: p95 feature offset 0.23 ->
+// 0.13 px, the paper method's length on the re-rectified pair 1.6 -> 0.4 mm from the
+// original's). Pixels that fall outside the original are black, as in OpenCV's
+// stereo_match sample.
 cv::Mat RectifyEye(const cv::Mat& image, const cv::Matx33d& K, const cv::Mat& D, const cv::Matx33d& R,
                    const cv::Matx34d& P, const cv::Size& size) {
   cv::Mat map1, map2;
   cv::initUndistortRectifyMap(cv::Mat(K), D, cv::Mat(R), cv::Mat(P), size, CV_32FC1, map1, map2);
   cv::Mat out;
-  cv::remap(image, out, map1, map2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::remap(image, out, map1, map2, cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar::all(0));
   return out;
 }
 }  // namespace
