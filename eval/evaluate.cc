@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <mutex>
+#include <set>
 
 #include <sys/resource.h>
 
@@ -158,8 +159,13 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
 
   std::vector<int> sample_items;
   if (options.contact_sheet_samples > 0) {
+    // Evenly spaced, offset by one more scene each time so that a grid's fastest
+    // factors vary across the sheet too (a plain stride can hit one level only).
     const int k = std::min(n, options.contact_sheet_samples);
-    for (int i = 0; i < k; ++i) sample_items.push_back(static_cast<int>(static_cast<long>(i) * n / k));
+    std::set<int> chosen;
+    for (int i = 0; i < k; ++i) chosen.insert(static_cast<int>((static_cast<long>(i) * n / k + i) % n));
+    for (int i = 0; static_cast<int>(chosen.size()) < k; ++i) chosen.insert(i);
+    sample_items.assign(chosen.begin(), chosen.end());
   }
   const bool kitti_dataset = !options.dataset_dir.empty() && fs::exists(fs::path(options.dataset_dir) / "kitti");
 
