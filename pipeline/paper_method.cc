@@ -86,16 +86,31 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
     r.figures["grey_axis_bgr"] = {mi.axis[0], mi.axis[1], mi.axis[2]};
     m.stages.push_back(r);
   }
-  if (D.sparse.inliers.empty()) return finish("sparse_matching: no SIFT match survived in the obstacle region");
-
-  // 3. Dense matching by region growing from the sparse matches.
+  // 3. Dense matching by region growing from the sparse matches (and, when SIFT gives
+  // too few, from grid block matching bounded below by the floor's disparity).
+  StageTimer t_grow;
   std::vector<DenseSeed> seeds;
   for (const auto& s : D.sparse.inliers) seeds.push_back(DenseSeed{s.left, s.disparity});
+  int grid_seeds = 0;
+  if (static_cast<int>(seeds.size()) < o.min_sift_seeds) {
+    auto floor_d = [&](int x, int y) {
+      return in.calib.floor_plane ? std::max(0.0, FloorDisparity(in.calib, x, y)) : 0.0;
+    };
+    const std::vector<DenseSeed> g = GridSeeds(mi.left, mi.right, D.seg_left.mask, floor_d, max_disp, o.grid_seeds);
+    grid_seeds = static_cast<int>(g.size());
+    seeds.insert(seeds.end(), g.begin(), g.end());
+  }
+  if (seeds.empty()) return finish("sparse_matching: no SIFT match survived in the obstacle region, and no grid seed");
   RegionGrowingOptions go = o.growing;
   go.max_disparity = std::min(go.max_disparity, max_disp);
   D.dense = GrowRegions(mi.left, mi.right, D.seg_left.mask, seeds, go);
   m.disparity = D.dense.disparity;
-  m.stages.push_back({"region_growing", D.dense.ms, D.dense.Figures()});
+  {
+    StageReport r{"region_growing", t_grow.ms(), D.dense.Figures()};
+    r.figures["sift_seeds"] = D.sparse.inliers.size();
+    r.figures["grid_seeds"] = grid_seeds;
+    m.stages.push_back(r);
+  }
   if (D.dense.matched == 0) return finish("region_growing: no dense match grew from the seeds");
 
   // 4. Height (eqs. 5-8) on the top edge.

@@ -38,6 +38,10 @@ struct PaperOptions {
   MatchingImageOptions matching_image;
   SparseMatchingOptions sparse;
   RegionGrowingOptions growing;
+  // Fewer SIFT matches than this: seed the growth from grid block matching as well
+  // (region_growing.h GridSeeds; 0 = SIFT seeds only, the paper).
+  int min_sift_seeds = 12;
+  GridSeedOptions grid_seeds;
   HeightOptions height;
   TriangulationOptions triangulation;
   ExtentsOptions extents;

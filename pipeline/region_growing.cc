@@ -137,6 +137,47 @@ class Matcher {
 
 }  // namespace
 
+void GridSeedOptions::Check() const {
+  STEPOVER_CHECK(step >= 1 && window_radius >= 1 && mask_margin >= 0);
+  STEPOVER_CHECK(min_zncc > -1 && min_zncc < 1 && max_second_ratio > 0 && max_second_ratio <= 1);
+}
+
+std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                 const std::function<double(int, int)>& min_disparity, double max_disparity,
+                                 const GridSeedOptions& g) {
+  g.Check();
+  RegionGrowingOptions ro;
+  ro.window_radius = g.window_radius;
+  Matcher m(left, right, ro);
+  cv::Mat inner = mask;
+  if (!mask.empty() && g.mask_margin > 0)
+    cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * g.mask_margin + 1, 2 * g.mask_margin + 1)));
+  std::vector<DenseSeed> seeds;
+  std::vector<float> z;
+  for (int y = g.window_radius; y < left.rows - g.window_radius; y += g.step)
+    for (int x = g.window_radius; x < left.cols - g.window_radius; x += g.step) {
+      if (!inner.empty() && !inner.at<uchar>(y, x)) continue;
+      const int d0 = std::max(0, static_cast<int>(std::floor(min_disparity(x, y))));
+      const int d1 = static_cast<int>(std::ceil(max_disparity));
+      if (d1 - d0 < 2) continue;
+      z.assign(d1 - d0 + 1, -2.0f);
+      int best = -1;
+      for (int d = d0; d <= d1; ++d) {
+        z[d - d0] = m.Zncc(x, y, d);
+        if (best < 0 || z[d - d0] > z[best]) best = d - d0;
+      }
+      if (best <= 0 || best >= static_cast<int>(z.size()) - 1 || z[best] < g.min_zncc) continue;
+      float second = -1.0f;
+      for (int k = 0; k < static_cast<int>(z.size()); ++k)
+        if (std::abs(k - best) > 1) second = std::max(second, z[k]);
+      if (second > g.max_second_ratio * z[best]) continue;
+      const float den = z[best - 1] - 2.0f * z[best] + z[best + 1];
+      const float off = den < -1e-6f ? std::clamp(0.5f * (z[best - 1] - z[best + 1]) / den, -0.5f, 0.5f) : 0.0f;
+      seeds.push_back(DenseSeed{cv::Point2f(static_cast<float>(x), static_cast<float>(y)), d0 + best + off});
+    }
+  return seeds;
+}
+
 DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
                            const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& o) {
   o.Check();

@@ -5,6 +5,7 @@
 // +/- 1 (disparity continuity), each right pixel used once (uniqueness), textureless
 // windows refused, then a parabola through the scores for the sub-pixel disparity.
 // Runs inside a mask (the obstacle) or over a full frame (empty mask).
+#include <functional>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -63,6 +64,24 @@ struct DenseDisparity {
   double ms = 0;
   nlohmann::json Figures() const;
 };
+
+// Seeds without SIFT: ZNCC block matching on a grid inside the mask over a disparity
+// range, kept where the best score is high and clearly better than the best score
+// outside +/- 1 px of it. The paper seeds from SIFT only; on weak texture and noise
+// SIFT's descriptors rarely match, and this is the fallback (PaperOptions::grid_seeds).
+struct GridSeedOptions {
+  int step = 6;             // grid spacing (px)
+  int window_radius = 5;    // (2 r + 1)^2 window
+  double min_zncc = 0.8;
+  double max_second_ratio = 0.9;  // second-best peak / best must stay below this
+  int mask_margin = 3;      // grid points at least this far inside the mask
+  void Check() const;
+};
+// `min_disparity(x, y)` and `max_disparity` bound the search (e.g. the floor's disparity
+// at that pixel: an obstacle stands in front of the floor behind it).
+std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                 const std::function<double(int, int)>& min_disparity, double max_disparity,
+                                 const GridSeedOptions& options);
 
 // `left`, `right`: CV_8UC1 or CV_8UC3 (converted to grey); `mask`: CV_8U or empty.
 DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,

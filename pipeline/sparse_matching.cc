@@ -59,8 +59,27 @@ double Zncc(const cv::Mat& L, const cv::Mat& R, int x, int y, int d, int r) {
 }
 
 // The refined match on the integer left pixel, or false when it is dropped.
+bool RefineOnce(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const SparseMatchingOptions& o,
+                SparseMatch* m);
+
+// Refined at two window sizes (r and r + 2); a match whose two answers disagree by more
+// than refine_agreement px sits where the correlation is not to be trusted.
 bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const SparseMatchingOptions& o,
                      SparseMatch* m) {
+  SparseMatch a = *m, b = *m;
+  if (!RefineOnce(L, R, mask, o, &a)) return false;
+  if (o.refine_agreement > 0) {
+    SparseMatchingOptions wide = o;
+    wide.refine_radius = o.refine_radius + 2;
+    wide.refine_min_mask_fraction = 0;  // the wider window may reach past the silhouette
+    if (!RefineOnce(L, R, mask, wide, &b) || std::abs(a.disparity - b.disparity) > o.refine_agreement) return false;
+  }
+  *m = a;
+  return true;
+}
+
+bool RefineOnce(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const SparseMatchingOptions& o,
+                SparseMatch* m) {
   const int x = static_cast<int>(std::lround(m->left.x)), y = static_cast<int>(std::lround(m->left.y));
   // The window must lie (almost) inside the mask: one straddling the silhouette mixes
   // the obstacle's disparity with the background's.

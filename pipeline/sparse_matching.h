@@ -48,6 +48,9 @@ struct SparseMatchingOptions {
   // ... and a match whose window is less than this fraction inside the left mask (when
   // there is one) is dropped; so is one whose scores have no peak.
   double refine_min_mask_fraction = 0.9;
+  // ... and one whose refined disparity at radius r and r + 2 differ by more than this
+  // (px; 0 = no second refinement).
+  double refine_agreement = 0.25;
   // Seed of OpenCV's RNG before RANSAC (determinism).
   uint64_t seed = 1;
 
