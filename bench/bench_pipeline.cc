@@ -4,6 +4,7 @@
 // writes it to --out FILE, e.g. results/bench_pipeline.md).
 //   bench_pipeline [--reps N] [--out FILE]
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <map>
@@ -56,7 +57,8 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);
   const PaperOptions options;
   std::map<std::string, std::vector<double>> stage_ms;
-  std::vector<double> total_ms, mask_sift, full_sift, nocrop_sift;
+  std::vector<double> total_ms, mask_sift, full_sift, nocrop_sift, full_grow;
+  DenseDisparity full_dense;
   PaperDetails d;
   Measurement m;
   SparseMatches masked, full, nocrop;
@@ -82,6 +84,13 @@ int main(int argc, char** argv) {
       StageTimer t;
       full = MatchSparse(in.left, in.right, cv::Mat(), cv::Mat(), so);
       full_sift.push_back(t.ms());
+    }
+    {
+      // Region growing over the whole frame (as `stereo --method grow`), default options.
+      std::vector<DenseSeed> seeds;
+      for (const auto& s : full.inliers) seeds.push_back({s.left, s.disparity});
+      full_dense = GrowRegions(in.left, in.right, cv::Mat(), seeds, RegionGrowingOptions{});
+      full_grow.push_back(full_dense.ms);
     }
   }
 
@@ -144,6 +153,23 @@ int main(int argc, char** argv) {
                 fm / std::max(mm, 1e-9), 640.0 * 480.0 / std::max(1, cv::countNonZero(d.seg_left.mask)),
                 fm / std::max(Median(nocrop_sift), 1e-9), options.sparse.crop_margin);
   md << buf;
+  {
+    double sum = 0;
+    int n = 0, bad2 = 0;
+    for (int y = 0; y < pair.disp0.rows; ++y)
+      for (int x = 0; x < pair.disp0.cols; ++x) {
+        const float e = full_dense.disparity.at<float>(y, x), g = pair.disp0.at<float>(y, x);
+        if (!std::isfinite(e) || !std::isfinite(g)) continue;
+        sum += std::abs(e - g), bad2 += std::abs(e - g) > 2.0, ++n;
+      }
+    std::snprintf(buf, sizeof buf,
+                  "\n## Region growing over the full frame (640x480, default RegionGrowingOptions, %zu SIFT seeds)\n\n"
+                  "%.2f ms (median), %d px matched (%.1f %% of the frame), MAE %.3f px, bad-2 %.2f %% against "
+                  "disp0 (the floor's tile interiors are textureless: they stay unmatched).\n",
+                  full.inliers.size(), Median(full_grow), n, 100.0 * n / (640.0 * 480.0), n ? sum / n : 0.0,
+                  n ? 100.0 * bad2 / n : 0.0);
+    md << buf;
+  }
   std::printf("%s", md.str().c_str());
   if (!out.empty()) WriteFileAtomic(out, md.str());
   return 0;
