@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 
+#include <opencv2/core.hpp>
 #include <pcl/PointIndices.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -20,6 +21,7 @@ void ObstacleClusterOptions::Check() const {
   STEPOVER_CHECK(min_cluster_points >= 1 && max_cluster_points >= min_cluster_points);
   STEPOVER_CHECK(path_half_width > 0 && max_distance > 0);
   STEPOVER_CHECK(merge_distance >= 0);
+  STEPOVER_CHECK(disparity_sigma_px >= 0 && height_sigmas >= 0);
 }
 
 nlohmann::json ObstacleClusterResult::Figures() const {
@@ -30,7 +32,7 @@ nlohmann::json ObstacleClusterResult::Figures() const {
 }
 
 ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& frame,
-                                      const ObstacleClusterOptions& options) {
+                                      const ObstacleClusterOptions& options, double focal_baseline) {
   options.Check();
   StageTimer timer;
   ObstacleClusterResult res;
@@ -39,7 +41,12 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   std::vector<Eigen::Vector3d> above_floor_frame;
   for (size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d q = frame.FromCamera(cloud.xyz[i]);
-    if (q.z() < options.min_height) {
+    double threshold = options.min_height;
+    if (focal_baseline > 0 && options.height_sigmas > 0) {
+      const double z = cloud.xyz[i].z();
+      threshold = std::max(threshold, options.height_sigmas * z * z * options.disparity_sigma_px / focal_baseline);
+    }
+    if (q.z() < threshold) {
       res.floor_points.push_back(q);
       continue;
     }
@@ -50,8 +57,9 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   }
   res.above_floor = static_cast<int>(above->size());
   if (static_cast<int>(above->size()) < options.min_cluster_points) {
-    res.reason = "no points above the floor (" + std::to_string(above->size()) + " higher than " +
-                 std::to_string(options.min_height) + " m)";
+    res.reason = "too few points above the floor (" + std::to_string(above->size()) + " higher than " +
+                 cv::format("%.3f", options.min_height) + " m and " + cv::format("%.0f", options.height_sigmas) +
+                 " depth sigmas; " + std::to_string(options.min_cluster_points) + " needed)";
     res.ms = timer.ms();
     return res;
   }

@@ -17,6 +17,11 @@ namespace stepover::pipeline {
 struct ObstacleClusterOptions {
   double min_height = 0.008;      // points at least this high above the floor are obstacle (m)
   double max_height = 1.0;        // and at most this high (m): drops the far wall, ceiling
+  // Far points are noisier (sigma_Z = Z^2 sigma_d / (f B)): a point is above the floor
+  // only when higher than max(min_height, height_sigmas * sigma_Z) for a disparity
+  // noise of disparity_sigma_px (needs f B > 0 in ClusterObstacle; 0 sigmas = off).
+  double disparity_sigma_px = 0.25;
+  double height_sigmas = 3.0;
   double cluster_tolerance = 0.008;  // EuclideanClusterExtraction neighbour distance (m)
   int min_cluster_points = 60;    // smaller clusters are noise
   int max_cluster_points = 1000000;
@@ -47,7 +52,8 @@ struct ObstacleClusterResult {
   nlohmann::json Figures() const;
 };
 
+// `focal_baseline`: f B (px m) of the rig, for the depth-dependent height threshold.
 ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& frame,
-                                      const ObstacleClusterOptions& options);
+                                      const ObstacleClusterOptions& options, double focal_baseline = 0);
 
 }  // namespace stepover::pipeline

@@ -14,6 +14,7 @@ namespace stepover::pipeline {
 void RobustOptions::Check() const {
   if (use_segmentation) segmentation.Check();
   STEPOVER_CHECK(roi_margin_frac >= 0 && roi_margin_px >= 0);
+  STEPOVER_CHECK(unsegmented_min_points >= 1 && unsegmented_min_height >= 0);
   STEPOVER_CHECK(roi_min_width_frac >= 0 && roi_min_width_frac <= 1);
   STEPOVER_CHECK(mask_dilate_px >= 0 && ring_inner_px >= 0 && ring_outer_px > ring_inner_px);
   STEPOVER_CHECK(matcher == "sgbm" || matcher == "region_growing");
@@ -167,7 +168,7 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
       d.floor_from_calib = true;
     } else {
       m.stages.push_back({"floor_fit", d.floor.ms, floor_fig});
-      return finish("no floor: " + d.floor.reason);
+      return finish("floor_fit: " + d.floor.reason);
     }
   }
   floor_fig["source"] = d.floor_from_calib ? "calib" : "fitted";
@@ -197,7 +198,9 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   }
   ObstacleClusterOptions co = options.cluster;
   co.merge_all = co.merge_all || gated;  // the mask already chose one obstacle
-  d.cluster = ClusterObstacle(*candidates, d.frame, co);
+  const bool unsegmented = options.use_segmentation && !d.segmentation.found;
+  if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, options.unsegmented_min_points);
+  d.cluster = ClusterObstacle(*candidates, d.frame, co, calib.f() * calib.baseline());
   d.cluster.ms += d.obstacle_cloud.ms;
   if (gated) d.cluster.floor_points.clear();
   {
@@ -206,7 +209,17 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
     if (gated) f["gated_cloud"] = d.obstacle_cloud.Figures();
     m.stages.push_back({"cluster", d.cluster.ms, f});
   }
-  if (!d.cluster.found) return finish("no obstacle: " + d.cluster.reason);
+  if (!d.cluster.found) return finish("cluster: " + d.cluster.reason);
+  if (unsegmented) {
+    std::vector<double> z;
+    for (const auto& q : d.cluster.points) z.push_back(q.z());
+    std::nth_element(z.begin(), z.begin() + z.size() * 98 / 100, z.end());
+    const double top = z[z.size() * 98 / 100];
+    if (top < options.unsegmented_min_height)
+      return finish("cluster: the segmentation found no obstacle (" + d.segmentation.reason +
+                    ") and the highest cluster without it is " + cv::format("%.1f", 1000 * top) + " mm high (< " +
+                    cv::format("%.0f", 1000 * options.unsegmented_min_height) + " mm)");
+  }
   m.mask = ObstacleMask(d.cluster.points, d.frame, calib, size);
 
   // The box.
@@ -254,7 +267,7 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   }
   d.box = FitBox(d.cluster.points, ray_ends, ctx, options.box);
   m.stages.push_back({"box_fit", d.box.ms, d.box.Figures()});
-  if (!d.box.ok) return finish("no box: " + d.box.reason);
+  if (!d.box.ok) return finish("box_fit: " + d.box.reason);
 
   const Box& b = d.box.box;
   Obstacle o;
@@ -271,7 +284,7 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   o.distance = xmin;
   o.extent_along_walk = xmax - xmin;
   if (!AllFinite({o.length, o.width, o.height, o.distance, o.extent_along_walk}))
-    return finish("no box: the fit gave a non-finite value");
+    return finish("box_fit: the fit gave a non-finite value");
   if (d.box.covariance_ok && AllFinite({d.box.sigma_length, d.box.sigma_width, d.box.sigma_height})) {
     o.sigma_length = d.box.sigma_length;
     o.sigma_width = d.box.sigma_width;

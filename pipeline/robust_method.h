@@ -55,6 +55,11 @@ struct RobustOptions {
   // When the refined disparities leave no obstacle (dim, noisy images: every window
   // flat), measure again from SGBM's own sub-pixel disparities.
   bool unrefined_fallback = true;
+  // When the segmentation ran and found no obstacle, the disparity alone must show a
+  // clearer one: a cluster of at least this many points, this high (m). Mismatches on a
+  // textureless floor make small phantom clusters that a mask would have excluded.
+  int unsegmented_min_points = 300;
+  double unsegmented_min_height = 0.02;
   // Dense matcher: "sgbm" (cv::StereoSGBM + LR check), or "region_growing" (the paper's
   // matcher, pipeline/region_growing.h, seeded from the SGBM disparities on a grid).
   std::string matcher = "sgbm";
