@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
             else if (k == "silw") ro2.box.silhouette_weight = v;
             else if (k == "silr") ro2.silhouette_right = v != 0;
             else if (k == "exw") ro2.box.edge_excess_weight = v;
+            else if (k == "iters") ro2.box.max_iterations = int(v);
             else if (k == "rr") ro2.sgbm.refine_radius = int(v);
             else if (k == "zncc") ro2.sgbm.refine_min_zncc = v;
             else if (k == "rstd") ro2.sgbm.refine_min_std = v;
@@ -249,7 +250,10 @@ int main(int argc, char** argv) {
               cv::imwrite(debug + "/" + name + (noisy ? "_noisy" : "_clean") + "_disparity_error.png", err);
             }
             std::fprintf(stderr, "  truth box: %s\n  floor: %s\n", tb.dump().c_str(), m.Stage("floor_fit")->figures.dump().c_str());
-            std::fprintf(stderr, "  box: %s\n", m.Stage("box_fit")->figures.dump().c_str());
+            if (m.Stage("box_fit")) std::fprintf(stderr, "  box: %s\n", m.Stage("box_fit")->figures.dump().c_str());
+            if (m.Stage("refine_triangulation"))
+              std::fprintf(stderr, "  refine_triangulation: %s (%.1f ms)\n",
+                           m.Stage("refine_triangulation")->figures.dump().c_str(), m.Stage("refine_triangulation")->ms);
           }
           if (!debug.empty()) {
             const std::string dd = debug + "/" + name + (noisy ? "_noisy" : "_clean");
