@@ -3,7 +3,7 @@ stepover_add_library(stepover_render
   DEPS stepover_core opencv_imgcodecs opencv_imgproc opencv_calib3d
   PRIVATE_DEPS embree TBB::tbb)
 
-# Render tests (tests/render/; scene_parse_test.cc and fuzz/ are registered by the parser's owner).
-foreach(t floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures shading)
+# Render tests (tests/render/).
+foreach(t scene_parse floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures shading)
   stepover_add_test(render/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/render/${t}_test.cc DEPS stepover_render embree TBB::tbb TIMEOUT 120)
 endforeach()

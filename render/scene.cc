@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -148,6 +149,7 @@ Texture ParseTexture(const json& j, const std::string& file, const std::string& 
       r.Fail(r.Key("path"), "an existing image file; \"" + t.resolved_path + "\" does not exist");
     cv::Mat img = cv::imread(t.resolved_path, cv::IMREAD_COLOR);
     if (img.empty()) r.Fail(r.Key("path"), "an image OpenCV can read (PNG, JPEG, ...); \"" + t.resolved_path + "\" is not one");
+    cv::cvtColor(img, img, cv::COLOR_BGR2RGB);  // Texture::image is RGB, OpenCV reads BGR
     // sRGB 8-bit to linear float.
     cv::Mat f;
     img.convertTo(f, CV_32FC3, 1.0 / 255.0);

@@ -140,9 +140,10 @@ TEST(SceneParse, ImageTextureLoadsRelativeToSceneFile) {
   const Scene s = ParseScene(j, "t.json", dir);
   const cv::Mat& t = s.floor.material.texture.image;
   ASSERT_EQ(t.type(), CV_32FC3);
-  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[0], 1.0f, 1e-6);                     // B = 255 -> linear 1
-  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[1], 0.2158605f, 1e-4);               // sRGB 128 -> linear
-  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[2], 0.0f, 1e-6);
+  // The file holds BGR (255, 128, 0); the texture is linear RGB.
+  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[0], 0.0f, 1e-6);
+  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[1], 0.2158605f, 1e-4);  // sRGB 128 -> linear
+  EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[2], 1.0f, 1e-6);
 }
 
 TEST(SceneParse, SyntaxErrorNamesLine) {
