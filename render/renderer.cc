@@ -172,7 +172,13 @@ long Renderer::RenderTile(const Pose& pose, int eye, int x0, int y0, int x1, int
     Eigen::Vector3d n = tri.normal;
     if (n.dot(d) > 0) n = -n;  // seen from behind (e.g. a camera inside a box)
     const Eigen::Vector3d q = P - tri.uv_origin;
-    const cv::Vec3d tex = EvaluateTexture(obj.material->texture, obj.texture_seed, q.dot(tri.u_axis), q.dot(tri.v_axis));
+    // The pixel's footprint on the surface: distance / f, stretched by the slant
+    // (capped at 5x so grazing floors keep some detail).
+    const double dn = d.norm();
+    const double slant = std::max(0.2, std::abs(n.dot(d)) / dn);
+    const double footprint = tt * dn / (std::min(cam.fx, cam.fy) * slant);
+    const cv::Vec3d tex =
+        EvaluateTexture(obj.material->texture, obj.texture_seed, q.dot(tri.u_axis), q.dot(tri.v_axis), footprint);
     const cv::Vec3d& c = obj.material->color;
     albedo[i] = cv::Vec3d(c[0] * tex[0], c[1] * tex[1], c[2] * tex[2]);
     sample_radiance[i] = cv::Vec3d(albedo[i][0] * amb_rgb[0], albedo[i][1] * amb_rgb[1], albedo[i][2] * amb_rgb[2]);

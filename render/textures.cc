@@ -56,22 +56,32 @@ double CheckerPattern(double u, double v) {
   return ((a + b) & 1) ? 1.0 : 0.0;
 }
 
-double NoisePattern(uint64_t seed, double u, double v) {
+double BandWeight(double period, double fp) {
+  if (fp <= 0) return 1.0;
+  const double t = std::clamp((period / fp - 2.0) / 2.0, 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+double NoisePattern(uint64_t seed, double u, double v, double fp) {
   // Carpet: fBm of gradient noise over 5 octaves (blotches down to fibres), plus a
-  // fine value-noise speckle one octave above the finest, like tufts of pile.
+  // fine value-noise speckle one octave above the finest, like tufts of pile. Each
+  // octave fades to its mean when the pixel footprint cannot resolve it; the
+  // normalisation keeps the unfiltered amplitudes, so filtering lowers only the detail.
   double sum = 0, amp = 0.5, freq = 1.0, norm = 0;
   for (int o = 0; o < 5; ++o) {
-    sum += amp * GradientNoise(HashCombine(seed, o), u * freq, v * freq);
+    const double wgt = BandWeight(1.0 / freq, fp);
+    if (wgt > 0) sum += wgt * amp * GradientNoise(HashCombine(seed, o), u * freq, v * freq);
     norm += amp;
     amp *= 0.6;
     freq *= 2.03;  // not exactly 2: octaves do not line up on the lattice
   }
   const double fbm = 0.5 + 0.5 * sum / norm;  // about [0, 1]
-  const double speckle = ValueNoise(HashCombine(seed, 99), u * 64.0, v * 64.0);
+  const double ws = BandWeight(1.0 / 64.0, fp);
+  const double speckle = ws > 0 ? 0.5 + ws * (ValueNoise(HashCombine(seed, 99), u * 64.0, v * 64.0) - 0.5) : 0.5;
   return std::clamp(0.75 * fbm + 0.25 * speckle + 0.0, 0.0, 1.0);
 }
 
-double TilesPattern(uint64_t seed, double u, double v) {
+double TilesPattern(uint64_t seed, double u, double v, double fp) {
   // Square tiles of one period with grout lines 4 % of the period wide; each tile
   // gets its own brightness and a faint mottling so that tiles are not identical.
   const double grout = 0.04;
@@ -80,11 +90,12 @@ double TilesPattern(uint64_t seed, double u, double v) {
   if (in_grout) return 0.1;
   const int64_t i = static_cast<int64_t>(std::floor(u)), j = static_cast<int64_t>(std::floor(v));
   const double tile = 0.75 + 0.2 * Unit(Lattice(seed, i, j));
-  const double mottle = 0.05 * GradientNoise(HashCombine(seed, 7), 8.0 * u, 8.0 * v);
+  const double wm = BandWeight(1.0 / 8.0, fp);
+  const double mottle = wm > 0 ? wm * 0.05 * GradientNoise(HashCombine(seed, 7), 8.0 * u, 8.0 * v) : 0.0;
   return std::clamp(tile + mottle, 0.0, 1.0);
 }
 
-double WoodPattern(uint64_t seed, double u, double v) {
+double WoodPattern(uint64_t seed, double u, double v, double fp) {
   // A plank floor: planks one period wide across v, laid along u, ends staggered
   // every 6 periods, thin dark joints. Each plank is cut from its own log: growth
   // rings are the distance from a log axis parallel to u (centre offset across and
@@ -103,23 +114,25 @@ double WoodPattern(uint64_t seed, double u, double v) {
   const double r = std::hypot(fv - centre + wobble, depth) * 7.0;  // ~7 rings per period
   const double ring = 0.5 + 0.5 * std::cos(6.283185307179586 * r);
   const double late = std::pow(ring, 4.0);  // thin dark latewood, wide earlywood
-  const double grain = 0.5 + 0.5 * GradientNoise(HashCombine(seed, 2), 0.6 * u, 25.0 * v);
+  const double wg = BandWeight(1.0 / 25.0, fp);  // the grain's fine direction
+  const double grain = wg > 0 ? 0.5 + wg * 0.5 * GradientNoise(HashCombine(seed, 2), 0.6 * u, 25.0 * v) : 0.5;
   const double tone = 0.8 + 0.2 * Unit(Mix64(plank + 1));
   return std::clamp(tone * (0.9 - 0.35 * late) + 0.2 * (grain - 0.5), 0.0, 1.0);
 }
 
-cv::Vec3d EvaluateTexture(const Texture& tex, uint64_t seed, double u, double v) {
+cv::Vec3d EvaluateTexture(const Texture& tex, uint64_t seed, double u, double v, double footprint) {
   if (tex.type == Texture::Type::kNone) return {1.0, 1.0, 1.0};
   // Rotate the pattern in its surface, then measure in periods.
   const double r = Deg2Rad(tex.rotation), c = std::cos(r), s = std::sin(r);
   const double scale = tex.scale > 0 ? tex.scale : 1.0;
   const double pu = (c * u + s * v) / scale, pv = (-s * u + c * v) / scale;
+  const double fp = footprint / scale;  // the pixel footprint in periods
   double p = 0.5;
   switch (tex.type) {
     case Texture::Type::kChecker: p = CheckerPattern(pu, pv); break;
-    case Texture::Type::kNoise: p = NoisePattern(seed, pu, pv); break;
-    case Texture::Type::kTiles: p = TilesPattern(seed, pu, pv); break;
-    case Texture::Type::kWood: p = WoodPattern(seed, pu, pv); break;
+    case Texture::Type::kNoise: p = NoisePattern(seed, pu, pv, fp); break;
+    case Texture::Type::kTiles: p = TilesPattern(seed, pu, pv, fp); break;
+    case Texture::Type::kWood: p = WoodPattern(seed, pu, pv, fp); break;
     case Texture::Type::kImage: {
       if (tex.image.empty()) return {1.0, 1.0, 1.0};
       // The image spans one period along u and keeps its aspect ratio along v; tiled.

@@ -16,13 +16,22 @@ namespace stepover::render {
 // coordinates (u, v) in metres. Procedural patterns produce p in [0, 1] and return
 // 1 + contrast * (p - 0.5) (scene.h's modulation depth); `image` returns the image's
 // linear RGB (bilinear, tiled with period `scale` along u) and ignores `contrast`.
-cv::Vec3d EvaluateTexture(const Texture& texture, uint64_t seed, double u, double v);
+//
+// `footprint` (metres) is the side of the surface patch one pixel covers at this hit
+// (0 = unfiltered). Procedural detail finer than about two footprints is faded to its
+// mean (frequency clamping): it could not be resolved by the sensor, and left in it
+// aliases differently in the two eyes, which no real camera does.
+cv::Vec3d EvaluateTexture(const Texture& texture, uint64_t seed, double u, double v, double footprint = 0.0);
 
 // The scalar patterns in [0, 1], for tests and previews. (u, v) in units of the period.
 double CheckerPattern(double u, double v);
-double NoisePattern(uint64_t seed, double u, double v);   // multi-octave gradient noise, carpet-like
-double TilesPattern(uint64_t seed, double u, double v);   // tiles with grout lines
-double WoodPattern(uint64_t seed, double u, double v);    // rings + grain
+// `fp`: the pixel footprint in periods (0 = unfiltered), see EvaluateTexture.
+double NoisePattern(uint64_t seed, double u, double v, double fp = 0.0);  // multi-octave gradient noise, carpet-like
+double TilesPattern(uint64_t seed, double u, double v, double fp = 0.0);  // tiles with grout lines
+double WoodPattern(uint64_t seed, double u, double v, double fp = 0.0);   // rings + grain
+// Weight of a detail of `period` (in periods) seen through footprint `fp`: 1 when the
+// period spans >= 4 footprints, 0 at <= 2 (Nyquist), smooth in between.
+double BandWeight(double period, double fp);
 // Gradient (Perlin-style) noise in about [-1, 1], value noise in [0, 1].
 double GradientNoise(uint64_t seed, double x, double y);
 double ValueNoise(uint64_t seed, double x, double y);
