@@ -12,7 +12,8 @@ struct RectifiedPair {
                       // floor_plane rotated into the rectified left frame (X_rect = R1 X_orig)
 };
 
-// cv::initUndistortRectifyMap(K, D, R_i, P_i) + cv::remap (bilinear) for each eye.
+// cv::initUndistortRectifyMap(K, D, R_i, P_i) + cv::remap (bicubic: bilinear blurs enough
+// to move the paper method's length by 1.6 mm) for each eye.
 // Needs calib.R1/R2/P1/P2 (as cv::stereoRectify writes them).
 RectifiedPair Rectify(const cv::Mat& left, const cv::Mat& right, const StereoCalib& calib);
 
