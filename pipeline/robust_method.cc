@@ -26,6 +26,7 @@ void RobustOptions::Check() const {
   floor.Check();
   cluster.Check();
   box.Check();
+  STEPOVER_CHECK(decision_sigmas >= 0);
 }
 
 namespace {
@@ -270,6 +271,25 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   if (!d.box.ok) return finish("box_fit: " + d.box.reason);
 
   const Box& b = d.box.box;
+  // The obstacle's region is now the fitted box's silhouette in the left image (the
+  // convex hull of its projected corners), replacing the cluster points' footprint.
+  {
+    std::vector<cv::Point> px;
+    bool in_front = true;
+    for (const auto& c : b.Corners()) {
+      const Eigen::Vector3d x = d.frame.ToCamera(c);
+      if (x.z() <= 1e-6) in_front = false;
+      else
+        px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()),
+                        cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
+    }
+    if (in_front) {
+      std::vector<cv::Point> hull;
+      cv::convexHull(px, hull);
+      m.mask = cv::Mat::zeros(size, CV_8UC1);
+      cv::fillConvexPoly(m.mask, hull, cv::Scalar(255));
+    }
+  }
   Obstacle o;
   o.length = b.length();
   o.width = b.width();
@@ -292,10 +312,14 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   }
   {
     StageTimer t;
-    o.decision = Decide(options.robot, o.height, o.extent_along_walk);
+    const double k = options.decision_sigmas;
+    const double margin_h = k * o.sigma_height.value_or(0.0);
+    const double margin_x = k * std::max(o.sigma_length.value_or(0.0), o.sigma_width.value_or(0.0));
+    o.decision = Decide(options.robot, o.height + margin_h, o.extent_along_walk + margin_x);
     m.stages.push_back({"decision", t.ms(),
                         {{"crossable", o.decision.crossable}, {"step_height", o.decision.step_height},
-                         {"step_length", o.decision.step_length}}});
+                         {"step_length", o.decision.step_length}, {"height_margin", margin_h},
+                         {"extent_margin", margin_x}}});
   }
   m.obstacles.push_back(o);
   return finish("");

@@ -80,6 +80,10 @@ struct RobustOptions {
   ObstacleClusterOptions cluster;
   BoxFitOptions box;
   RobotSpec robot;
+  // The crossing decision plans for the obstacle's upper bound: its height and its
+  // extent along the walk plus this many 1-sigma (where the fit gives a sigma), so an
+  // underestimate within the method's own uncertainty does not make the step too low.
+  double decision_sigmas = 2.0;
   void Check() const;
 };
 

@@ -47,11 +47,17 @@ TEST(RobustBox, CleanPaperBoxWithin2mm) {
     EXPECT_GE(m.Stage(s)->ms, 0) << s;
   }
   EXPECT_GT(details.box.silhouette_points, 100);
-  // The decision is the core rule applied to the measured box.
+  // The decision is the core rule applied to the measured box's upper bound
+  // (decision_sigmas x its 1-sigma), and that bound covers the true height.
   const Obstacle& o = m.obstacles[0];
-  const Decision d = Decide(options.robot, o.height, o.extent_along_walk);
+  ASSERT_TRUE(o.sigma_height.has_value());
+  const double k = options.decision_sigmas;
+  const Decision d = Decide(options.robot, o.height + k * *o.sigma_height,
+                            o.extent_along_walk + k * std::max(*o.sigma_length, *o.sigma_width));
   EXPECT_EQ(o.decision.crossable, d.crossable);
   EXPECT_NEAR(o.decision.step_height, d.step_height, 1e-12);
+  EXPECT_NEAR(o.decision.step_length, d.step_length, 1e-12);
+  EXPECT_GE(o.decision.step_height, TruthOf(pair).height + options.robot.clearance);
   // Distance ahead and extent against the truth (footprint from the fitted floor).
   const auto& tb = pair.truth.at("boxes").at(0);
   EXPECT_NEAR(o.distance, tb.at("distance_ahead").get<double>(), 0.004);
