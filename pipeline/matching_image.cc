@@ -9,7 +9,7 @@
 
 namespace stepover::pipeline {
 
-void MatchingImageOptions::Check() const { STEPOVER_CHECK(normalise_sigma >= 0 && normalise_floor > 0); }
+void MatchingImageOptions::Check() const { STEPOVER_CHECK(normalise_sigma >= 0 && normalise_floor > 0 && smooth_sigma >= 0); }
 
 namespace {
 cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w) {
@@ -71,6 +71,10 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
   m.right = Project(right, m.axis);
   m.left_8u = To8u(m.left, o.normalise_sigma, o.normalise_floor);
   m.right_8u = To8u(m.right, o.normalise_sigma, o.normalise_floor);
+  if (o.smooth_sigma > 0) {
+    cv::GaussianBlur(m.left, m.left, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(m.right, m.right, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+  }
   return m;
 }
 

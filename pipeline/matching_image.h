@@ -17,6 +17,11 @@ struct MatchingImageOptions {
   // standard deviation (same sigma) + `normalise_floor`, mapped to 8 bits. 0 = off.
   double normalise_sigma = 0.0;
   double normalise_floor = 0.5;
+  // Gaussian pre-smoothing (sigma px, 0 = off) of both grey images for the correlation
+  // (`left`, `right`; SIFT's 8-bit input is left as it is: SIFT builds its own scale space). Sensor noise is white (independent per pixel) while an obstacle's
+  // texture lives at several pixels, so a small blur raises the texture-to-noise ratio
+  // (and with it the true match's ZNCC) at little cost in detail.
+  double smooth_sigma = 0.0;
 
   void Check() const;
 };

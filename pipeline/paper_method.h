@@ -18,12 +18,26 @@
 namespace stepover::pipeline {
 
 struct PaperOptions {
-  // The paper's defaults differ from the full-frame ones in the dense matcher only:
-  // ZNCC >= 0.7 and almost no texture floor, since an obstacle's faces are weakly
-  // textured (measured on paper_box: results/bench_pipeline.md).
+  // The paper's defaults differ from the stages' own (full-frame, noise-free) ones where
+  // an obstacle's weak texture under sensor noise needs it (measured on scenes/*.json at
+  // their own settings, spp 4 + read and shot noise: results/bench_pipeline.md):
+  // - matching images: the colour's principal axis in the mask (a red box's luma keeps
+  //   about a third of its texture contrast) and a Gaussian blur of sigma 1.5 px (the
+  //   noise is white, the texture lives at several pixels): the true match's ZNCC rises
+  //   from ~0.3 to ~0.8 on paper_box;
+  // - dense matcher: a 9 x 9 window, ZNCC >= 0.5, almost no texture floor, and a 15 x 15
+  //   median outlier filter (wrong patches grown from a false grid seed are ~10 px wide);
+  // - extents: 1 % trimmed at each end instead of 0.2 % (the noisier cloud's tails).
   PaperOptions() {
-    growing.min_zncc = 0.7;
+    matching_image.grey = MatchingImageOptions::Grey::kPrincipal;
+    matching_image.smooth_sigma = 1.5;
+    growing.window_radius = 4;
+    growing.min_zncc = 0.5;
+    growing.min_seed_zncc = 0.5;
     growing.min_texture = 0.2;
+    growing.outlier_radius = 7;
+    growing.subpixel_steps = 4;
+    extents.trim_fraction = 0.01;
   }
   HsiSegmentationOptions segmentation;
   // The right image's search mask for SIFT: kSegmentRight segments the right image

@@ -72,6 +72,32 @@ TEST(PaperMethod, PaperBoxDimensions) {
   ExpectNoNan(m.ToJson());
 }
 
+// paper_box at the scene's own settings (spp 4, read noise 1 DN, full well 6000 e-): the
+// box's +/-2 grey-level texture is about as strong as the noise, which SIFT and a 5 x 5
+// ZNCC on luma did not survive (no obstacle: 0 SIFT inliers, 7 % dense coverage). With
+// the principal-axis grey, the 1.5 px pre-blur and the 9 x 9 growth window: measured
+// L +2.7 %, W -5.0 %, H -1.4 mm; bounds with margin.
+TEST(PaperMethod, PaperBoxAtSceneSettings) {
+  const render::StereoPair p = Render(LoadTestScene("paper_box"));
+  PaperDetails d;
+  const Measurement m = MeasurePaper(ToInput(p), PaperOptions{}, &d);
+  ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
+  const auto& b = p.truth.at("boxes").at(0);
+  const double L = b.at("length"), W = b.at("width"), H = b.at("height");
+  const Obstacle& o = m.obstacles[0];
+  std::printf("paper_box (spp 4, noise): length %+.2f %%, width %+.2f %%, height %+.2f mm; %zu SIFT inliers, "
+              "dense %d px (coverage %.2f), %d top-edge points\n",
+              100 * (o.length / L - 1), 100 * (o.width / W - 1), 1000 * (o.height - H), d.sparse.inliers.size(),
+              d.dense.matched, d.dense.mask_area > 0 ? static_cast<double>(d.dense.matched) / d.dense.mask_area : 0.0,
+              d.height.points);
+  EXPECT_NEAR(o.height, H, 0.004);
+  EXPECT_NEAR(o.length / L, 1.0, 0.08);
+  EXPECT_NEAR(o.width / W, 1.0, 0.08);
+  EXPECT_GE(d.dense.matched, 0.4 * d.dense.mask_area);
+  EXPECT_GE(d.height.points, 30);
+  ExpectNoNan(m.ToJson());
+}
+
 TEST(PaperMethod, NoBoxGivesEmptyObstaclesAndReason) {
   render::Scene s = LoadTestScene("no_box");
   s.render.spp = 2;
