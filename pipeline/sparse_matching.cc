@@ -41,13 +41,27 @@ cv::Mat Grey(const cv::Mat& img) {
   cv::cvtColor(img, g, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
   return g;
 }
+// The refinement's grey images, CV_32F: luma computed in floating point from a colour
+// input (the 8-bit grey rounds away most of a weak texture's +/-2 levels, and with them
+// the correlation's sub-pixel precision), or the grey input as it is.
+cv::Mat GreyF(const cv::Mat& img) {
+  cv::Mat f;
+  if (img.channels() == 1) {
+    img.convertTo(f, CV_32F);
+    return f;
+  }
+  cv::Mat c;
+  img.convertTo(c, CV_32F);
+  cv::cvtColor(c, f, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return f;
+}
 // ZNCC of the (2 r + 1)^2 windows at left (x, y) and right (x - d, y); -2 if outside.
 double Zncc(const cv::Mat& L, const cv::Mat& R, int x, int y, int d, int r) {
   if (y - r < 0 || y + r >= L.rows || x - r < 0 || x + r >= L.cols || x - d - r < 0 || x - d + r >= R.cols) return -2;
   double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
   for (int dy = -r; dy <= r; ++dy) {
-    const uchar* a = L.ptr<uchar>(y + dy) + x;
-    const uchar* b = R.ptr<uchar>(y + dy) + (x - d);
+    const float* a = L.ptr<float>(y + dy) + x;
+    const float* b = R.ptr<float>(y + dy) + (x - d);
     for (int dx = -r; dx <= r; ++dx) {
       const double u = a[dx], v = b[dx];
       sl += u, sr += v, sll += u * u, srr += v * v, slr += u * v;
@@ -73,6 +87,10 @@ bool RefineDisparity(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, co
     wide.refine_radius = o.refine_radius + 2;
     wide.refine_min_mask_fraction = 0;  // the wider window may reach past the silhouette
     if (!RefineOnce(L, R, mask, wide, &b) || std::abs(a.disparity - b.disparity) > o.refine_agreement) return false;
+    // The two agree: their mean (the small window's bias on slanted faces and the
+    // parabola's scatter on a small window partly cancel).
+    a.disparity = 0.5f * (a.disparity + b.disparity);
+    a.right.x = a.left.x - a.disparity;
   }
   *m = a;
   return true;
@@ -189,8 +207,9 @@ SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::M
   StageTimer t_refine;
   if (o.refine_radius > 0) {
     std::set<std::pair<int, int>> seen;  // SIFT gives one keypoint per orientation: one match per pixel
+    const cv::Mat fl = GreyF(left), fr = GreyF(right);
     for (SparseMatch s : out.ransac_inliers) {
-      if (RefineDisparity(gl, gr, mask_left, o, &s) && s.disparity >= o.min_disparity &&
+      if (RefineDisparity(fl, fr, mask_left, o, &s) && s.disparity >= o.min_disparity &&
           s.disparity <= o.max_disparity) {
         if (seen.insert({static_cast<int>(s.left.x), static_cast<int>(s.left.y)}).second) out.inliers.push_back(s);
       } else {

@@ -41,15 +41,18 @@ struct SparseMatchingOptions {
   // ~1 px on weak texture): ZNCC over a (2 r + 1)^2 window along the left pixel's row,
   // at the SIFT disparity +/- refine_search px, parabola through the best three scores.
   // A match whose best score is below refine_min_zncc or at the end of the search is
-  // dropped. 0 radius = off (the paper: keypoint positions as they come).
-  int refine_radius = 4;
+  // dropped. 0 radius = off (the paper: keypoint positions as they come). The ZNCC runs
+  // on a floating-point grey (8-bit rounding costs a weak texture its sub-pixel
+  // precision); radius 3 rather than 4: on paper_box's slanted, creased faces a wider
+  // window's fronto-parallel bias reached 0.7 px (3: 0.34 px, measured).
+  int refine_radius = 3;
   int refine_search = 2;
   double refine_min_zncc = 0.5;
   // ... and a match whose window is less than this fraction inside the left mask (when
   // there is one) is dropped; so is one whose scores have no peak.
   double refine_min_mask_fraction = 0.9;
   // ... and one whose refined disparity at radius r and r + 2 differ by more than this
-  // (px; 0 = no second refinement).
+  // (px; 0 = no second refinement); a kept match gets the mean of the two.
   double refine_agreement = 0.25;
   // Seed of OpenCV's RNG before RANSAC (determinism).
   uint64_t seed = 1;
