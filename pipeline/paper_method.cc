@@ -79,7 +79,7 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
   SparseMatchingOptions so = o.sparse;
   so.max_disparity = std::min(so.max_disparity, max_disp);
   const MatchingImages mi = MakeMatchingImages(in.left, in.right, D.seg_left.mask, o.matching_image);
-  D.sparse = MatchSparse(mi.left_8u, mi.right_8u, D.seg_left.mask, mask_right, so);
+  D.sparse = MatchSparse(mi.left_8u, mi.right_8u, D.seg_left.mask, mask_right, so, mi.left, mi.right);
   {
     StageReport r{"sparse_matching", D.sparse.ms, D.sparse.Figures()};
     r.figures["median_disparity"] = MedianDisparity(D.sparse.inliers);

@@ -129,9 +129,13 @@ bool RefineOnce(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const S
 }  // namespace
 
 SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
-                          const cv::Mat& mask_right, const SparseMatchingOptions& o) {
+                          const cv::Mat& mask_right, const SparseMatchingOptions& o, const cv::Mat& refine_left,
+                          const cv::Mat& refine_right) {
   o.Check();
   STEPOVER_CHECK(left.size() == right.size());
+  STEPOVER_CHECK(refine_left.empty() == refine_right.empty());
+  STEPOVER_CHECK(refine_left.empty() || (refine_left.type() == CV_32F && refine_right.type() == CV_32F &&
+                                         refine_left.size() == left.size() && refine_right.size() == left.size()));
   StageTimer total;
   SparseMatches out;
   const cv::Mat gl = Grey(left), gr = Grey(right);
@@ -207,7 +211,8 @@ SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::M
   StageTimer t_refine;
   if (o.refine_radius > 0) {
     std::set<std::pair<int, int>> seen;  // SIFT gives one keypoint per orientation: one match per pixel
-    const cv::Mat fl = GreyF(left), fr = GreyF(right);
+    const cv::Mat fl = refine_left.empty() ? GreyF(left) : refine_left;
+    const cv::Mat fr = refine_right.empty() ? GreyF(right) : refine_right;
     for (SparseMatch s : out.ransac_inliers) {
       if (RefineDisparity(fl, fr, mask_left, o, &s) && s.disparity >= o.min_disparity &&
           s.disparity <= o.max_disparity) {

@@ -81,7 +81,11 @@ struct SparseMatches {
 
 // `mask_left`, `mask_right`: CV_8U (non-zero = search there) or empty (whole image).
 // Images: CV_8UC1 or CV_8UC3 (converted to grey).
+// `refine_left`, `refine_right` (optional, CV_32F grey, same size): the images the
+// disparity refinement correlates instead of the inputs' grey (e.g. the paper method's
+// pre-smoothed matching images, matching_image.h).
 SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
-                          const cv::Mat& mask_right, const SparseMatchingOptions& options);
+                          const cv::Mat& mask_right, const SparseMatchingOptions& options,
+                          const cv::Mat& refine_left = cv::Mat(), const cv::Mat& refine_right = cv::Mat());
 
 }  // namespace stepover::pipeline
