@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Configures and builds stepover. Usage: scripts/build.sh [release|sanitize|fuzz]
+# Configures and builds stepover (build log on stderr; prints the build folder on stdout).
+# Usage: scripts/build.sh [release|sanitize|fuzz]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-release}
@@ -13,10 +14,10 @@ case "$mode" in
 esac
 gen=()
 command -v ninja >/dev/null && gen=(-G Ninja)
-cmake -S . -B "$dir" "${gen[@]}" "${args[@]}" >/dev/null
+cmake -S . -B "$dir" "${gen[@]}" "${args[@]}" >&2
 if [ "$mode" = fuzz ]; then
-  cmake --build "$dir" -j "$jobs" --target fuzz_scene_parser
+  cmake --build "$dir" -j "$jobs" --target fuzz_scene_parser >&2
 else
-  cmake --build "$dir" -j "$jobs"
+  cmake --build "$dir" -j "$jobs" >&2
 fi
 echo "$dir"
