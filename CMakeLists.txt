@@ -21,6 +21,10 @@ if(STEPOVER_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(STEPOVER_SANITIZE)
+  # Eigen turns off "malloc is already aligned" under ASan and then frees with its own
+  # handmade scheme, which does not match the plain malloc of the prebuilt PCL that
+  # allocated the memory; glibc's malloc is 16-byte aligned on x86-64, so keep it on.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
