@@ -33,8 +33,21 @@ include(cmake/StepoverDependencies.cmake)
 include(cmake/StepoverHelpers.cmake)
 
 enable_testing()
-# Tests read the real data from ../shared/data/real relative to the project root.
-set(STEPOVER_REAL_DATA "${CMAKE_SOURCE_DIR}/../shared/data/real" CACHE PATH "Real stereo data with ground truth")
+# Tests read the real data in place (never copied): $STEPOVER_REAL_DATA at configure time,
+# else ../shared/data/real beside the project root, else the workplace's /work/shared (for
+# a clone checked out elsewhere, /tmp say).
+if(DEFINED ENV{STEPOVER_REAL_DATA} AND NOT "$ENV{STEPOVER_REAL_DATA}" STREQUAL "")
+  set(_real_default "$ENV{STEPOVER_REAL_DATA}")
+elseif(EXISTS "${CMAKE_SOURCE_DIR}/../shared/data/real/SOURCES.md" OR NOT EXISTS "/work/shared/data/real/SOURCES.md")
+  get_filename_component(_real_default "${CMAKE_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
+else()
+  set(_real_default "/work/shared/data/real")
+endif()
+set(STEPOVER_REAL_DATA "${_real_default}" CACHE PATH "Real stereo data with ground truth")
+if(NOT EXISTS "${STEPOVER_REAL_DATA}/SOURCES.md")
+  message(WARNING "Real stereo data not found at ${STEPOVER_REAL_DATA} (set -DSTEPOVER_REAL_DATA=...); "
+                  "the real-data tests will fail.")
+endif()
 
 add_subdirectory(core)
 add_subdirectory(render)

@@ -24,6 +24,7 @@
 #include "pipeline/paper_method.h"
 #include "pipeline/robust_debug.h"
 #include "pipeline/robust_method.h"
+#include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
 
@@ -90,14 +91,7 @@ int main(int argc, char** argv) {
       render::RenderOptions ro;
       ro.progress = false;
       const render::StereoPair pair = render::RenderStereoPair(s, ro);
-      pipeline::StereoInput in;
-      in.left = pair.left;
-      in.right = pair.right;
-      if (in.left.depth() != CV_8U) {
-        in.left.convertTo(in.left, CV_8U, 1.0 / 257.0);
-        in.right.convertTo(in.right, CV_8U, 1.0 / 257.0);
-      }
-      in.calib = pair.calib;
+      const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, name);
       const auto& tb = pair.truth.at("boxes").at(0);
       const double truth[3] = {tb.at("length").get<double>(), tb.at("width").get<double>(),
                                tb.at("height").get<double>()};

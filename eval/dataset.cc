@@ -18,6 +18,7 @@
 #include "core/image_io.h"
 #include "core/progress.h"
 #include "eval/sha256.h"
+#include "pipeline/stereo_input.h"
 
 namespace stepover::eval {
 namespace fs = std::filesystem;
@@ -57,13 +58,6 @@ void RemoveStaleTemporaries(const fs::path& dir) {
     const std::string n = e.path().filename().string();
     if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos) fs::remove(e.path(), ec);
   }
-}
-
-cv::Mat To8Bit(const cv::Mat& img) {
-  if (img.depth() == CV_8U) return img;
-  cv::Mat out;
-  img.convertTo(out, CV_8U, 1.0 / 257.0);
-  return out;
 }
 
 }  // namespace
@@ -145,8 +139,8 @@ void WriteScene(const std::string& dataset_dir, const SweepItem& item, const ren
     const std::string n = KittiName(item.index);
     const fs::path k = fs::path(dataset_dir) / "kitti";
     for (const char* sub : {"image_2", "image_3", "disp_occ_0", "disp_noc_0"}) MakeDirs((k / sub).string());
-    WriteImageAtomic((k / "image_2" / n).string(), To8Bit(pair.left));
-    WriteImageAtomic((k / "image_3" / n).string(), To8Bit(pair.right));
+    WriteImageAtomic((k / "image_2" / n).string(), pipeline::ToBgr8(pair.left));
+    WriteImageAtomic((k / "image_3" / n).string(), pipeline::ToBgr8(pair.right));
     WriteImageAtomic((k / "disp_occ_0" / n).string(), KittiDisparity(pair.disp0));
     cv::Mat noc = pair.disp0.clone();
     if (!pair.occlusion_left.empty())

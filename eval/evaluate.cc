@@ -20,6 +20,7 @@
 #include "eval/report.h"
 #include "pipeline/paper_method.h"
 #include "pipeline/robust_method.h"
+#include "pipeline/stereo_input.h"
 #include "render/stereo_pair.h"
 
 #ifndef STEPOVER_SOURCE_ROOT
@@ -40,13 +41,6 @@ double ProcessCpuSeconds() {
   rusage u{};
   ::getrusage(RUSAGE_SELF, &u);
   return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
-cv::Mat To8Bit(const cv::Mat& img) {
-  if (img.depth() == CV_8U) return img;
-  cv::Mat out;
-  img.convertTo(out, CV_8U, 1.0 / 257.0);
-  return out;
 }
 
 RobotSpec RobotOf(const json& truth) {
@@ -195,10 +189,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
       // Keep what the methods and the metrics read.
       l.pair.radiance_left.release(), l.pair.radiance_right.release();
       l.pair.depth_right.release(), l.pair.disp1.release(), l.pair.mask_right.release();
-      l.input.dir = item.name;
-      l.input.left = To8Bit(l.pair.left);
-      l.input.right = To8Bit(l.pair.right);
-      l.input.calib = l.pair.calib;
+      l.input = pipeline::MakeStereoInput(l.pair.left, l.pair.right, l.pair.calib, item.name);
       l.robot = RobotOf(l.pair.truth);
     });
     result.timing.render_wall_ms += MsSince(tr);

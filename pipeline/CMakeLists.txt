@@ -14,6 +14,8 @@ stepover_add_test(pipeline/stereo_calibration SOURCES ${CMAKE_SOURCE_DIR}/tests/
   DEPS stepover_pipeline TIMEOUT 120)
 stepover_add_test(pipeline/rectify SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/rectify_test.cc
   DEPS stepover_pipeline stepover_render opencv_video TIMEOUT 120)
+stepover_add_test(pipeline/stereo_input SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/stereo_input_test.cc
+  DEPS stepover_pipeline TIMEOUT 60)
 # The paper's method (issue 3): one test per stage, and end to end.
 foreach(t hsi_segmentation sparse_matching region_growing triangulation paper_method)
   stepover_add_test(pipeline/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/${t}_test.cc

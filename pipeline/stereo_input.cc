@@ -1,6 +1,7 @@
 #include "pipeline/stereo_input.h"
 
 #include <filesystem>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,15 +24,31 @@ cv::Mat LoadEye(const std::string& path, int* channels_out) {
   const int ch = raw.channels();
   if (ch != 1 && ch != 3 && ch != 4) throw InputError(path, "", "1, 3 or 4 channels, got " + std::to_string(ch));
   *channels_out = ch;
+  return ToBgr8(raw);
+}
+
+}  // namespace
+
+cv::Mat ToBgr8(const cv::Mat& img) {
+  STEPOVER_CHECK((img.depth() == CV_8U || img.depth() == CV_16U) &&
+                 (img.channels() == 1 || img.channels() == 3 || img.channels() == 4));
   cv::Mat bgr;
-  if (ch == 1) cv::cvtColor(raw, bgr, cv::COLOR_GRAY2BGR);
-  else if (ch == 4) cv::cvtColor(raw, bgr, cv::COLOR_BGRA2BGR);
-  else bgr = raw;
+  if (img.channels() == 1) cv::cvtColor(img, bgr, cv::COLOR_GRAY2BGR);
+  else if (img.channels() == 4) cv::cvtColor(img, bgr, cv::COLOR_BGRA2BGR);
+  else bgr = img;
   if (bgr.depth() == CV_16U) bgr.convertTo(bgr, CV_8U, 1.0 / 257.0);
   return bgr;
 }
 
-}  // namespace
+StereoInput MakeStereoInput(const cv::Mat& left, const cv::Mat& right, const StereoCalib& calib,
+                            std::string dir) {
+  StereoInput in;
+  in.dir = std::move(dir);
+  in.left = ToBgr8(left);
+  in.right = ToBgr8(right);
+  in.calib = calib;
+  return in;
+}
 
 StereoInput LoadStereoInput(const std::string& dir) {
   namespace fs = std::filesystem;

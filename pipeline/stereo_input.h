@@ -22,4 +22,14 @@ struct StereoInput {
 // channel mismatch, calibration missing a key.
 StereoInput LoadStereoInput(const std::string& dir);
 
+// An image as the stages take it: CV_8UC3 BGR. 16-bit is scaled by 1/257 (full range to
+// full range, the contract's PNG convention), grey is replicated, BGRA drops alpha; an
+// 8-bit BGR image is returned as is (shared, not copied). Precondition: 8- or 16-bit
+// with 1, 3 or 4 channels (LoadStereoInput checks files; in-memory callers own theirs).
+cv::Mat ToBgr8(const cv::Mat& img);
+
+// An in-memory, already rectified pair (a render, say) as the stages' input.
+StereoInput MakeStereoInput(const cv::Mat& left, const cv::Mat& right, const StereoCalib& calib,
+                            std::string dir);
+
 }  // namespace stepover::pipeline

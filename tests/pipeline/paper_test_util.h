@@ -40,16 +40,7 @@ inline const render::StereoPair& CleanPaperBoxPair() {
 }
 
 inline StereoInput ToInput(const render::StereoPair& pair) {
-  StereoInput in;
-  in.dir = "(rendered)";
-  in.left = pair.left;
-  in.right = pair.right;
-  if (in.left.depth() != CV_8U) {
-    in.left.convertTo(in.left, CV_8U, 1.0 / 257.0);
-    in.right.convertTo(in.right, CV_8U, 1.0 / 257.0);
-  }
-  in.calib = pair.calib;
-  return in;
+  return MakeStereoInput(pair.left, pair.right, pair.calib, "(rendered)");
 }
 
 // Box k's ground-truth mask (mask_left == k) as CV_8U 255.

@@ -20,16 +20,7 @@ inline render::Scene LoadRepoScene(const std::string& name, int spp = 2) {
 }
 
 inline StereoInput InputFromPair(const render::StereoPair& pair) {
-  StereoInput in;
-  in.dir = "(rendered in the test)";
-  in.left = pair.left;
-  in.right = pair.right;
-  if (in.left.depth() != CV_8U) {
-    in.left.convertTo(in.left, CV_8U, 1.0 / 257.0);
-    in.right.convertTo(in.right, CV_8U, 1.0 / 257.0);
-  }
-  in.calib = pair.calib;
-  return in;
+  return MakeStereoInput(pair.left, pair.right, pair.calib, "(rendered in the test)");
 }
 
 struct TruthBox {
