@@ -1,6 +1,9 @@
 #include "pipeline/floor_fit.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include <Eigen/Eigenvalues>
 #include <pcl/ModelCoefficients.h>
@@ -22,10 +25,12 @@ void FloorFitOptions::Check() const {
   STEPOVER_CHECK(max_tilt_deg > 0 && max_tilt_deg <= 90);
   STEPOVER_CHECK(min_inliers >= 3);
   STEPOVER_CHECK(refit_rounds >= 0 && refit_sigma > 0);
+  STEPOVER_CHECK(min_minor_spread >= 0 && max_prior_angle_deg >= 0 && max_prior_height >= 0);
 }
 
 nlohmann::json FloorFitResult::Figures() const {
-  nlohmann::json j = {{"ok", ok}, {"inliers", inliers}, {"rms", rms}, {"camera_height", camera_height},
+  nlohmann::json j = {{"ok", ok}, {"inliers", inliers}, {"rms", rms},
+                      {"minor_spread", minor_spread}, {"major_spread", major_spread}, {"camera_height", camera_height},
                       {"pitch_deg", pitch_deg}, {"roll_deg", roll_deg},
                       {"plane", {plane.n.x(), plane.n.y(), plane.n.z(), plane.d}}};
   if (!reason.empty()) j["reason"] = reason;
@@ -57,6 +62,19 @@ Plane FitPlaneLsq(const std::vector<Eigen::Vector3d>& pts) {
   pl.d = -pl.n.dot(mean);
   if (pl.d < 0) pl.n = -pl.n, pl.d = -pl.d;  // the camera (origin) is on the up side
   return pl;
+}
+
+// Standard deviations of `pts` along the two largest principal axes (minor, major).
+void InPlaneSpread(const std::vector<Eigen::Vector3d>& pts, double* minor, double* major) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
+  C /= static_cast<double>(pts.size());
+  const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly).eigenvalues();
+  *minor = std::sqrt(std::max(0.0, ev(1)));
+  *major = std::sqrt(std::max(0.0, ev(2)));
 }
 }  // namespace
 
@@ -116,6 +134,7 @@ FloorFitResult FitFloor(const Cloud& cloud, const StereoCalib& calib, const Floo
   res.ok = true;
   res.plane = pl;
   res.inliers = static_cast<int>(sel.size());
+  if (!sel.empty()) InPlaneSpread(sel, &res.minor_spread, &res.major_spread);
   res.camera_height = pl.d;
   PitchRollFromFloor(pl.n, &res.pitch_deg, &res.roll_deg);
   if (calib.camera_height) {
@@ -132,6 +151,27 @@ FloorFitResult FitFloor(const Cloud& cloud, const StereoCalib& calib, const Floo
       res.pitch_difference_deg = res.pitch_deg - p0;
       if (!calib.camera_height) res.height_difference = res.camera_height - (*calib.floor_plane)[3];
     }
+  }
+  auto mm = [](double m) { return std::to_string(static_cast<int>(std::lround(m * 1000))) + " mm"; };
+  auto deg = [](double a) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.1f deg", a);
+    return std::string(b);
+  };
+  if (res.minor_spread < options.min_minor_spread) {
+    res.ok = false;
+    res.reason = "floor points nearly collinear (in-plane spread " + mm(res.minor_spread) + " < " +
+                 mm(options.min_minor_spread) + "): the plane is not determined";
+  } else if (options.max_prior_angle_deg > 0 && res.normal_angle_deg &&
+             *res.normal_angle_deg > options.max_prior_angle_deg) {
+    res.ok = false;
+    res.reason = "fitted floor tilted " + deg(*res.normal_angle_deg) + " from calib.yml's (max " +
+                 deg(options.max_prior_angle_deg) + ")";
+  } else if (options.max_prior_height > 0 && res.height_difference &&
+             std::abs(*res.height_difference) > options.max_prior_height) {
+    res.ok = false;
+    res.reason = "fitted camera height " + mm(res.camera_height) + " is " + mm(std::abs(*res.height_difference)) +
+                 " from calib.yml's (max " + mm(options.max_prior_height) + ")";
   }
   res.ms = timer.ms();
   return res;

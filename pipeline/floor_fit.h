@@ -23,6 +23,14 @@ struct FloorFitOptions {
   // Least-squares refits on the points within refit_sigma * RMS of the plane.
   int refit_rounds = 2;
   double refit_sigma = 2.5;
+  // Degeneracy: the inliers' spread (standard deviation) along their minor in-plane axis
+  // must reach this, or the plane is free to turn about a line of points (a shadow edge,
+  // a box's foot on a textureless floor) and the fit is refused.
+  double min_minor_spread = 0.01;  // m
+  // Plausibility against calib.yml's floor, when it has one: a fit further than this
+  // from it is refused (a box face or a degenerate set, not the floor). 0 = no check.
+  double max_prior_angle_deg = 12.0;
+  double max_prior_height = 0.06;  // m
   void Check() const;
 };
 
@@ -35,6 +43,7 @@ struct FloorFitResult {
   double roll_deg = 0;
   int inliers = 0;
   double rms = 0;              // RMS point-to-plane distance of the inliers (m)
+  double minor_spread = 0, major_spread = 0;  // inliers' in-plane standard deviations (m)
   // Against calib.yml's camera_height / floor_plane, when it has them.
   std::optional<double> calib_camera_height, height_difference, normal_angle_deg, pitch_difference_deg;
   double ms = 0;

@@ -37,5 +37,89 @@ TEST(RobustFloor, FittedFloorMatchesTruth) {
   EXPECT_FALSE(m.obstacles.empty()) << m.reason;
 }
 
+// A floor plane through the left camera frame: camera `h` above it, pitched `pitch` down
+// and rolled `roll` (deg). Points on it over [x0,x1] x [z0,z1] (camera x and depth).
+Cloud FloorPatch(double h, double pitch, double roll, double x0, double x1, double z0, double z1, int n,
+                 Eigen::Vector3d* normal) {
+  const double p = Deg2Rad(pitch), r = Deg2Rad(roll);
+  // Up in the camera frame: -y turned by pitch about x (towards -z) and by roll about z.
+  Eigen::Vector3d up(0, -std::cos(p), -std::sin(p));
+  up = Eigen::AngleAxisd(r, Eigen::Vector3d::UnitZ()) * up;
+  *normal = up;
+  Cloud c;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = x0 + (x1 - x0) * i / (n - 1), z = z0 + (z1 - z0) * j / (n - 1);
+      // Solve up.(x, y, z) + h = 0 for y.
+      const double y = -(h + up.x() * x + up.z() * z) / up.y();
+      c.xyz.emplace_back(x, y, z);
+      c.bgr.emplace_back(128, 128, 128);
+    }
+  return c;
+}
+
+StereoCalib RigWithFloor(double h, const Eigen::Vector3d& n) {
+  StereoCalib calib = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
+  calib.floor_plane = cv::Vec4d(n.x(), n.y(), n.z(), h);
+  calib.camera_height = h;
+  return calib;
+}
+
+TEST(RobustFloor, WellSpreadPatchIsFitted) {
+  Eigen::Vector3d n;
+  const Cloud c = FloorPatch(0.4, 30, 0, -0.2, 0.2, 0.4, 0.9, 30, &n);
+  const FloorFitResult r = FitFloor(c, RigWithFloor(0.4, n), FloorFitOptions{});
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_NEAR(r.camera_height, 0.4, 1e-6);
+  EXPECT_NEAR(r.pitch_deg, 30, 1e-4);
+  EXPECT_GT(r.minor_spread, 0.1);
+}
+
+TEST(RobustFloor, CollinearPointsAreRefused) {
+  // A 2 mm wide strip (a shadow edge on a textureless floor): the plane may turn about it.
+  Eigen::Vector3d n;
+  const Cloud c = FloorPatch(0.4, 30, 0, -0.15, 0.15, 0.5, 0.502, 30, &n);
+  StereoCalib no_prior = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
+  const FloorFitResult r = FitFloor(c, no_prior, FloorFitOptions{});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("collinear"), std::string::npos) << r.reason;
+  EXPECT_LT(r.minor_spread, 0.001);
+}
+
+TEST(RobustFloor, FitFarFromCalibFloorIsRefused) {
+  // The points lie on a plane rolled 25 deg against calib.yml's level floor.
+  Eigen::Vector3d n_fit, n_calib;
+  const Cloud c = FloorPatch(0.4, 30, 25, -0.2, 0.2, 0.4, 0.9, 30, &n_fit);
+  FloorPatch(0.4, 30, 0, 0, 1, 0, 1, 2, &n_calib);
+  const FloorFitResult r = FitFloor(c, RigWithFloor(0.4, n_calib), FloorFitOptions{});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.reason.find("from calib.yml"), std::string::npos) << r.reason;
+  ASSERT_TRUE(r.normal_angle_deg.has_value());
+  EXPECT_NEAR(*r.normal_angle_deg, Rad2Deg(std::acos(n_fit.dot(n_calib))), 0.01);  // 21.6 deg
+  EXPECT_GT(*r.normal_angle_deg, 20);
+  // Within the tolerance (12 deg), the fit stands and reports the difference.
+  const Cloud c8 = FloorPatch(0.4, 30, 10, -0.2, 0.2, 0.4, 0.9, 30, &n_fit);
+  const FloorFitResult r8 = FitFloor(c8, RigWithFloor(0.4, n_calib), FloorFitOptions{});
+  EXPECT_TRUE(r8.ok) << r8.reason;
+  EXPECT_NEAR(*r8.normal_angle_deg, Rad2Deg(std::acos(n_fit.dot(n_calib))), 0.01);  // 8.7 deg
+}
+
+// small_box_near: the floor around a near box on a weakly textured floor gives SGBM only
+// the box's foot and its shadow edge; RANSAC fits a plane 27 deg off. The fit is refused
+// against calib.yml's floor and the box measured on that floor (it was 13.7 mm short).
+TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
+  const render::StereoPair pair = testing::Render(testing::LoadRepoScene("small_box_near", 2));
+  RobustDetails d;
+  const Measurement m = MeasureRobust(testing::InputFromPair(pair), RobustOptions{}, &d);
+  EXPECT_FALSE(d.floor.ok);
+  EXPECT_TRUE(d.floor_from_calib);
+  ASSERT_FALSE(m.obstacles.empty()) << m.reason;
+  const testing::TruthBox t = testing::TruthOf(pair);
+  EXPECT_NEAR(m.obstacles[0].height, t.height, 0.003);
+  EXPECT_NEAR(m.obstacles[0].length, t.length, 0.004);
+  EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
+  EXPECT_EQ(m.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib");
+}
+
 }  // namespace
 }  // namespace stepover::pipeline
