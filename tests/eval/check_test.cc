@@ -1,6 +1,5 @@
 // stepover check: metrics over selected runs, `where` selectors, and the exit codes
 // of the binary (0 all ok, 1 a broken bound named, 2 malformed bounds or summary).
-#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +12,7 @@
 #include "core/error.h"
 #include "eval/check.h"
 #include "eval/metrics.h"
+#include "tests/run_stepover.h"
 
 namespace stepover::eval {
 namespace {
@@ -128,15 +128,11 @@ TEST(Check, BadBoundsAreInputErrors) {
   bad(R"({"bounds": [{"metric": "unsafe_rate", "maximum": 0}]})", "bounds[0].maximum");
 }
 
-// Runs the stepover binary; returns the exit code and stdout.
+// The exit code; stdout in *out.
 int RunStepover(const std::string& args, std::string* out) {
-  const std::string cmd = std::string(STEPOVER_BINARY) + " " + args + " 2>/dev/null";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
-  out->clear();
-  while (p && std::fgets(buf.data(), buf.size(), p)) *out += buf.data();
-  const int status = ::pclose(p);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  int rc = -1;
+  *out = test_util::RunStepover(args, &rc);
+  return rc;
 }
 
 TEST(CheckBinary, ExitCodes) {

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "tests/run_stepover.h"
 
 namespace stepover::eval {
 namespace {
@@ -146,17 +147,7 @@ TEST(DisparityMetrics, TeddyGroundTruthAgainstItselfIsPerfect) {
   EXPECT_NEAR(s.avgerr, 0.25, 1e-6);
 }
 
-std::string RunStepover(const std::string& args, int* rc) {
-  const std::string cmd = std::string(STEPOVER_BINARY) + " " + args + " 2>/dev/null";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  const int status = pclose(p);
-  *rc = WEXITSTATUS(status);
-  return out;
-}
+using test_util::RunStepover;
 
 TEST(DisparityMetrics, EvaldispCommand) {
   const std::string teddy = kData + "/middlebury2003/teddy/disp2.png";

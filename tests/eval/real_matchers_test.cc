@@ -15,6 +15,7 @@
 #include "core/image_io.h"
 #include "eval/real_data.h"
 #include "eval/real_stereo.h"
+#include "tests/run_stepover.h"
 
 namespace stepover::eval {
 namespace {
@@ -51,16 +52,7 @@ TEST(RealMatchers, GrowNoWorseThanSgbmOnMiddlebury2014Q) {
   EXPECT_NEAR(sgbm_all, 23.4, 2.0);
 }
 
-std::string RunStepover(const std::string& args, int* rc) {
-  const std::string cmd = std::string(STEPOVER_BINARY) + " " + args + " 2>/dev/null";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-  *rc = WEXITSTATUS(pclose(p));
-  return out;
-}
+using test_util::RunStepover;
 
 // `stepover stereo` (calib.txt gives ndisp) then `stepover evaldisp` reproduce the
 // library's numbers on 2014 Teddy.

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "render/scene.h"
+#include "tests/run_stepover.h"
 
 namespace stepover::render {
 namespace {
@@ -174,14 +175,10 @@ TEST(SceneParse, CliExitsTwoNamingTheKey) {
     j.merge_patch(json::parse(c.patch));
     const std::string path = dir + "/bad_" + std::to_string(n++) + ".json";
     std::ofstream(path) << j.dump(2);
-    const std::string cmd = std::string(STEPOVER_BINARY) + " render " + path + " --out " + dir + "/out 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr);
-    std::string out;
-    char buf[512];
-    while (fgets(buf, sizeof buf, p)) out += buf;
-    const int status = pclose(p);
-    EXPECT_EQ(WEXITSTATUS(status), 2) << c.what << ": " << out;
+    int rc = -1;
+    const std::string out =
+        test_util::RunStepover("render " + path + " --out " + dir + "/out", &rc, test_util::Stderr::kCapture);
+    EXPECT_EQ(rc, 2) << c.what << ": " << out;
     EXPECT_NE(out.find(c.key), std::string::npos) << c.what << ": " << out;
     EXPECT_NE(out.find(path), std::string::npos) << c.what << ": " << out;
     EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 1) << c.what << ": " << out;
