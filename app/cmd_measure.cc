@@ -55,8 +55,10 @@ nlohmann::json ReadJson(const std::string& path) {
   const std::string text = ReadFile(path);
   try {
     return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path, "", std::string("valid JSON (") + e.what() + ")");
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or a number's out_of_range
+    std::string what = e.what();
+    if (what.size() > 120) what = what.substr(0, 117) + "...";
+    throw InputError(path, "", "valid JSON (" + what + ")");
   }
 }
 

@@ -191,6 +191,12 @@ json ParseJsonText(const std::string& text, const std::string& file) {
       else ++col;
     }
     throw InputError(file, "line " + std::to_string(line) + " column " + std::to_string(col), "valid JSON");
+  } catch (const json::exception& e) {
+    // Syntactically fine but not representable, e.g. a number that overflows a double
+    // (out_of_range.406): still bad input, never a crash.
+    std::string what = e.what();
+    if (what.size() > 120) what = what.substr(0, 117) + "...";
+    throw InputError(file, "", "JSON whose numbers fit a double (" + what + ")");
   }
 }
 

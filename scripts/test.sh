@@ -12,7 +12,7 @@ if [ "$mode" = fuzz ]; then
   mkdir -p "$dir/fuzz_corpus"
   cp fuzz/corpus/*.json scenes/*.json "$dir/fuzz_corpus/" 2>/dev/null || true
   "$dir/fuzz/fuzz_scene_parser" -max_total_time="${STEPOVER_FUZZ_SECONDS:-60}" -max_len=4096 \
-      -dict=fuzz/scene.dict "$dir/fuzz_corpus"
+      -dict=fuzz/scene.dict -artifact_prefix="$dir/" "$dir/fuzz_corpus"
   echo "fuzz: 1 passed, 0 failed"
   exit 0
 fi

@@ -156,6 +156,20 @@ TEST(SceneParse, SyntaxErrorNamesLine) {
   }
 }
 
+// Found by the fuzzer: a number that overflows a double is nlohmann's out_of_range, not
+// a parse_error; it must still be an InputError (exit 2), not std::terminate.
+TEST(SceneParse, NumberOverflowIsInputError) {
+  const std::string text = "{\"seed\": 1e400}";
+  try {
+    ParseJsonText(text, "huge.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("fit a double"), std::string::npos) << e.what();
+    EXPECT_LT(std::string(e.what()).size(), 300u);
+  }
+}
+
 TEST(SetJsonPath, NestedAndIndexed) {
   json j = Minimal();
   SetJsonPath(j, "lights.sun.irradiance", 1.5, "s.json");
