@@ -34,7 +34,11 @@ std::string RunGit() {
   ::pclose(p);
   while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
   if (out.empty()) return STEPOVER_GIT_REVISION;
-  FILE* d = ::popen("git -C \"" STEPOVER_SOURCE_ROOT "\" status --porcelain --untracked-files=no 2>/dev/null", "r");
+  // Dirty = the sources differ from HEAD; the committed reports under results/ (which a
+  // run is rewriting while it asks) do not count.
+  FILE* d = ::popen("git -C \"" STEPOVER_SOURCE_ROOT
+                    "\" status --porcelain --untracked-files=no -- . \":(exclude)results\" 2>/dev/null",
+                    "r");
   if (d) {
     if (std::fgets(buf, sizeof buf, d)) out += "-dirty";
     ::pclose(d);
