@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include <ceres/ceres.h>
 #include <opencv2/imgproc.hpp>
@@ -19,6 +20,7 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK(free_space_margin >= 0 && free_space_stop >= 0 && free_space_weight >= 0);
   STEPOVER_CHECK(max_points >= 10 && max_rays >= 0 && max_iterations > 0);
   STEPOVER_CHECK(correlated_points >= 1 && edge_sigma_px >= 0 && disparity_bias_px >= 0);
+  STEPOVER_CHECK(restart_silhouette_px >= 0);
 }
 
 nlohmann::json BoxFitResult::Figures() const {
@@ -28,6 +30,7 @@ nlohmann::json BoxFitResult::Figures() const {
   };
   nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
                       {"silhouette_rms_px", silhouette_rms_px}, {"visible_faces", visible_faces},
+                      {"restarts", restarts}, {"restarted", restarted},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
                       {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
                       {"covariance_ok", covariance_ok}, {"initial", box_json(initial)}, {"fitted", box_json(box)},
@@ -228,6 +231,125 @@ double Quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+// One Ceres solve from one initial box: the problem (kept for the covariance) and what
+// it reached.
+struct Attempt {
+  double p[6] = {0, 0, 0, 0, 0, 0};
+  std::unique_ptr<ceres::Problem> problem;
+  int faces = 0, rays = 0, silhouette_points = 0, iterations = 0;
+  double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0;
+  bool finite = false;
+};
+
+void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& floor,
+           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m) {
+  double* p = a->p;
+  a->faces = VisibleFaces(p, ctx);
+  a->problem = std::make_unique<ceres::Problem>();
+  ceres::Problem& problem = *a->problem;
+  auto make_loss = [&]() -> ceres::LossFunction* {
+    if (options.loss == "cauchy") return new ceres::CauchyLoss(options.loss_scale);
+    if (options.loss == "huber") return new ceres::HuberLoss(options.loss_scale);
+    return nullptr;
+  };
+  for (const auto& q : pts)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
+                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight)),
+                             make_loss(), p);
+
+  // Silhouette: the mask's outline against the projected box's.
+  if (!ctx.silhouette.empty() && options.silhouette_weight > 0) {
+    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
+                                   ctx.silhouette[i], ctx, options.silhouette_weight * px_to_m)),
+                               make_loss(), p);
+      ++a->silhouette_points;
+    }
+    const size_t rstep =
+        (ctx.silhouette_right.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette_right.size(); i += std::max<size_t>(1, rstep)) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
+                                   ctx.silhouette_right[i], ctx, options.silhouette_weight * px_to_m, true)),
+                               make_loss(), p);
+      ++a->silhouette_points;
+    }
+  }
+
+  // Free-space rays: floor points whose ray from the left camera passes near the box.
+  if (options.free_space && options.max_rays > 0) {
+    const double m = options.free_space_margin;
+    double grown[6] = {p[0], p[1], p[2], p[3] + 2 * m, p[4] + 2 * m, p[5] + m};
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays;
+    for (const auto& f : floor) {
+      const Eigen::Vector3d dir = f - ctx.left_center;
+      const double len = dir.norm();
+      if (len <= options.free_space_stop) continue;
+      const Eigen::Vector3d end = ctx.left_center + dir * ((len - options.free_space_stop) / len);
+      if (InsideLength<double>(grown, ctx.left_center, end) > 0) rays.emplace_back(ctx.left_center, end);
+    }
+    const size_t rstep = rays.empty() ? 1 : (rays.size() + options.max_rays - 1) / options.max_rays;
+    for (size_t i = 0; i < rays.size(); i += rstep) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FreeSpaceCost, 1, 6>(
+                                   new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight)),
+                               make_loss(), p);
+      ++a->rays;
+    }
+  }
+  for (int k = 3; k < 6; ++k) problem.SetParameterLowerBound(p, k, 1e-3);
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = options.max_iterations;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  a->iterations = static_cast<int>(summary.iterations.size());
+  a->initial_cost = summary.initial_cost;
+  a->final_cost = summary.final_cost;
+  a->finite = std::all_of(p, p + 6, [](double v) { return std::isfinite(v); });
+  if (a->finite && a->silhouette_points > 0) {
+    double ss = 0;
+    int n = 0;
+    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
+      double r[2];
+      if (!SilhouetteCost(ctx.silhouette[i], ctx, 1.0)(p, r)) continue;
+      ss += r[0] * r[0] + r[1] * r[1], ++n;
+    }
+    a->silhouette_rms_px = n ? std::sqrt(ss / n) : 0;
+  }
+}
+
+// A second initial box from the silhouette alone, for when the cluster covers only part
+// of the obstacle (an edge, a lit face): centred where the ray through the outline's
+// centroid meets the plane at half the initial height, as wide as the outline.
+bool InitFromSilhouette(const BoxFitContext& ctx, const double* p0, double* p) {
+  if (ctx.silhouette.empty()) return false;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double umin = 1e300, umax = -1e300;
+  for (const auto& s : ctx.silhouette) {
+    c += s;
+    umin = std::min(umin, s.x()), umax = std::max(umax, s.x());
+  }
+  c /= static_cast<double>(ctx.silhouette.size());
+  // Floor frame: x_f = R (x_c - origin), the camera centre is left_center.
+  const Eigen::Matrix3d R = ctx.floor_to_camera_R;
+  const Eigen::Vector3d dc((c.x() - ctx.cx) / ctx.fx, (c.y() - ctx.cy) / ctx.fy, 1.0);
+  const Eigen::Vector3d df = R * dc;
+  const double z = p0[5] / 2;
+  if (!(std::abs(df.z()) > 1e-9)) return false;
+  const double t = (z - ctx.left_center.z()) / df.z();
+  if (!(t > 0)) return false;
+  const Eigen::Vector3d x = ctx.left_center + t * df;
+  const double w = (umax - umin) * t / ctx.fx;  // camera depth of the centre is t (dc.z = 1)
+  if (!(w > 1e-3)) return false;
+  p[0] = x.x(), p[1] = x.y(), p[2] = p0[2];
+  p[3] = w, p[4] = 0.5 * w, p[5] = p0[5];
+  return true;
+}
+
 }  // namespace
 
 BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vector<Eigen::Vector3d>& floor,
@@ -260,103 +382,59 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   cv::Point2f corner[4];
   rr.points(corner);
   const cv::Point2f e1 = corner[1] - corner[0], e2 = corner[2] - corner[1];
-  double p[6] = {rr.center.x / 1000.0, rr.center.y / 1000.0, std::atan2(e1.y, e1.x),
-                 std::max(1e-3, std::hypot(e1.x, e1.y) / 1000.0), std::max(1e-3, std::hypot(e2.x, e2.y) / 1000.0),
-                 std::max(1e-3, Quantile(z, options.height_percentile))};
-  res.initial = BoxFromParams(p);
-  const int faces = VisibleFaces(p, ctx);
-  res.visible_faces = __builtin_popcount(faces);
+  Attempt first;
+  double* p0 = first.p;
+  p0[0] = rr.center.x / 1000.0, p0[1] = rr.center.y / 1000.0, p0[2] = std::atan2(e1.y, e1.x);
+  p0[3] = std::max(1e-3, std::hypot(e1.x, e1.y) / 1000.0), p0[4] = std::max(1e-3, std::hypot(e2.x, e2.y) / 1000.0);
+  p0[5] = std::max(1e-3, Quantile(z, options.height_percentile));
+  res.initial = BoxFromParams(p0);
+  double init[6];
+  std::copy(p0, p0 + 6, init);
 
-  ceres::Problem problem;
-  auto make_loss = [&]() -> ceres::LossFunction* {
-    if (options.loss == "cauchy") return new ceres::CauchyLoss(options.loss_scale);
-    if (options.loss == "huber") return new ceres::HuberLoss(options.loss_scale);
-    return nullptr;
-  };
-  for (const auto& q : pts)
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
-                                 q, faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight)),
-                             make_loss(), p);
-
-  // Silhouette: the mask's outline against the projected box's.
   const double px_to_m = res.mean_depth / ctx.focal;
-  if (!ctx.silhouette.empty() && options.silhouette_weight > 0) {
-    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
-    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
-                                   ctx.silhouette[i], ctx, options.silhouette_weight * px_to_m)),
-                               make_loss(), p);
-      ++res.silhouette_points;
-    }
-    const size_t rstep =
-        (ctx.silhouette_right.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
-    for (size_t i = 0; i < ctx.silhouette_right.size(); i += std::max<size_t>(1, rstep)) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
-                                   ctx.silhouette_right[i], ctx, options.silhouette_weight * px_to_m, true)),
-                               make_loss(), p);
-      ++res.silhouette_points;
-    }
-  }
+  Solve(&first, pts, floor, ctx, options, px_to_m);
+  Attempt* best = &first;
 
-  // Free-space rays: floor points whose ray from the left camera passes near the box.
-  if (options.free_space && options.max_rays > 0) {
-    const double m = options.free_space_margin;
-    double grown[6] = {p[0], p[1], p[2], p[3] + 2 * m, p[4] + 2 * m, p[5] + m};
-    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays;
-    for (const auto& f : floor) {
-      const Eigen::Vector3d dir = f - ctx.left_center;
-      const double len = dir.norm();
-      if (len <= options.free_space_stop) continue;
-      const Eigen::Vector3d end = ctx.left_center + dir * ((len - options.free_space_stop) / len);
-      if (InsideLength<double>(grown, ctx.left_center, end) > 0) rays.emplace_back(ctx.left_center, end);
+  // Restarts when the fit does not explain the silhouette (a local minimum: the cluster
+  // was only part of the box): from the silhouette's own box, and that turned 90 deg.
+  Attempt restarts[2];
+  if (options.restart_silhouette_px > 0 && first.silhouette_points > 0 &&
+      (!first.finite || first.silhouette_rms_px > options.restart_silhouette_px)) {
+    double ps[6];
+    if (InitFromSilhouette(ctx, init, ps)) {
+      for (int k = 0; k < 2; ++k) {
+        std::copy(ps, ps + 6, restarts[k].p);
+        if (k == 1) restarts[k].p[2] += kPi / 2;
+        Solve(&restarts[k], pts, floor, ctx, options, px_to_m);
+        ++res.restarts;
+        if (restarts[k].finite && (!best->finite || restarts[k].silhouette_rms_px < best->silhouette_rms_px))
+          best = &restarts[k];
+      }
     }
-    const size_t rstep = rays.empty() ? 1 : (rays.size() + options.max_rays - 1) / options.max_rays;
-    for (size_t i = 0; i < rays.size(); i += rstep) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FreeSpaceCost, 1, 6>(
-                                   new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight)),
-                               make_loss(), p);
-      ++res.rays;
-    }
+    res.restarted = best != &first;
   }
-  for (int k = 3; k < 6; ++k) problem.SetParameterLowerBound(p, k, 1e-3);
-
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = options.max_iterations;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  res.iterations = static_cast<int>(summary.iterations.size());
-  res.initial_cost = summary.initial_cost;
-  res.final_cost = summary.final_cost;
-  for (double v : p) {
-    if (!std::isfinite(v)) {
-      res.reason = "box fit diverged";
-      res.ms = timer.ms();
-      return res;
-    }
+  double* p = best->p;
+  res.visible_faces = __builtin_popcount(best->faces);
+  res.rays = best->rays;
+  res.silhouette_points = best->silhouette_points;
+  res.iterations = best->iterations;
+  res.initial_cost = best->initial_cost;
+  res.final_cost = best->final_cost;
+  res.silhouette_rms_px = best->silhouette_rms_px;
+  if (!best->finite) {
+    res.reason = "box fit diverged";
+    res.ms = timer.ms();
+    return res;
   }
 
   // Robust scale of the surface distances at the solution (MAD of the point distances).
   std::vector<double> dist;
   for (const auto& q : pts) {
     double r[3];
-    SurfaceCost(q, faces)(p, r);
+    SurfaceCost(q, best->faces)(p, r);
     dist.push_back(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
   }
   res.residual_scale = std::max(1e-5, Quantile(dist, 0.5) / 0.6745);
-  if (res.silhouette_points > 0) {
-    double ss = 0;
-    int n = 0;
-    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
-    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
-      double r[2];
-      if (!SilhouetteCost(ctx.silhouette[i], ctx, 1.0)(p, r)) continue;
-      ss += r[0] * r[0] + r[1] * r[1], ++n;
-    }
-    res.silhouette_rms_px = n ? std::sqrt(ss / n) : 0;
-  }
 
   if (options.covariance) {
     ceres::Covariance::Options co;
@@ -366,7 +444,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> blocks = {{p, p}};
     double C[36];
-    if (cov.Compute(blocks, &problem) && cov.GetCovarianceBlock(p, p, C)) {
+    if (cov.Compute(blocks, best->problem.get()) && cov.GetCovarianceBlock(p, p, C)) {
       const double s2 = res.residual_scale * res.residual_scale * options.correlated_points;
       auto sd = [&](int k) { return std::sqrt(std::max(0.0, C[k * 6 + k] * s2)); };
       res.sigma_length_cov = sd(3), res.sigma_width_cov = sd(4), res.sigma_height_cov = sd(5);

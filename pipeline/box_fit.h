@@ -47,6 +47,11 @@ struct BoxFitOptions {
   // neighbourhood mean grows it by ~0.7 px (measured on paper_box), so ~1 px each.
   double edge_sigma_px = 1.0;
   double disparity_bias_px = 0.05;
+  // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
+  // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
+  // restart from the silhouette's own box, at the initial yaw and turned 90 deg, and keep
+  // the fit that explains the silhouette best. Good fits sit under 1 px. 0 = never.
+  double restart_silhouette_px = 3.0;
   void Check() const;
 };
 
@@ -76,6 +81,8 @@ struct BoxFitResult {
   double sigma_length_cov = 0, sigma_width_cov = 0, sigma_height_cov = 0;  // the covariance part alone
   int points = 0, rays = 0, silhouette_points = 0, visible_faces = 0, iterations = 0;
   double silhouette_rms_px = 0;  // RMS distance of the mask outline to the fitted box's (px)
+  int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
+  bool restarted = false;        // a restart gave the kept fit
   double initial_cost = 0, final_cost = 0;
   double residual_scale = 0;  // robust (MAD) scale of the surface distances (m)
   double mean_depth = 0;      // of the obstacle points from the left camera (m)
