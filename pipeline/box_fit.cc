@@ -20,7 +20,7 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK(free_space_margin >= 0 && free_space_stop >= 0 && free_space_weight >= 0);
   STEPOVER_CHECK(max_points >= 10 && max_rays >= 0 && max_iterations > 0);
   STEPOVER_CHECK(correlated_points >= 1 && edge_sigma_px >= 0 && disparity_bias_px >= 0);
-  STEPOVER_CHECK(restart_silhouette_px >= 0);
+  STEPOVER_CHECK(restart_silhouette_px >= 0 && restart_gain > 0 && restart_gain <= 1);
 }
 
 nlohmann::json BoxFitResult::Figures() const {
@@ -407,7 +407,10 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         if (k == 1) restarts[k].p[2] += kPi / 2;
         Solve(&restarts[k], pts, floor, ctx, options, px_to_m);
         ++res.restarts;
-        if (restarts[k].finite && (!best->finite || restarts[k].silhouette_rms_px < best->silhouette_rms_px))
+        // A restart must explain the outline clearly better, not just a little: a mask
+        // with a shadow or a hole in it also leaves a good fit some px off.
+        if (restarts[k].finite &&
+            (!best->finite || restarts[k].silhouette_rms_px < options.restart_gain * best->silhouette_rms_px))
           best = &restarts[k];
       }
     }

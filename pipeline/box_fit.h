@@ -50,8 +50,12 @@ struct BoxFitOptions {
   // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
   // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
   // restart from the silhouette's own box, at the initial yaw and turned 90 deg, and keep
-  // the fit that explains the silhouette best. Good fits sit under 1 px. 0 = never.
-  double restart_silhouette_px = 3.0;
+  // a restart only when its RMS is under restart_gain times the kept one's. Good fits sit
+  // under 1 px; a mask with a shadow or a hole leaves a good fit a few px off, and a
+  // restart that hugs such a mask is worse in 3D (measured on the default sweep), hence
+  // the high trigger. 0 = never.
+  double restart_silhouette_px = 10.0;
+  double restart_gain = 0.5;
   void Check() const;
 };
 
