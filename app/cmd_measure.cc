@@ -17,6 +17,7 @@
 #include "pipeline/robust_debug.h"
 #include "pipeline/robust_method.h"
 #include "pipeline/stereo_input.h"
+#include "render/scene.h"
 
 namespace stepover::app {
 namespace {
@@ -51,16 +52,8 @@ RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std
   return r;
 }
 
-nlohmann::json ReadJson(const std::string& path) {
-  const std::string text = ReadFile(path);
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {  // parse_error, or a number's out_of_range
-    std::string what = e.what();
-    if (what.size() > 120) what = what.substr(0, 117) + "...";
-    throw InputError(path, "", "valid JSON (" + what + ")");
-  }
-}
+// Syntax errors (line, column) and unrepresentable numbers as InputError, as for scenes.
+nlohmann::json ReadJson(const std::string& path) { return render::ParseJsonText(ReadFile(path), path); }
 
 // --robot FILE, else DIR/truth.json's scene.robot, else the defaults.
 RobotSpec LoadRobot(const MeasureArgs& a, std::string* source) {
