@@ -49,21 +49,21 @@ void PitchRollFromFloor(const Eigen::Vector3d& n, double* pitch_deg, double* rol
 }
 
 namespace {
-// Scatter of `pts` about their mean, divided by the count (the covariance).
-Eigen::Matrix3d Covariance(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d* mean_out) {
+// Scatter of `pts` about their mean (sum of outer products; not divided by the count).
+Eigen::Matrix3d Scatter(const std::vector<Eigen::Vector3d>& pts, Eigen::Vector3d* mean_out) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : pts) mean += p;
   mean /= static_cast<double>(pts.size());
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
   if (mean_out) *mean_out = mean;
-  return C / static_cast<double>(pts.size());
+  return C;
 }
 
 // Least-squares plane through `pts` (smallest eigenvector of the scatter), normal up.
 Plane FitPlaneLsq(const std::vector<Eigen::Vector3d>& pts) {
   Eigen::Vector3d mean;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Covariance(pts, &mean));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(Scatter(pts, &mean));
   Plane pl;
   pl.n = es.eigenvectors().col(0).normalized();
   pl.d = -pl.n.dot(mean);
@@ -74,7 +74,9 @@ Plane FitPlaneLsq(const std::vector<Eigen::Vector3d>& pts) {
 // Standard deviations of `pts` along the two largest principal axes (minor, major).
 void InPlaneSpread(const std::vector<Eigen::Vector3d>& pts, double* minor, double* major) {
   const Eigen::Vector3d ev =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Covariance(pts, nullptr), Eigen::EigenvaluesOnly).eigenvalues();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(Scatter(pts, nullptr) / static_cast<double>(pts.size()),
+                                                     Eigen::EigenvaluesOnly)
+          .eigenvalues();
   *minor = std::sqrt(std::max(0.0, ev(1)));
   *major = std::sqrt(std::max(0.0, ev(2)));
 }
