@@ -29,8 +29,8 @@ std::vector<std::string> SplitComma(const std::string& s) {
 CommandRegistrar reg("eval", "Render and measure a sweep with both methods; write the metrics tables, report and plots",
                      [](CLI::App& sub) -> Runner {
   struct Args {
-    std::string sweep, out, dataset, methods = "paper,robust";
-    int threads = 0, samples = 12, batch = 24;
+    std::string sweep, out, dataset, methods = "paper,robust", split;
+    int threads = 0, samples = 12, batch = 24, first = 0;
     double sigma_d = 0.1;
     bool no_plots = false, quiet = false;
   };
@@ -45,6 +45,12 @@ CommandRegistrar reg("eval", "Render and measure a sweep with both methods; writ
   sub.add_option("--samples", a->samples, "Pairs in the contact sheet")->capture_default_str()->check(CLI::NonNegativeNumber);
   sub.add_option("--batch", a->batch, "Pairs rendered then measured per batch (bounds memory)")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  sub.add_option("--split", a->split,
+                 "Only the scenes of this half of a sweep with a `split` (tune: choose parameters on it; test: report "
+                 "on it)")
+      ->check(CLI::IsMember({"tune", "test"}));
+  sub.add_option("--first", a->first, "Only the first N scenes (of the split, when given); 0 = all")
+      ->check(CLI::NonNegativeNumber);
   sub.add_flag("--no-plots", a->no_plots, "Skip the gnuplot plots and the contact sheet");
   sub.add_flag("--quiet", a->quiet, "No progress on stderr");
   AddThreadsOption(sub, a->threads);
@@ -63,6 +69,17 @@ CommandRegistrar reg("eval", "Render and measure a sweep with both methods; writ
     o.plots = !a->no_plots;
     o.progress = !a->quiet;
     o.threads = limit.threads();
+    if (!a->split.empty() && sweep.tune_fraction < 0)
+      throw InputError(path, "split", "a split ({\"tune\": F}) for --split " + a->split);
+    if (!a->split.empty() || a->first > 0) {
+      for (int i = 0; i < sweep.NumScenes(); ++i) {
+        if (!a->split.empty() && eval::SplitOf(eval::ExpandItem(sweep, i).seed, sweep.tune_fraction) != a->split)
+          continue;
+        o.only.push_back(i);
+        if (a->first > 0 && static_cast<int>(o.only.size()) >= a->first) break;
+      }
+      if (o.only.empty()) throw InputError(path, "split", "at least one scene in the " + a->split + " half");
+    }
     const std::vector<eval::Method> methods = eval::MakeMethods(SplitComma(a->methods));
     const eval::EvalResult r = eval::Evaluate(sweep, methods, o);
     eval::WriteEvalOutputs(sweep, r, o);

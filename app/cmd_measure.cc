@@ -55,24 +55,23 @@ RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std
 // Syntax errors (line, column) and unrepresentable numbers as InputError, as for scenes.
 nlohmann::json ReadJson(const std::string& path) { return render::ParseJsonText(ReadFile(path), path); }
 
-// --robot FILE, else DIR/truth.json's scene.robot, else the defaults.
+// --robot FILE, else DIR/robot.json (a rendered pair has one; a real camera's folder may),
+// else the documented defaults (core/decision.h RobotSpec). Never truth.json: no method
+// reads ground truth.
 RobotSpec LoadRobot(const MeasureArgs& a, std::string* source) {
-  if (!a.robot.empty()) {
-    const nlohmann::json j = ReadJson(a.robot);
-    *source = a.robot;
-    if (j.is_object() && j.contains("robot")) return ParseRobot(j["robot"], a.robot, "robot");
-    return ParseRobot(j, a.robot, "");
+  std::string path = a.robot;
+  if (path.empty()) {
+    const std::string beside = (std::filesystem::path(a.dir) / "robot.json").string();
+    if (std::filesystem::exists(beside)) path = beside;
   }
-  const std::string truth = (std::filesystem::path(a.dir) / "truth.json").string();
-  if (std::filesystem::exists(truth)) {
-    const nlohmann::json j = ReadJson(truth);
-    if (j.contains("scene") && j["scene"].is_object() && j["scene"].contains("robot")) {
-      *source = truth;
-      return ParseRobot(j["scene"]["robot"], truth, "scene.robot");
-    }
+  if (path.empty()) {
+    *source = "defaults";
+    return RobotSpec{};
   }
-  *source = "default";
-  return RobotSpec{};
+  const nlohmann::json j = ReadJson(path);
+  *source = path;
+  if (j.is_object() && j.contains("robot")) return ParseRobot(j["robot"], path, "robot");
+  return ParseRobot(j, path, "");
 }
 
 CommandRegistrar reg(
@@ -89,7 +88,8 @@ CommandRegistrar reg(
                      "point cloud PLY");
       sub.add_option("--robot", a->robot,
                      "Robot JSON (max_step_height, max_step_length, foot_length, clearance; top level or under "
-                     "\"robot\"); default: DIR/truth.json's scene.robot, else built-in defaults");
+                     "\"robot\"); default: DIR/robot.json, else the defaults max_step_height 0.15, max_step_length 0.30, "
+                     "foot_length 0.12, clearance 0.02");
       AddThreadsOption(sub, a->threads);
       sub.add_flag("--quiet", a->quiet, "No summary on stderr");
       return [a]() -> int {

@@ -1,5 +1,7 @@
 #include "eval/check.h"
 
+#include <algorithm>
+
 #include <cmath>
 #include <filesystem>
 #include <set>
@@ -39,6 +41,8 @@ bool Matches(const RunRecord& r, const RunTable& t, const json& where) {
     const json& sel = it.value();
     if (sel.is_string()) {
       if (!(v.is_string() && v.get<std::string>() == sel.get<std::string>())) return false;
+    } else if (sel.is_array() && !sel.empty() && sel[0].is_string()) {  // any of these strings
+      if (!v.is_string() || std::find(sel.begin(), sel.end(), v) == sel.end()) return false;
     } else {
       if (!v.is_number()) return false;
       const double x = v.get<double>();
@@ -115,13 +119,16 @@ std::vector<Bound> ParseBounds(const json& j, const std::string& file) {
     if (bound.has_max) bound.max = b["max"].get<double>();
     if (b.contains("where")) {
       const json& w = b["where"];
-      if (!w.is_object()) throw InputError(file, key + ".where", "an object of key -> [lo, hi] or string");
+      if (!w.is_object()) throw InputError(file, key + ".where", "an object of key -> [lo, hi], a string or a list of strings");
       for (auto it = w.begin(); it != w.end(); ++it) {
         const json& v = it.value();
         const bool range = v.is_array() && v.size() == 2 && v[0].is_number() && v[1].is_number() &&
                            v[0].get<double>() <= v[1].get<double>();
-        if (!range && !v.is_string())
-          throw InputError(file, key + ".where." + it.key(), "[lo, hi] (numbers, lo <= hi) or a string");
+        bool strings = v.is_array() && !v.empty();
+        for (const auto& e : v) strings = strings && e.is_string();
+        if (!range && !v.is_string() && !strings)
+          throw InputError(file, key + ".where." + it.key(),
+                           "[lo, hi] (numbers, lo <= hi), a string, or a list of strings (any of them)");
       }
       bound.where = w;
     }

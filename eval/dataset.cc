@@ -70,7 +70,8 @@ void DatasetOptions::Check() const {
 const std::vector<std::string>& PairFiles() {
   static const std::vector<std::string> kFiles = {
       "left.png",       "right.png",      "calib.yml",     "calib.txt",      "depth_left.exr",     "depth_right.exr",
-      "disp0.pfm",      "disp1.pfm",      "mask_left.png", "mask_right.png", "occlusion_left.png", "truth.json"};
+      "disp0.pfm",      "disp1.pfm",      "mask_left.png", "mask_right.png", "occlusion_left.png", "robot.json",
+      "truth.json"};
   return kFiles;
 }
 
@@ -261,6 +262,21 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
   pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
   const std::string truth = (dir / "truth.json").string();
   pair.truth = render::ParseJsonText(ReadFile(truth), truth);
+  // The true rig: calib.yml's unless a `prior` perturbed it (truth.json's calib_truth).
+  pair.calib_true = pair.calib;
+  if (pair.truth.contains("calib_truth")) {
+    const auto& ct = pair.truth["calib_truth"];
+    try {
+      const double fx = ct.at("fx"), fy = ct.at("fy"), b = ct.at("baseline");
+      pair.calib_true = MakeParallelRig(pair.calib.image_width, pair.calib.image_height, fx, fy, pair.calib.cx(),
+                                        pair.calib.cy(), b);
+      pair.calib_true.camera_height = ct.at("camera_height").get<double>();
+      const auto& fp = ct.at("floor_plane_left");
+      pair.calib_true.floor_plane = cv::Vec4d(fp.at(0), fp.at(1), fp.at(2), fp.at(3));
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(truth, "calib_truth", "camera_height, floor_plane_left [4], fx, fy, baseline (numbers)");
+    }
+  }
   if (pair.mask_left.type() != CV_16UC1) throw InputError((dir / "mask_left.png").string(), "", "a 16-bit single-channel mask");
   return pair;
 }

@@ -43,17 +43,6 @@ double ProcessCpuSeconds() {
   return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-RobotSpec RobotOf(const json& truth) {
-  RobotSpec r;
-  if (!truth.contains("scene") || !truth["scene"].contains("robot")) return r;
-  const json& j = truth["scene"]["robot"];
-  r.max_step_height = j.value("max_step_height", r.max_step_height);
-  r.max_step_length = j.value("max_step_length", r.max_step_length);
-  r.foot_length = j.value("foot_length", r.foot_length);
-  r.clearance = j.value("clearance", r.clearance);
-  return r;
-}
-
 // What a batch keeps of a rendered pair: what the methods and the metrics read.
 struct Loaded {
   render::StereoPair pair;
@@ -148,8 +137,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     result.table.base_keys = json::object();
     for (const auto& [k, v] : flat) result.table.base_keys[k] = v;
   }
-  for (const auto& f : sweep.grid) result.table.factor_names.push_back(f.name);
-  for (const auto& r : sweep.ranges) result.table.factor_names.push_back(r.path);
+  result.table.factor_names = sweep.FactorNames();
 
   std::vector<int> sample_items;
   if (options.contact_sheet_samples > 0) {
@@ -174,6 +162,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     tbb::parallel_for(0, count, 1, [&](int k) {
       const SweepItem& item = items[start + k];
       Loaded& l = loaded[k];
+      const render::Scene scene = BuildScene(sweep, item);
       if (!options.dataset_dir.empty() &&
           SceneComplete(options.dataset_dir, item.name, item.index, false)) {
         l.pair = LoadPairFolder((fs::path(options.dataset_dir) / item.name).string());
@@ -182,7 +171,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
         render::RenderOptions ro;
         ro.progress = false;
         const auto ts = Clock::now();
-        l.pair = render::RenderStereoPair(BuildScene(sweep, item), ro);
+        l.pair = render::RenderStereoPair(scene, ro);
         l.pair.render_ms = MsSince(ts);
         if (!options.dataset_dir.empty()) WriteScene(options.dataset_dir, item, l.pair, kitti_dataset);
       }
@@ -190,7 +179,9 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
       l.pair.radiance_left.release(), l.pair.radiance_right.release();
       l.pair.depth_right.release(), l.pair.disp1.release(), l.pair.mask_right.release();
       l.input = pipeline::MakeStereoInput(l.pair.left, l.pair.right, l.pair.calib, item.name);
-      l.robot = RobotOf(l.pair.truth);
+      // The robot's parameters are the scene's (what robot.json beside a rendered pair
+      // holds), never read back from the ground truth.
+      l.robot = scene.robot;
     });
     result.timing.render_wall_ms += MsSince(tr);
     result.timing.render_cpu_s += ProcessCpuSeconds() - cr;

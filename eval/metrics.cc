@@ -165,7 +165,7 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     if (!z.empty()) {
       std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
       r.obstacle_z = z[z.size() / 2];
-      const double fb = pair.calib.f() * pair.calib.baseline();
+      const double fb = pair.TrueCalib().f() * pair.TrueCalib().baseline();  // the true rig
       if (fb > 0) {
         r.sigma_z_budget = r.obstacle_z * r.obstacle_z * options.sigma_d_px / fb;
         if (std::isfinite(r.disp_epe)) r.sigma_z_epe = r.obstacle_z * r.obstacle_z * r.disp_epe / fb;

@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/geometry.h"
 
 namespace stepover::eval {
 namespace fs = std::filesystem;
@@ -138,10 +139,10 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
   Sweep s;
   s.file = file;
   if (!doc.is_object()) throw InputError(file, "", "a JSON object with name, base, grid, random");
-  static const std::set<std::string> kKeys = {"name", "base", "set", "grid", "random", "description"};
+  static const std::set<std::string> kKeys = {"name", "base", "set", "grid", "random", "split", "description"};
   for (auto it = doc.begin(); it != doc.end(); ++it)
     if (!kKeys.count(it.key()))
-      throw InputError(file, it.key(), "one of name, base, set, grid, random, description (unknown key)");
+      throw InputError(file, it.key(), "one of name, base, set, grid, random, split, description (unknown key)");
   if (!doc.contains("name") || !doc["name"].is_string()) throw InputError(file, "name", "a string");
   s.name = doc["name"].get<std::string>();
   CheckName(s.name, file);
@@ -224,91 +225,291 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
   }
   if (s.NumCells() > 10000000) throw InputError(file, "grid", "at most 10 million cells");
 
+  // Paths a grid factor sets (a random draw must not set them too).
+  std::set<std::string> grid_paths;
+  for (const auto& f : s.grid)
+    for (const auto& l : f.levels)
+      for (const auto& kv : l.set) grid_paths.insert(kv.first);
+  auto parse_ranges = [&](const ojson& obj, const std::string& prefix) {
+    std::vector<RandomRange> out;
+    if (!obj.is_object()) throw InputError(file, prefix, "an object of scene path -> [lo, hi]");
+    for (auto it = obj.begin(); it != obj.end(); ++it) {
+      const std::string key = prefix + "." + it.key();
+      const ojson& v = it.value();
+      if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number() ||
+          v[0].get<double>() > v[1].get<double>())
+        throw InputError(file, key, "[lo, hi] with lo <= hi");
+      RandomRange range;
+      range.path = it.key();
+      range.lo = v[0].get<double>();
+      range.hi = v[1].get<double>();
+      range.integer = v[0].is_number_integer() && v[1].is_number_integer();
+      check_path(range.path, range.lo, key);
+      if (grid_paths.count(range.path)) throw InputError(file, key, "a path that no grid factor also sets");
+      out.push_back(range);
+    }
+    return out;
+  };
+
   if (doc.contains("random")) {
     const ojson& r = doc["random"];
     if (!r.is_object()) throw InputError(file, "random", "an object with count and ranges");
+    static const std::set<std::string> kRandomKeys = {"count", "ranges", "choices", "require"};
     for (auto it = r.begin(); it != r.end(); ++it)
-      if (it.key() != "count" && it.key() != "ranges") throw InputError(file, "random." + it.key(), "count or ranges (unknown key)");
+      if (!kRandomKeys.count(it.key()))
+        throw InputError(file, "random." + it.key(), "count, ranges, choices or require (unknown key)");
     if (r.contains("count")) {
       if (!r["count"].is_number_integer() || r["count"].get<long>() < 0 || r["count"].get<long>() > 100000)
         throw InputError(file, "random.count", "an integer in [0, 100000]");
       s.random_count = r["count"].get<int>();
     }
-    if (r.contains("ranges")) {
-      if (!r["ranges"].is_object()) throw InputError(file, "random.ranges", "an object of scene path -> [lo, hi]");
-      for (auto it = r["ranges"].begin(); it != r["ranges"].end(); ++it) {
-        const std::string key = "random.ranges." + it.key();
-        const ojson& v = it.value();
-        if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number() ||
-            v[0].get<double>() > v[1].get<double>())
-          throw InputError(file, key, "[lo, hi] with lo <= hi");
-        RandomRange range;
-        range.path = it.key();
-        range.lo = v[0].get<double>();
-        range.hi = v[1].get<double>();
-        range.integer = v[0].is_number_integer() && v[1].is_number_integer();
-        check_path(range.path, range.lo, key);
-        for (const auto& f : s.grid)
-          for (const auto& l : f.levels)
-            for (const auto& kv : l.set)
-              if (kv.first == range.path) throw InputError(file, key, "a path that no grid factor also sets");
-        s.ranges.push_back(range);
+    if (r.contains("ranges")) s.ranges = parse_ranges(r["ranges"], "random.ranges");
+    std::set<std::string> range_paths;
+    for (const auto& rr : s.ranges) range_paths.insert(rr.path);
+    if (r.contains("choices")) {
+      const ojson& c = r["choices"];
+      if (!c.is_object()) throw InputError(file, "random.choices", "an object of factor -> list of levels");
+      for (auto it = c.begin(); it != c.end(); ++it) {
+        const std::string key = "random.choices." + it.key();
+        const ojson& values = it.value();
+        if (!values.is_array() || values.empty()) throw InputError(file, key, "a non-empty list of levels");
+        ChoiceFactor f;
+        f.name = it.key();
+        for (const auto& g : s.grid)
+          if (g.name == f.name) throw InputError(file, key, "a factor name distinct from the grid's");
+        std::set<std::string> labels;
+        for (size_t i = 0; i < values.size(); ++i) {
+          const std::string vkey = key + "[" + std::to_string(i) + "]";
+          const ojson& v = values[i];
+          ChoiceLevel level;
+          if (v.is_object() && v.contains("name")) {
+            for (auto kv = v.begin(); kv != v.end(); ++kv)
+              if (kv.key() != "name" && kv.key() != "set" && kv.key() != "ranges" && kv.key() != "weight")
+                throw InputError(file, vkey + "." + kv.key(), "name, set, ranges or weight (unknown key)");
+            if (!v["name"].is_string() || v["name"].get<std::string>().empty())
+              throw InputError(file, vkey + ".name", "a non-empty string");
+            level.label = v["name"].get<std::string>();
+            level.value = level.label;
+            if (v.contains("weight")) {
+              if (!v["weight"].is_number() || !(v["weight"].get<double>() > 0) ||
+                  !std::isfinite(v["weight"].get<double>()))
+                throw InputError(file, vkey + ".weight", "a positive number");
+              level.weight = v["weight"].get<double>();
+            }
+            if (v.contains("set")) {
+              if (!v["set"].is_object()) throw InputError(file, vkey + ".set", "an object of scene path -> value");
+              for (auto kv = v["set"].begin(); kv != v["set"].end(); ++kv) {
+                const json value = json::parse(kv.value().dump());
+                check_path(kv.key(), value, vkey + ".set." + kv.key());
+                if (grid_paths.count(kv.key()) || range_paths.count(kv.key()))
+                  throw InputError(file, vkey + ".set." + kv.key(), "a path that no grid factor or range also sets");
+                level.set.emplace_back(kv.key(), value);
+              }
+            }
+            if (v.contains("ranges")) {
+              level.ranges = parse_ranges(v["ranges"], vkey + ".ranges");
+              for (const auto& rr : level.ranges)
+                if (range_paths.count(rr.path))
+                  throw InputError(file, vkey + ".ranges." + rr.path, "a path that random.ranges does not also draw");
+            }
+          } else {
+            const json value = json::parse(v.dump());
+            check_path(f.name, value, vkey);
+            if (grid_paths.count(f.name) || range_paths.count(f.name))
+              throw InputError(file, key, "a path that no grid factor or range also sets");
+            level.value = value;
+            level.label = LevelLabel(value);
+            level.set.emplace_back(f.name, value);
+          }
+          if (!labels.insert(level.label).second) throw InputError(file, vkey, "a level distinct from the others");
+          f.levels.push_back(std::move(level));
+        }
+        s.choices.push_back(std::move(f));
       }
     }
-    if (s.random_count > 0 && s.ranges.empty()) throw InputError(file, "random.ranges", "at least one range when count > 0");
+    if (r.contains("require")) {
+      const ojson& q = r["require"];
+      if (!q.is_object()) throw InputError(file, "random.require", "an object (boxes_in_view, max_disparity_frac, max_attempts)");
+      for (auto it = q.begin(); it != q.end(); ++it) {
+        const std::string key = "random.require." + it.key();
+        const ojson& v = it.value();
+        if (it.key() == "boxes_in_view") {
+          if (!v.is_number() || v.get<double>() < 0 || v.get<double>() > 1000)
+            throw InputError(file, key, "a margin in pixels in [0, 1000]");
+          s.require.boxes_in_view_px = v.get<double>();
+        } else if (it.key() == "max_disparity_frac") {
+          if (!v.is_number() || !(v.get<double>() > 0) || v.get<double>() > 1)
+            throw InputError(file, key, "a fraction of the image width in (0, 1]");
+          s.require.max_disparity_frac = v.get<double>();
+        } else if (it.key() == "max_attempts") {
+          if (!v.is_number_integer() || v.get<long>() < 1 || v.get<long>() > 100000)
+            throw InputError(file, key, "an integer in [1, 100000]");
+          s.require.max_attempts = v.get<int>();
+        } else {
+          throw InputError(file, key, "boxes_in_view, max_disparity_frac or max_attempts (unknown key)");
+        }
+      }
+    }
+    if (s.random_count > 0 && s.ranges.empty() && s.choices.empty())
+      throw InputError(file, "random.ranges", "at least one range or choice when count > 0");
+  }
+  if (doc.contains("split")) {
+    const ojson& sp = doc["split"];
+    if (!sp.is_object() || sp.size() != 1 || !sp.contains("tune") || !sp["tune"].is_number() ||
+        !(sp["tune"].get<double>() > 0) || !(sp["tune"].get<double>() < 1))
+      throw InputError(file, "split", "{\"tune\": F} with F in (0, 1), the fraction of scenes for tuning");
+    s.tune_fraction = sp["tune"].get<double>();
+    for (const auto& f : s.grid)
+      if (f.name == "split") throw InputError(file, "grid.split", "a factor name other than split (split is set)");
   }
   if (static_cast<long>(s.NumCells()) * s.DrawsPerCell() > 10000000)
     throw InputError(file, "random.count", "at most 10 million scenes in all");
   return s;
 }
 
+namespace {
+
+// Uniform in [0, 1) from a key string.
+double UniformOf(const std::string& key) {
+  return static_cast<double>(SplitMix64(HashString(key)) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+json DrawRange(const RandomRange& r, double u) {
+  if (r.integer) {
+    const long lo = static_cast<long>(r.lo), hi = static_cast<long>(r.hi);
+    return std::min(hi, lo + static_cast<long>(std::floor(u * double(hi - lo + 1))));
+  }
+  return r.lo + u * (r.hi - r.lo);
+}
+
+// random.require on a drawn scene: the geometry only (materials stripped, so that image
+// textures are not loaded for every attempt).
+bool MeetsRequire(const Sweep& sweep, const json& scene_json, const std::string& where) {
+  const SweepRequire& q = sweep.require;
+  json geo = scene_json;
+  if (geo.contains("floor") && geo["floor"].is_object()) geo["floor"].erase("material");
+  if (geo.contains("boxes") && geo["boxes"].is_array())
+    for (auto& b : geo["boxes"])
+      if (b.is_object()) b.erase("material");
+  const render::Scene scene = render::ParseScene(geo, where, ".");
+  const render::CameraSpec& c = scene.camera;
+  const Pose eyes[2] = {c.LeftPose(), c.RightPose()};
+  for (const auto& b : scene.boxes) {
+    for (const Eigen::Vector3d& corner : b.AsBox().Corners()) {
+      for (int e = 0; e < 2; ++e) {
+        const Eigen::Vector3d x = eyes[e].ToCamera(corner);
+        if (!(x.z() > 1e-3)) return false;
+        const double u = c.fx * x.x() / x.z() + c.cx, v = c.fy * x.y() / x.z() + c.cy;
+        if (q.boxes_in_view_px >= 0) {
+          const double m = q.boxes_in_view_px;
+          if (u < m || v < m || u > c.width - 1 - m || v > c.height - 1 - m) return false;
+        }
+        if (e == 0 && q.max_disparity_frac > 0 && c.fx * c.baseline / x.z() > q.max_disparity_frac * c.width)
+          return false;
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string SplitOf(uint64_t seed, double tune_fraction) {
+  const double u = static_cast<double>(SplitMix64(seed ^ 0x5b1175ULL) >> 11) * (1.0 / 9007199254740992.0);
+  return u < tune_fraction ? "tune" : "test";
+}
+
+std::vector<std::string> Sweep::FactorNames() const {
+  std::vector<std::string> names;
+  for (const auto& f : grid) names.push_back(f.name);
+  for (const auto& c : choices) names.push_back(c.name);
+  for (const auto& r : ranges) names.push_back(r.path);
+  std::set<std::string> seen(names.begin(), names.end());
+  for (const auto& c : choices)
+    for (const auto& l : c.levels)
+      for (const auto& r : l.ranges)
+        if (seen.insert(r.path).second) names.push_back(r.path);
+  if (tune_fraction >= 0) names.push_back("split");
+  return names;
+}
+
 SweepItem ExpandItem(const Sweep& sweep, int index) {
   STEPOVER_CHECK(index >= 0 && index < sweep.NumScenes());
-  SweepItem item;
-  item.index = index;
-  item.cell = index / sweep.DrawsPerCell();
-  item.draw = sweep.random_count > 0 ? index % sweep.DrawsPerCell() : -1;
-  item.name = sweep.name + "_" + ZeroPad(item.cell, Digits(std::max(0, sweep.NumCells() - 1)));
-  if (item.draw >= 0) item.name += "_r" + ZeroPad(item.draw, Digits(sweep.random_count - 1));
-  item.scene_json = sweep.base;
-  item.scene_json["name"] = item.name;
-  item.scene_json["seed"] = SceneSeed(sweep.name, item.cell, item.draw);
+  SweepItem base;
+  base.index = index;
+  base.cell = index / sweep.DrawsPerCell();
+  base.draw = sweep.random_count > 0 ? index % sweep.DrawsPerCell() : -1;
+  base.name = sweep.name + "_" + ZeroPad(base.cell, Digits(std::max(0, sweep.NumCells() - 1)));
+  if (base.draw >= 0) base.name += "_r" + ZeroPad(base.draw, Digits(sweep.random_count - 1));
+  base.scene_json = sweep.base;
+  base.scene_json["name"] = base.name;
+  base.scene_json["seed"] = SceneSeed(sweep.name, base.cell, base.draw);
   // Cell -> level per factor, the last factor fastest (row-major).
-  for (const auto& kv : sweep.fixed) render::SetJsonPath(item.scene_json, kv.first, kv.second, sweep.file);
-  int rest = item.cell;
+  for (const auto& kv : sweep.fixed) render::SetJsonPath(base.scene_json, kv.first, kv.second, sweep.file);
+  int rest = base.cell;
   std::vector<int> level(sweep.grid.size());
   for (int f = static_cast<int>(sweep.grid.size()) - 1; f >= 0; --f) {
     const int n = static_cast<int>(sweep.grid[f].levels.size());
     level[f] = rest % n;
     rest /= n;
   }
-  const std::string where = sweep.file + " (scene " + item.name + ")";
+  const std::string where = sweep.file + " (scene " + base.name + ")";
   for (size_t f = 0; f < sweep.grid.size(); ++f) {
     const GridLevel& l = sweep.grid[f].levels[level[f]];
-    item.factors.emplace_back(sweep.grid[f].name, l.value);
+    base.factors.emplace_back(sweep.grid[f].name, l.value);
     for (const auto& kv : l.set) {
-      render::SetJsonPath(item.scene_json, kv.first, kv.second, where);
-      item.keys.push_back(kv);
+      render::SetJsonPath(base.scene_json, kv.first, kv.second, where);
+      base.keys.push_back(kv);
     }
   }
-  for (const auto& r : sweep.ranges) {
-    uint64_t state = HashString(sweep.name + "|random|" + std::to_string(item.cell) + "|" + std::to_string(item.draw) +
-                                "|" + r.path);
-    const double u = static_cast<double>(SplitMix64(state) >> 11) * (1.0 / 9007199254740992.0);  // [0, 1)
-    json value;
-    if (r.integer) {
-      const long lo = static_cast<long>(r.lo), hi = static_cast<long>(r.hi);
-      value = std::min(hi, lo + static_cast<long>(std::floor(u * double(hi - lo + 1))));
-    } else {
-      value = r.lo + u * (r.hi - r.lo);
+  const bool constrained = sweep.require.Any() && (!sweep.ranges.empty() || !sweep.choices.empty());
+  const int attempts = constrained ? sweep.require.max_attempts : 1;
+  for (int attempt = 0; attempt < attempts; ++attempt) {
+    SweepItem item = base;
+    item.attempt = attempt;
+    // Attempt 0 keys the draws as a sweep without `require` does.
+    const std::string key = sweep.name + "|random|" + std::to_string(item.cell) + "|" + std::to_string(item.draw) +
+                            (attempt > 0 ? "|a" + std::to_string(attempt) : std::string()) + "|";
+    auto apply = [&](const std::string& path, const json& value) {
+      render::SetJsonPath(item.scene_json, path, value, where);
+      item.keys.emplace_back(path, value);
+    };
+    std::vector<const ChoiceLevel*> picked;
+    for (const auto& c : sweep.choices) {
+      double total = 0;
+      for (const auto& l : c.levels) total += l.weight;
+      double u = UniformOf(key + "choice|" + c.name) * total;
+      const ChoiceLevel* chosen = &c.levels.back();
+      for (const auto& l : c.levels) {
+        if (u < l.weight) {
+          chosen = &l;
+          break;
+        }
+        u -= l.weight;
+      }
+      picked.push_back(chosen);
+      item.factors.emplace_back(c.name, chosen->value);
+      for (const auto& kv : chosen->set) apply(kv.first, kv.second);
     }
-    render::SetJsonPath(item.scene_json, r.path, value, where);
-    item.factors.emplace_back(r.path, value);
-    item.keys.emplace_back(r.path, value);
+    for (const auto& r : sweep.ranges) {
+      const json value = DrawRange(r, UniformOf(key + r.path));
+      apply(r.path, value);
+      item.factors.emplace_back(r.path, value);
+    }
+    for (const ChoiceLevel* l : picked)
+      for (const auto& r : l->ranges) {
+        const json value = DrawRange(r, UniformOf(key + r.path));
+        apply(r.path, value);
+        item.factors.emplace_back(r.path, value);
+      }
+    const json& seed = item.scene_json["seed"];
+    item.seed = seed.is_number_unsigned() || seed.is_number_integer() ? seed.get<uint64_t>() : 0;
+    if (sweep.tune_fraction >= 0) item.factors.emplace_back("split", SplitOf(item.seed, sweep.tune_fraction));
+    if (!constrained || MeetsRequire(sweep, item.scene_json, where)) return item;
   }
-  const json& seed = item.scene_json["seed"];
-  item.seed = seed.is_number_unsigned() || seed.is_number_integer() ? seed.get<uint64_t>() : 0;
-  return item;
+  throw InputError(sweep.file, "random.require",
+                   "constraints that some draw meets (none of " + std::to_string(attempts) + " attempts for scene " +
+                       base.name + " did)");
 }
 
 std::vector<SweepItem> ExpandSweep(const Sweep& sweep) {

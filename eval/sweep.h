@@ -11,6 +11,20 @@
 // scene path. Plain grid values are set at the factor's path as they are. A top-level
 // `set` object applies the same overrides to every scene (before the grid's), and
 // `description` documents the sweep.
+//
+// Extensions for sweeps over a space rather than a grid (scenes/sweeps/broad.json):
+// - `random.choices`: factor -> list of levels (plain values set at the factor's path,
+//   or named levels {"name", "set", optional "ranges" {path: [lo, hi]}, optional
+//   "weight"}); each draw picks one level per factor (weighted), applies its `set`, then
+//   draws its own ranges. Recorded in runs as the factor (the level's name).
+// - `random.require`: constraints a draw must meet, else it is drawn again (attempt 1,
+//   2, ... enter the hashes; attempt 0 draws exactly as a sweep without `require`):
+//   `boxes_in_view` (px): every box corner projects into both images at least this far
+//   inside the border; `max_disparity_frac`: the nearest box corner's disparity is at
+//   most this fraction of the image width; `max_attempts` (default 1000).
+// - `split`: {"tune": F}: each scene is `tune` (a fraction F of them, by a hash of its
+//   seed) or `test`, recorded as the factor `split`: choose parameters on one half,
+//   report on the other.
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -40,6 +54,27 @@ struct RandomRange {
   bool integer = false;  // both bounds written as integers: draw an integer in [lo, hi]
 };
 
+// A level of a random choice factor.
+struct ChoiceLevel {
+  std::string label;
+  nlohmann::json value;  // recorded in runs (the name, or the plain value)
+  double weight = 1.0;
+  std::vector<std::pair<std::string, nlohmann::json>> set;
+  std::vector<RandomRange> ranges;  // drawn after the level is chosen
+};
+
+struct ChoiceFactor {
+  std::string name;  // a factor name (named levels) or a scene path (plain values)
+  std::vector<ChoiceLevel> levels;
+};
+
+struct SweepRequire {
+  double boxes_in_view_px = -1;    // < 0: no constraint
+  double max_disparity_frac = 0;   // 0: no constraint
+  int max_attempts = 1000;
+  bool Any() const { return boxes_in_view_px >= 0 || max_disparity_frac > 0; }
+};
+
 struct Sweep {
   std::string name;
   std::string file;       // the sweep file ("" if built in code)
@@ -50,8 +85,14 @@ struct Sweep {
   std::vector<GridFactor> grid;  // in file order; the last varies fastest
   int random_count = 0;          // draws per cell (0 = none)
   std::vector<RandomRange> ranges;
+  std::vector<ChoiceFactor> choices;  // extension: random.choices
+  SweepRequire require;               // extension: random.require
+  double tune_fraction = -1;          // extension: split.tune (< 0: no split)
 
   int NumCells() const;
+  // The factors recorded per run, in order: grid, choices, ranges, the choices' own
+  // ranges (each path once), then `split`.
+  std::vector<std::string> FactorNames() const;
   int DrawsPerCell() const { return random_count > 0 ? random_count : 1; }
   int NumScenes() const { return NumCells() * DrawsPerCell(); }
 };
@@ -61,6 +102,7 @@ struct SweepItem {
   int index = 0;  // global, in [0, NumScenes)
   int cell = 0;
   int draw = -1;  // -1 when the sweep has no random draws
+  int attempt = 0;  // the draw that met random.require (0 without constraints)
   std::string name;  // "<sweep>_<cell, zero-padded>[_r<draw, zero-padded>]"
   uint64_t seed = 0;
   // Factor name -> recorded value (grid factors, then random paths).
@@ -80,6 +122,9 @@ Sweep ParseSweep(const nlohmann::ordered_json& j, const std::string& file, const
 uint64_t HashString(const std::string& s);
 // The seed of scene (cell, draw) of the sweep named `sweep_name`.
 uint64_t SceneSeed(const std::string& sweep_name, int cell, int draw);
+
+// "tune" or "test" for a scene seed under split.tune = `tune_fraction`.
+std::string SplitOf(uint64_t seed, double tune_fraction);
 
 // Scene `index` of the sweep (index in [0, NumScenes)).
 SweepItem ExpandItem(const Sweep& sweep, int index);

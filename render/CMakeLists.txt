@@ -4,6 +4,6 @@ stepover_add_library(stepover_render
   PRIVATE_DEPS embree TBB::tbb)
 
 # Render tests (tests/render/).
-foreach(t scene_parse floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures shading)
+foreach(t scene_parse floor_gt geometry stereo_consistency determinism sensor roundtrip cli textures shading prior)
   stepover_add_test(render/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/render/${t}_test.cc DEPS stepover_render embree TBB::tbb TIMEOUT 120)
 endforeach()

@@ -5,6 +5,7 @@
 
 #include "core/decision.h"
 #include "core/geometry.h"
+#include "render/random.h"
 
 namespace stepover::render {
 
@@ -30,6 +31,57 @@ StereoCalib SceneCalib(const Scene& scene) {
   const Plane floor = FloorInCamera(left);
   calib.floor_plane = cv::Vec4d(floor.n.x(), floor.n.y(), floor.n.z(), floor.d);
   return calib;
+}
+
+namespace {
+// The prior's random stream (its own domain: no other use of the scene's seed shares it).
+constexpr uint64_t kPriorStream = 0x9a10c;
+}  // namespace
+
+StereoCalib BelievedCalib(const Scene& scene, const StereoCalib& truth, PriorDraw* draw_out) {
+  const PriorSpec& p = scene.prior;
+  PriorDraw draw;
+  if (!p.Perturbs()) {
+    if (draw_out) *draw_out = draw;
+    return truth;
+  }
+  // One normal per quantity, always drawn in this order, so one sigma's value never
+  // shifts another's draw.
+  RandomStream rng(scene.seed, kPriorStream);
+  double g[6];
+  rng.Normal2(&g[0], &g[1]);
+  rng.Normal2(&g[2], &g[3]);
+  rng.Normal2(&g[4], &g[5]);
+  draw.camera_height = p.camera_height_sigma * g[0];
+  draw.pitch = p.pitch_sigma * g[1];
+  draw.roll = p.roll_sigma * g[2];
+  draw.focal_rel = p.focal_sigma_rel * g[3];
+  draw.baseline_rel = p.baseline_sigma_rel * g[4];
+  const CameraSpec& c = scene.camera;
+  StereoCalib b = truth;
+  if (p.PerturbsRig()) {
+    const double fs = 1.0 + draw.focal_rel, bs = 1.0 + draw.baseline_rel;
+    b = MakeParallelRig(c.width, c.height, c.fx * fs, c.fy * fs, c.cx, c.cy, c.baseline * bs);
+  }
+  Pose believed;
+  believed.R = CameraRotation(c.yaw, c.pitch + draw.pitch, c.roll + draw.roll);
+  believed.t = c.position + Eigen::Vector3d(0, 0, draw.camera_height);
+  b.camera_height = believed.t.z();
+  const Plane floor = FloorInCamera(believed);
+  b.floor_plane = cv::Vec4d(floor.n.x(), floor.n.y(), floor.n.z(), floor.d);
+  if (draw_out) *draw_out = draw;
+  return b;
+}
+
+void AddCalibTruth(nlohmann::json& truth, const StereoCalib& t, const PriorDraw& draw) {
+  const cv::Vec4d fp = *t.floor_plane;
+  truth["calib_truth"] = {{"camera_height", *t.camera_height},
+                          {"floor_plane_left", {fp[0], fp[1], fp[2], fp[3]}},
+                          {"fx", t.K1(0, 0)},
+                          {"fy", t.K1(1, 1)},
+                          {"baseline", t.baseline()}};
+  truth["prior_error"] = {{"camera_height", draw.camera_height}, {"pitch", draw.pitch}, {"roll", draw.roll},
+                          {"focal_rel", draw.focal_rel}, {"baseline_rel", draw.baseline_rel}};
 }
 
 int NdispFor(const cv::Mat& disp0, const cv::Mat& disp1) {

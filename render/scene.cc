@@ -340,6 +340,17 @@ Scene ParseScene(const json& j, const std::string& file, const std::string& base
     s.robot.foot_length = r.Number("foot_length", s.robot.foot_length, 0.0, 10.0);
     s.robot.clearance = r.Number("clearance", s.robot.clearance, 0.0, 10.0);
   }
+
+  if (const json* v = top.Get("prior")) {
+    ObjectReader r(*v, file, "prior");
+    PriorSpec& p = s.prior;
+    p.camera_height_sigma = r.Number("camera_height_sigma", p.camera_height_sigma, 0.0, 1.0);
+    p.pitch_sigma = r.Number("pitch_sigma", p.pitch_sigma, 0.0, 20.0);
+    p.roll_sigma = r.Number("roll_sigma", p.roll_sigma, 0.0, 20.0);
+    p.focal_sigma_rel = r.Number("focal_sigma_rel", p.focal_sigma_rel, 0.0, 0.2);
+    p.baseline_sigma_rel = r.Number("baseline_sigma_rel", p.baseline_sigma_rel, 0.0, 0.2);
+    s.has_prior = true;
+  }
   return s;
 }
 
@@ -392,6 +403,10 @@ json SceneToJson(const Scene& s) {
   j["render"] = {{"spp", s.render.spp}, {"shadow_rays", s.render.shadow_rays}, {"tile", s.render.tile}};
   j["robot"] = {{"max_step_height", s.robot.max_step_height}, {"max_step_length", s.robot.max_step_length},
                 {"foot_length", s.robot.foot_length}, {"clearance", s.robot.clearance}};
+  if (s.has_prior)
+    j["prior"] = {{"camera_height_sigma", s.prior.camera_height_sigma}, {"pitch_sigma", s.prior.pitch_sigma},
+                  {"roll_sigma", s.prior.roll_sigma}, {"focal_sigma_rel", s.prior.focal_sigma_rel},
+                  {"baseline_sigma_rel", s.prior.baseline_sigma_rel}};
   return j;
 }
 

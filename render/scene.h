@@ -84,6 +84,23 @@ struct RenderSpec {
   int tile = 16;       // tile edge in pixels
 };
 
+// What the robot believes about its rig, with error (contract: scene key `prior`): the
+// sigmas of the errors drawn, with the scene's seed, into calib.yml's camera_height and
+// floor_plane (and K/P/Q/T when focal or baseline sigmas are set). The images and all
+// ground truth use the true rig.
+struct PriorSpec {
+  double camera_height_sigma = 0;  // m
+  double pitch_sigma = 0;          // degrees
+  double roll_sigma = 0;           // degrees
+  double focal_sigma_rel = 0;      // relative (0.01 = 1 %), fx and fy together
+  double baseline_sigma_rel = 0;   // relative
+  bool Perturbs() const {
+    return camera_height_sigma > 0 || pitch_sigma > 0 || roll_sigma > 0 || focal_sigma_rel > 0 ||
+           baseline_sigma_rel > 0;
+  }
+  bool PerturbsRig() const { return focal_sigma_rel > 0 || baseline_sigma_rel > 0; }
+};
+
 struct Scene {
   std::string name = "scene";
   uint64_t seed = 0;
@@ -96,6 +113,8 @@ struct Scene {
   SensorSpec sensor;
   RenderSpec render;
   RobotSpec robot;
+  PriorSpec prior;
+  bool has_prior = false;   // the file had a `prior` (SceneToJson writes it back only then)
   std::string source_file;  // the file it was read from ("" if built in code)
 };
 

@@ -38,8 +38,11 @@ StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
   pair.disp0 = DisparityFromDepth(left.depth, scene.camera.fx, scene.camera.baseline);
   pair.disp1 = DisparityFromDepth(right.depth, scene.camera.fx, scene.camera.baseline);
   pair.occlusion_left = renderer.OcclusionMask(left.points, right_pose);
-  pair.calib = SceneCalib(scene);
-  pair.truth = TruthJson(scene, pair.calib);
+  pair.calib_true = SceneCalib(scene);
+  PriorDraw draw;
+  pair.calib = BelievedCalib(scene, pair.calib_true, &draw);
+  pair.truth = TruthJson(scene, pair.calib_true);
+  if (scene.prior.Perturbs()) AddCalibTruth(pair.truth, pair.calib_true, draw);
   pair.truth["ndisp"] = NdispFor(pair.disp0, pair.disp1);
   pair.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   pair.truth["render"] = {{"primary_rays", left.primary_rays + right.primary_rays},
@@ -61,6 +64,9 @@ void WriteStereoPair(const std::string& dir, const StereoPair& pair) {
   WriteImageAtomic(d + "mask_left.png", pair.mask_left);
   WriteImageAtomic(d + "mask_right.png", pair.mask_right);
   WriteImageAtomic(d + "occlusion_left.png", pair.occlusion_left);
+  // The robot's own parameters (an input of `measure`, not ground truth).
+  if (pair.truth.contains("scene") && pair.truth["scene"].contains("robot"))
+    WriteFileAtomic(d + "robot.json", pair.truth["scene"]["robot"].dump(2) + "\n");
   // Last: its presence marks a complete folder.
   WriteFileAtomic(d + "truth.json", pair.truth.dump(2) + "\n");
 }

@@ -143,6 +143,124 @@ TEST(Sweep, BadSweepsNameFileAndKey) {
   ExpectInputError("scene", R"({"name": "x", "base": )" + kBase + R"(, "grid": {"camera.width": [-5]}})", "camera.width");
 }
 
+// random.choices (weighted named levels with their own ranges, and plain values),
+// random.require (boxes in view, bounded disparity) and split: deterministic per scene,
+// in range, constraints met, halves by seed.
+TEST(Sweep, ChoicesRequireAndSplit) {
+  const std::string path = WriteSweep("choices", R"({"name": "ch", "base": )" + kBase + R"(,
+    "split": {"tune": 0.5},
+    "random": {"count": 60,
+      "require": {"boxes_in_view": 8, "max_disparity_frac": 0.15},
+      "choices": {
+        "rig": [{"name": "low", "weight": 3, "ranges": {"camera.position[2]": [0.30, 0.35]}},
+                {"name": "high", "set": {"camera.pitch": 40.0}, "ranges": {"camera.position[2]": [0.6, 0.7]}}],
+        "sensor.noise.read_sigma": [0, 4]},
+      "ranges": {"boxes[0].position[0]": [0.2, 1.5]}}})");
+  const Sweep s = LoadSweep(path);
+  ASSERT_EQ(s.NumScenes(), 60);
+  const std::vector<std::string> names = s.FactorNames();
+  const std::vector<std::string> want = {"rig", "sensor.noise.read_sigma", "boxes[0].position[0]", "camera.position[2]",
+                                         "split"};
+  EXPECT_EQ(names, want);
+  int low = 0, tune = 0, redrawn = 0;
+  std::set<double> noise;
+  for (int i = 0; i < s.NumScenes(); ++i) {
+    const SweepItem it = ExpandItem(s, i);
+    EXPECT_EQ(it.scene_json, ExpandItem(s, i).scene_json);  // deterministic
+    const std::string rig = it.factors[0].second.get<std::string>();
+    const double h = it.scene_json["camera"]["position"][2].get<double>();
+    if (rig == "low") {
+      ++low;
+      EXPECT_GE(h, 0.30);
+      EXPECT_LT(h, 0.35);
+    } else {
+      EXPECT_EQ(rig, "high");
+      EXPECT_GE(h, 0.6);
+      EXPECT_DOUBLE_EQ(it.scene_json["camera"]["pitch"].get<double>(), 40.0);
+    }
+    noise.insert(it.scene_json["sensor"]["noise"]["read_sigma"].get<double>());
+    if (it.factors.back().second == "tune") ++tune;
+    EXPECT_EQ(it.factors.back().second.get<std::string>(), SplitOf(it.seed, 0.5));
+    redrawn += it.attempt > 0;
+    // The constraints hold on the drawn scene: corners inside both images, disparity bounded.
+    const render::Scene scene = BuildScene(s, it);
+    const Pose eyes[2] = {scene.camera.LeftPose(), scene.camera.RightPose()};
+    for (const auto& c : scene.boxes[0].AsBox().Corners())
+      for (int e = 0; e < 2; ++e) {
+        const Eigen::Vector3d x = eyes[e].ToCamera(c);
+        const double u = scene.camera.fx * x.x() / x.z() + scene.camera.cx;
+        const double v = scene.camera.fy * x.y() / x.z() + scene.camera.cy;
+        EXPECT_GE(u, 8 - 1e-9);
+        EXPECT_LE(u, 639 - 8 + 1e-9);
+        EXPECT_GE(v, 8 - 1e-9);
+        EXPECT_LE(v, 479 - 8 + 1e-9);
+        EXPECT_LE(scene.camera.fx * scene.camera.baseline / x.z(), 0.15 * 640 + 1e-9);
+      }
+  }
+  EXPECT_GT(low, 30);  // weight 3 : 1
+  EXPECT_LT(low, 58);
+  EXPECT_EQ(noise, (std::set<double>{0.0, 4.0}));
+  EXPECT_GT(tune, 15);
+  EXPECT_LT(tune, 45);
+  EXPECT_GT(redrawn, 0);  // 0.2-1.5 m puts some boxes out of view: they were drawn again
+  // Attempt 0 draws as a sweep without `require` does (old sweeps keep their scenes).
+  const std::string plain = WriteSweep("plain", R"({"name": "ch", "base": )" + kBase + R"(,
+    "random": {"count": 60, "ranges": {"boxes[0].position[0]": [0.2, 1.5]}}})");
+  const std::string plain2 = WriteSweep("plain2", R"({"name": "ch", "base": )" + kBase + R"(,
+    "random": {"count": 60, "require": {"boxes_in_view": 0, "max_attempts": 1}, "ranges": {"boxes[0].position[0]": [0.2, 1.5]}}})");
+  const Sweep a = LoadSweep(plain);
+  // With one attempt, a scene whose box leaves the image is an error naming random.require.
+  const Sweep b = LoadSweep(plain2);
+  bool failed = false;
+  for (int i = 0; i < b.NumScenes() && !failed; ++i) {
+    try {
+      const SweepItem it = ExpandItem(b, i);
+      EXPECT_EQ(it.scene_json, ExpandItem(a, i).scene_json);
+    } catch (const InputError& e) {
+      failed = true;
+      EXPECT_NE(std::string(e.what()).find("random.require"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_TRUE(failed);
+}
+
+TEST(Sweep, BadChoicesNameTheKey) {
+  ExpectInputError("ch_empty", R"({"name": "x", "base": )" + kBase + R"(, "random": {"count": 1, "choices": {"a": []}}})",
+                   "random.choices.a");
+  ExpectInputError("ch_weight", R"({"name": "x", "base": )" + kBase +
+                                   R"(, "random": {"count": 1, "choices": {"a": [{"name": "p", "weight": 0}]}}})",
+                   "random.choices.a[0].weight");
+  ExpectInputError("ch_key", R"({"name": "x", "base": )" + kBase +
+                                R"(, "random": {"count": 1, "choices": {"a": [{"name": "p", "sets": {}}]}}})",
+                   "random.choices.a[0].sets");
+  ExpectInputError("ch_path", R"({"name": "x", "base": )" + kBase +
+                                 R"(, "random": {"count": 1, "choices": {"a": [{"name": "p", "set": {"boxes[4].yaw": 1}}]}}})",
+                   "boxes[4].yaw");
+  ExpectInputError("req", R"({"name": "x", "base": )" + kBase +
+                              R"(, "random": {"count": 1, "ranges": {"boxes[0].yaw": [0, 1]}, "require": {"in_view": 1}}})",
+                   "random.require.in_view");
+  ExpectInputError("split", R"({"name": "x", "base": )" + kBase + R"(, "split": {"tune": 1.5}})", "split");
+}
+
+TEST(Sweep, BroadSweepHasAtLeast400ScenesInBothHalves) {
+  const Sweep s = LoadSweep(std::string(STEPOVER_SOURCE_DIR) + "/scenes/sweeps/broad.json");
+  EXPECT_GE(s.NumScenes(), 400);
+  std::set<std::string> seen_floor, seen_camera;
+  int test = 0;
+  for (int i = 0; i < s.NumScenes(); ++i) {
+    const SweepItem it = ExpandItem(s, i);
+    for (const auto& [k, v] : it.factors) {
+      if (k == "floor") seen_floor.insert(v.get<std::string>());
+      if (k == "camera") seen_camera.insert(v.get<std::string>());
+      if (k == "split" && v == "test") ++test;
+    }
+  }
+  EXPECT_EQ(seen_floor.size(), 10u);  // every floor level drawn
+  EXPECT_EQ(seen_camera.size(), 6u);
+  EXPECT_GT(test, s.NumScenes() * 2 / 5);
+  EXPECT_LT(test, s.NumScenes() * 3 / 5);
+}
+
 TEST(Sweep, ShardFromFlagSlurmAndKubernetes) {
   ::unsetenv("SLURM_ARRAY_TASK_ID");
   ::unsetenv("SLURM_ARRAY_TASK_COUNT");

@@ -53,14 +53,18 @@ TEST(RenderCli, RendersEveryFile) {
   std::string out;
   ASSERT_EQ(RunStepover("render " + WriteScene("small", SmallSceneJson()) + " --out " + dir + " --threads 2", &out), 0) << out;
   for (const char* f : {"left.png", "right.png", "calib.yml", "calib.txt", "depth_left.exr", "depth_right.exr", "disp0.pfm",
-                        "disp1.pfm", "mask_left.png", "mask_right.png", "occlusion_left.png", "truth.json"})
+                        "disp1.pfm", "mask_left.png", "mask_right.png", "occlusion_left.png", "robot.json", "truth.json"})
     EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
   // No temporary files left behind by the atomic writes.
   int files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file();
-  EXPECT_EQ(files, 12);
+  EXPECT_EQ(files, 13);
   const auto truth = nlohmann::json::parse(ReadFile(dir + "/truth.json"));
   EXPECT_EQ(truth["scene"]["camera"]["width"], 160);
+  // robot.json beside the pair is the scene's robot (what `measure` reads, not truth.json).
+  const auto robot = nlohmann::json::parse(ReadFile(dir + "/robot.json"));
+  EXPECT_EQ(robot, truth["scene"]["robot"]);
+  EXPECT_FALSE(truth.contains("calib_truth"));  // no prior: calib.yml is the truth
 }
 
 TEST(RenderCli, BadInputExitsTwoNamingTheKey) {
