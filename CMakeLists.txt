@@ -10,24 +10,27 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(STEPOVER_SANITIZE "Build with AddressSanitizer + UBSan" OFF)
-option(STEPOVER_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(STEPOVER_SANITIZE "Build with AddressSanitizer (+ LeakSanitizer) and UBSan, every error fatal" OFF)
+option(STEPOVER_FUZZ "Also build the libFuzzer targets (clang; with STEPOVER_SANITIZE: one tree for both)" OFF)
 option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
 
 add_compile_options(-Wall -Wextra)
-if(STEPOVER_FUZZ)
-  # Coverage instrumentation for everything the fuzz target links (the parser).
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
-  add_link_options(-fsanitize=address,undefined)
-endif()
-if(STEPOVER_SANITIZE)
+if(STEPOVER_SANITIZE OR STEPOVER_FUZZ)
   # Eigen turns off "malloc is already aligned" under ASan and then frees with its own
   # handmade scheme, which does not match the plain malloc of the prebuilt PCL that
   # allocated the memory; glibc's malloc is 16-byte aligned on x86-64, so keep it on.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # Undefined behaviour is fatal, never only printed.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(STEPOVER_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "stepover: STEPOVER_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14 "
+                      "(Debian package clang-14), as scripts/build.sh sanitize does.")
+endif()
+# Test code and the command-line shell compile at -O1 (they parse arguments and compare
+# numbers; the libraries they call keep the build's -O): a third off their compile time.
+set(STEPOVER_LIGHT_OPT -O1)
 
 include(cmake/StepoverDependencies.cmake)
 include(cmake/StepoverHelpers.cmake)

@@ -18,6 +18,7 @@ function(stepover_add_test test_name)
     STEPOVER_REAL_DATA="${STEPOVER_REAL_DATA}"
     STEPOVER_BINARY="$<TARGET_FILE:stepover>")
   add_dependencies(${target} stepover)
+  target_compile_options(${target} PRIVATE ${STEPOVER_LIGHT_OPT})
   add_test(NAME ${test_name} COMMAND ${target})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)

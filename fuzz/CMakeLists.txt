@@ -1,5 +1,30 @@
-# Built with clang (scripts/build.sh fuzz): libFuzzer + ASan + UBSan.
-add_executable(fuzz_scene_parser scene_parser_fuzz.cc)
-target_compile_options(fuzz_scene_parser PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_options(fuzz_scene_parser PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_libraries(fuzz_scene_parser PRIVATE stepover_render)
+# libFuzzer targets, built in the sanitized clang tree (scripts/build.sh sanitize): the
+# readers they drive carry libFuzzer's coverage instrumentation, everything runs under
+# ASan + UBSan with every error fatal.
+#
+# stepover_add_fuzzer(NAME SOURCE DEPS ...): fuzz_NAME, plus the ctest test fuzz/NAME
+# that replays its committed corpus (fuzz/corpus/NAME/) once: a regression test.
+function(stepover_add_fuzzer name source)
+  add_executable(fuzz_${name} ${source})
+  target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(fuzz_${name} PRIVATE ${ARGN})
+  add_dependencies(fuzz fuzz_${name})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    add_test(NAME fuzz/${name} COMMAND fuzz_${name} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    set_tests_properties(fuzz/${name} PROPERTIES TIMEOUT 120 LABELS fuzz)
+  endif()
+endfunction()
+
+# Coverage for the readers: every source of core and eval, and the scene parser.
+foreach(lib stepover_core stepover_eval)
+  get_target_property(srcs ${lib} SOURCES)
+  get_target_property(dir ${lib} SOURCE_DIR)
+  list(TRANSFORM srcs PREPEND ${dir}/)
+  set_source_files_properties(${srcs} TARGET_DIRECTORY ${lib} PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+endforeach()
+set_source_files_properties(${CMAKE_SOURCE_DIR}/render/scene.cc TARGET_DIRECTORY stepover_render
+  PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+
+add_custom_target(fuzz)
+stepover_add_fuzzer(scene scene_parser_fuzz.cc stepover_render)

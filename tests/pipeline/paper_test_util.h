@@ -12,6 +12,7 @@
 #include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
+#include "tests/render_cache.h"
 
 namespace stepover::pipeline::paper_testing {
 
@@ -27,11 +28,8 @@ inline render::Scene CleanPaperBox() {
   return s;
 }
 
-inline render::StereoPair Render(const render::Scene& scene) {
-  render::RenderOptions ro;
-  ro.progress = false;
-  return render::RenderStereoPair(scene, ro);
-}
+// Rendered in the test, or read from the shared render cache (tests/render_cache.h).
+inline render::StereoPair Render(const render::Scene& scene) { return stepover::testing::RenderForTest(scene); }
 
 // The clean pair, rendered once per test binary.
 inline const render::StereoPair& CleanPaperBoxPair() {

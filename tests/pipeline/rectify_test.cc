@@ -24,6 +24,7 @@
 #include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
+#include "tests/render_cache.h"
 
 namespace stepover::pipeline {
 namespace {
@@ -116,9 +117,7 @@ const Fixture& Get() {
     // Noise-free, so that the comparison sees the resampling and not the sensor noise.
     scene.sensor.read_sigma = 0;
     scene.sensor.full_well = 0;
-    render::RenderOptions ro;
-    ro.progress = false;
-    f.pair = render::RenderStereoPair(scene, ro);
+    f.pair = stepover::testing::RenderForTest(scene);
     f.rig = MakeRig(f.pair.calib);
     const cv::Matx33d K_rect = f.pair.calib.P1.get_minor<3, 3>(0, 0);
     f.dl = Distort(f.pair.left, K_rect, f.rig, f.rig.Rl);

@@ -10,6 +10,7 @@
 #include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
+#include "tests/render_cache.h"
 
 namespace stepover::pipeline::testing {
 
@@ -32,10 +33,7 @@ inline TruthBox TruthOf(const render::StereoPair& pair, int k = 0) {
   return {b.at("length").get<double>(), b.at("width").get<double>(), b.at("height").get<double>()};
 }
 
-inline render::StereoPair Render(const render::Scene& scene) {
-  render::RenderOptions ro;
-  ro.progress = false;
-  return render::RenderStereoPair(scene, ro);
-}
+// Rendered in the test, or read from the shared render cache (tests/render_cache.h).
+inline render::StereoPair Render(const render::Scene& scene) { return stepover::testing::RenderForTest(scene); }
 
 }  // namespace stepover::pipeline::testing
