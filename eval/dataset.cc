@@ -1,7 +1,13 @@
 #include "eval/dataset.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -59,6 +65,29 @@ void RemoveStaleTemporaries(const fs::path& dir) {
     if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos) fs::remove(e.path(), ec);
   }
 }
+
+// Serialises the manifest writers of a dataset folder across processes (the shards of
+// an array job, on any node that shares the folder): each scans the scene folders and
+// writes under the lock, so the last writer sees every scene any shard finished before
+// it. Without it, a shard could scan, another finish and write, and the first then
+// rename its older, incomplete manifest over the full one. Where the file system has
+// no locks (flock fails), the manifest is written unlocked, as a rerun would fix it.
+class ManifestLock {
+ public:
+  explicit ManifestLock(const fs::path& dataset_dir) {
+    const std::string path = (dataset_dir / ".manifest.lock").string();
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+    while (::flock(fd_, LOCK_EX) != 0 && errno == EINTR) {
+    }
+  }
+  ~ManifestLock() { ::close(fd_); }  // closing releases the lock
+  ManifestLock(const ManifestLock&) = delete;
+  ManifestLock& operator=(const ManifestLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace
 
@@ -155,6 +184,8 @@ void WriteScene(const std::string& dataset_dir, const SweepItem& item, const ren
 }
 
 void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitti) {
+  MakeDirs(dataset_dir);
+  const ManifestLock lock(dataset_dir);
   json m;
   m["sweep"] = sweep.name;
   m["sweep_file"] = sweep.file;
@@ -194,7 +225,6 @@ void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitt
   m["complete"] = scenes.size();
   m["scenes"] = scenes;
   m["missing"] = missing;
-  MakeDirs(dataset_dir);
   WriteFileAtomic((fs::path(dataset_dir) / "manifest.json").string(), m.dump(1) + "\n");
   if (kitti) WriteFileAtomic((fs::path(dataset_dir) / "kitti" / "index.txt").string(), kitti_index.str());
 }

@@ -50,7 +50,8 @@ bool SceneComplete(const std::string& dataset_dir, const std::string& name, int 
 // Writes the scene folder (and the KITTI files), then its checksum file.
 void WriteScene(const std::string& dataset_dir, const SweepItem& item, const render::StereoPair& pair, bool kitti);
 // Rewrites DIR/manifest.json from the checksum files of the complete scenes found
-// (each shard does this at its end; the last one to finish sees every scene).
+// (each shard does this at its end, holding an flock on DIR/.manifest.lock, so the last
+// one to finish sees every scene).
 void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitti);
 
 // KITTI disparity PNG: uint16, value = round(d * 256), 0 = invalid (inf, NaN, d <= 0).
