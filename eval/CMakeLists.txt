@@ -16,3 +16,29 @@ stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_te
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
 stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)
 stepover_add_test(eval/metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/metrics_test.cc DEPS stepover_eval TIMEOUT 60)
+
+# Datasets on a real Slurm cluster (issue 13), label `slurm` (`scripts/test.sh slurm`;
+# needs root, slurm-wlm and munge): a one-node cluster (scripts/slurm-local.sh) is a CTest
+# fixture, started before the array-job test and stopped after it, even when it fails.
+# The cluster's folder holds Unix sockets (paths under 108 bytes), so it lives in the
+# temporary folder, named for this build folder, rather than under a long build path.
+string(SHA1 _build_hash "${CMAKE_BINARY_DIR}")
+string(SUBSTRING "${_build_hash}" 0 10 _build_hash)
+set(_tmp "$ENV{TMPDIR}")
+if(NOT _tmp)
+  set(_tmp "/tmp")
+endif()
+set(STEPOVER_SLURM_TEST_DIR "${_tmp}/stepover-slurm-${_build_hash}" CACHE PATH
+    "Folder of the slurm tests' one-node cluster (short: it holds Unix sockets)")
+add_test(NAME eval/slurm_cluster_start COMMAND ${CMAKE_SOURCE_DIR}/scripts/slurm-local.sh start)
+add_test(NAME eval/slurm_cluster_stop COMMAND ${CMAKE_SOURCE_DIR}/scripts/slurm-local.sh stop)
+stepover_add_test(eval/slurm_dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/slurm_dataset_test.cc
+  DEPS stepover_eval TIMEOUT 120)
+set_tests_properties(eval/slurm_cluster_start PROPERTIES FIXTURES_SETUP slurm_cluster TIMEOUT 60)
+set_tests_properties(eval/slurm_cluster_stop PROPERTIES FIXTURES_CLEANUP slurm_cluster TIMEOUT 60)
+set_tests_properties(eval/slurm_dataset PROPERTIES FIXTURES_REQUIRED slurm_cluster)
+foreach(t eval/slurm_cluster_start eval/slurm_dataset eval/slurm_cluster_stop)
+  set_property(TEST ${t} APPEND PROPERTY LABELS slurm)
+  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "STEPOVER_SLURM_DIR=${STEPOVER_SLURM_TEST_DIR}"
+                                                     "SLURM_CONF=${STEPOVER_SLURM_TEST_DIR}/etc/slurm.conf")
+endforeach()

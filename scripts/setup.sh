@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package stepover needs (idempotent: does nothing when all
 # are present). Run as root, or with sudo available.
+# `scripts/setup.sh slurm` also installs Slurm and MUNGE, for the one-node cluster of
+# scripts/slurm-local.sh (`scripts/test.sh slurm`); they stay out of a plain setup.
 set -euo pipefail
 
 PACKAGES=(
@@ -17,6 +19,9 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox                         # plots in the evaluation report
 )
+if [ "${1:-}" = slurm ]; then
+  PACKAGES+=(slurm-wlm munge)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -1,13 +1,22 @@
 #!/usr/bin/env bash
 # Quickstart 2: install dependencies, build, and run the test suite.
-#   scripts/test.sh            release build, all tests
-#   scripts/test.sh sanitize   AddressSanitizer + UBSan build, all tests
+#   scripts/test.sh            release build, all tests but the `slurm` ones
+#   scripts/test.sh sanitize   AddressSanitizer + UBSan build, the same tests
 #   scripts/test.sh fuzz       clang libFuzzer build of the scene parser, a short run
+#   scripts/test.sh slurm      release build, the tests labelled `slurm`: a one-node Slurm
+#                              cluster runs an array job (root; installs slurm-wlm, munge)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-release}
-scripts/setup.sh
-dir=$(scripts/build.sh "$mode" | tail -n 1)
+labels=(-LE slurm)
+if [ "$mode" = slurm ]; then
+  scripts/setup.sh slurm
+  dir=$(scripts/build.sh release | tail -n 1)
+  labels=(-L slurm)
+else
+  scripts/setup.sh
+  dir=$(scripts/build.sh "$mode" | tail -n 1)
+fi
 if [ "$mode" = fuzz ]; then
   mkdir -p "$dir/fuzz_corpus"
   cp fuzz/corpus/*.json scenes/*.json "$dir/fuzz_corpus/" 2>/dev/null || true
@@ -18,4 +27,4 @@ if [ "$mode" = fuzz ]; then
 fi
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=0:abort_on_error=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-ctest --test-dir "$dir" --output-on-failure -j "${STEPOVER_TEST_JOBS:-2}" --timeout 900
+ctest --test-dir "$dir" --output-on-failure -j "${STEPOVER_TEST_JOBS:-2}" --timeout 900 "${labels[@]}"
