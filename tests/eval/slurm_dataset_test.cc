@@ -130,7 +130,7 @@ void ExpectSameTree(const fs::path& got, const fs::path& want) {
   EXPECT_TRUE(only_got.empty()) << got << " has files the one-process run has not:" << list(only_got);
   EXPECT_TRUE(only_want.empty()) << got << " lacks:" << list(only_want);
   EXPECT_TRUE(differ.empty()) << "bytes differ from the one-process run:" << list(differ);
-  EXPECT_GT(a.size(), size_t(kScenes * 13)) << "12 files and a checksum list per scene, and the manifest";
+  EXPECT_GE(a.size(), kScenes * (PairFiles().size() + 1)) << "the pair's files and a checksum list per scene";
 }
 
 std::string SceneName(int index) {
