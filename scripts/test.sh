@@ -1,17 +1,26 @@
 #!/usr/bin/env bash
 # Quickstart 2: install dependencies, build, and run the test suite.
-#   scripts/test.sh            release build, all tests
-#   scripts/test.sh sanitize   clang AddressSanitizer (+ LeakSanitizer) + UBSan build, all tests,
-#                              every error fatal; the fuzz targets' corpora replayed once
+#   scripts/test.sh            release build, all tests but the `slurm` ones
+#   scripts/test.sh sanitize   clang AddressSanitizer (+ LeakSanitizer) + UBSan build, the same
+#                              tests, every error fatal; the fuzz targets' corpora replayed once
 #   scripts/test.sh fuzz       every libFuzzer target for STEPOVER_FUZZ_SECONDS (default 30) each
+#   scripts/test.sh slurm      release build, the tests labelled `slurm`: a one-node Slurm
+#                              cluster runs an array job (root; installs slurm-wlm, munge)
 # Extra arguments go to ctest (e.g. -R pipeline/). STEPOVER_TEST_RENDER_CACHE (a folder)
 # lets test binaries share their rendered scenes (tests/render_cache.h).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=${1:-release}
 [ $# -gt 0 ] && shift
-scripts/setup.sh
-dir=$(scripts/build.sh "$mode" | tail -n 1)
+labels=(-LE slurm)
+if [ "$mode" = slurm ]; then
+  scripts/setup.sh slurm
+  dir=$(scripts/build.sh release | tail -n 1)
+  labels=(-L slurm)
+else
+  scripts/setup.sh
+  dir=$(scripts/build.sh "$mode" | tail -n 1)
+fi
 # Sanitizer errors are fatal; leaks are reported for our code (suppressions: third-party
 # runtimes only, see scripts/lsan.supp).
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=0}
@@ -50,4 +59,4 @@ if [ "$mode" = fuzz ]; then
   echo "fuzz: ${#targets[@]} targets, $([ $failed = 0 ] && echo 'no failure' || echo 'FAILED')"
   exit $failed
 fi
-ctest --test-dir "$dir" --output-on-failure -j "${STEPOVER_TEST_JOBS:-2}" --timeout 900 "$@"
+ctest --test-dir "$dir" --output-on-failure -j "${STEPOVER_TEST_JOBS:-2}" --timeout 900 "${labels[@]}" "$@"
