@@ -14,3 +14,4 @@ target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
 
 stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
+stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)

@@ -1,5 +1,6 @@
 #include "core/error.h"
 
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 
@@ -27,5 +28,18 @@ void CheckFailed(const char* cond, const char* file, int line) {
   std::fprintf(stderr, "stepover: internal check failed: %s at %s:%d\n", cond, file, line);
   std::abort();
 }
+
+void CheckFailed(const char* cond, const char* file, int line, const std::string& values) {
+  std::fprintf(stderr, "stepover: internal check failed: %s (%s) at %s:%d\n", cond, values.c_str(), file, line);
+  std::abort();
+}
+
+std::string CheckString(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest text that reads back as v
+  return std::string(buf, r.ptr);
+}
+std::string CheckString(long long v) { return std::to_string(v); }
+std::string CheckString(unsigned long long v) { return std::to_string(v); }
 }  // namespace internal
 }  // namespace stepover
