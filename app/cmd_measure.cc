@@ -10,6 +10,7 @@
 #include "app/command.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/threads.h"
 #include "pipeline/debug_output.h"
 #include "pipeline/measurement.h"
@@ -17,7 +18,6 @@
 #include "pipeline/robust_debug.h"
 #include "pipeline/robust_method.h"
 #include "pipeline/stereo_input.h"
-#include "render/scene.h"
 
 namespace stepover::app {
 namespace {
@@ -53,7 +53,7 @@ RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std
 }
 
 // Syntax errors (line, column) and unrepresentable numbers as InputError, as for scenes.
-nlohmann::json ReadJson(const std::string& path) { return render::ParseJsonText(ReadFile(path), path); }
+nlohmann::json ReadJson(const std::string& path) { return ParseJsonText(ReadFile(path), path); }
 
 // --robot FILE, else DIR/truth.json's scene.robot, else the defaults.
 RobotSpec LoadRobot(const MeasureArgs& a, std::string* source) {

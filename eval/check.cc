@@ -7,7 +7,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
-#include "render/scene.h"
+#include "core/json.h"
 
 namespace stepover::eval {
 namespace fs = std::filesystem;
@@ -131,7 +131,7 @@ std::vector<Bound> ParseBounds(const json& j, const std::string& file) {
 }
 
 std::vector<Bound> LoadBounds(const std::string& path) {
-  return ParseBounds(render::ParseJsonText(ReadFile(path), path), path);
+  return ParseBounds(ParseJsonText(ReadFile(path), path), path);
 }
 
 std::vector<BoundResult> CheckBounds(const RunTable& runs, const std::vector<Bound>& bounds) {
@@ -155,13 +155,13 @@ std::vector<BoundResult> CheckBounds(const RunTable& runs, const std::vector<Bou
 }
 
 RunTable LoadRunsForSummary(const std::string& summary_path) {
-  const json summary = render::ParseJsonText(ReadFile(summary_path), summary_path);
+  const json summary = ParseJsonText(ReadFile(summary_path), summary_path);
   if (!summary.is_object() || !summary.contains("overall") || !summary.contains("sweep"))
     throw InputError(summary_path, "overall", "an evaluation summary (the summary.json that stepover eval writes)");
   const fs::path runs = fs::path(summary_path).parent_path() / "runs.json";
   const std::string rp = runs.string();
   if (!fs::exists(runs)) throw InputError(rp, "", "runs.json beside the summary (stepover eval writes both)");
-  return RunsFromJson(render::ParseJsonText(ReadFile(rp), rp), rp);
+  return RunsFromJson(ParseJsonText(ReadFile(rp), rp), rp);
 }
 
 }  // namespace stepover::eval

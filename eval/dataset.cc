@@ -16,6 +16,7 @@
 #include "core/calib.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/json.h"
 #include "core/progress.h"
 #include "eval/sha256.h"
 #include "pipeline/stereo_input.h"
@@ -260,7 +261,7 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
   pair.disp0 = ReadPfm((dir / "disp0.pfm").string());
   pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
   const std::string truth = (dir / "truth.json").string();
-  pair.truth = render::ParseJsonText(ReadFile(truth), truth);
+  pair.truth = ParseJsonText(ReadFile(truth), truth);
   if (pair.mask_left.type() != CV_16UC1) throw InputError((dir / "mask_left.png").string(), "", "a 16-bit single-channel mask");
   return pair;
 }

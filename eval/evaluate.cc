@@ -14,6 +14,7 @@
 #include "core/atomic_file.h"
 #include "core/environment.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/progress.h"
 #include "eval/dataset.h"
 #include "eval/plots.h"
@@ -141,7 +142,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
   {
     std::vector<std::pair<std::string, json>> flat;
     json base = sweep.base;
-    for (const auto& [k, v] : sweep.fixed) render::SetJsonPath(base, k, v, sweep.file);
+    for (const auto& [k, v] : sweep.fixed) SetJsonPath(base, k, v, sweep.file);
     FlattenJson(render::SceneToJson(render::ParseScene(base, sweep.base_file,
                                                        fs::path(sweep.base_file).parent_path().string())),
                 "", flat);

@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json.h"
 
 namespace stepover::eval {
 namespace fs = std::filesystem;
@@ -129,7 +130,7 @@ void FlattenJson(const json& j, const std::string& prefix, std::vector<std::pair
 
 Sweep LoadSweep(const std::string& path) {
   const std::string text = ReadFile(path);
-  render::ParseJsonText(text, path);  // syntax errors with line and column
+  ParseJsonText(text, path);  // syntax errors with line and column
   // Ordered: the file's factor order fixes the cell order (the last varies fastest).
   return ParseSweep(ojson::parse(text), path, fs::path(path).parent_path().string());
 }
@@ -154,7 +155,7 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
     if (base.is_relative()) base = fs::path(base_dir.empty() ? "." : base_dir) / base;
     s.base_file = base.lexically_normal().string();
     if (!fs::exists(s.base_file)) throw InputError(file, "base", "an existing scene file (" + s.base_file + " not found)");
-    s.base = render::ParseJsonText(ReadFile(s.base_file), s.base_file);
+    s.base = ParseJsonText(ReadFile(s.base_file), s.base_file);
     if (!s.base.is_object()) throw InputError(s.base_file, "", "a JSON object (a scene)");
   }
 
@@ -163,7 +164,7 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
     if (!SplitPath(path, tokens)) throw InputError(file, key, "a scene path such as lights.sun.irradiance or boxes[0].yaw");
     if (tokens[0].key == "name") throw InputError(file, key, "a scene path other than name (scene names derive from the sweep)");
     json probe = s.base;
-    render::SetJsonPath(probe, path, value, file + " (" + key + ")");
+    SetJsonPath(probe, path, value, file + " (" + key + ")");
   };
 
   // Extension: `set` applies the same overrides to every scene (e.g. render.spp).
@@ -274,7 +275,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
   item.scene_json["name"] = item.name;
   item.scene_json["seed"] = SceneSeed(sweep.name, item.cell, item.draw);
   // Cell -> level per factor, the last factor fastest (row-major).
-  for (const auto& kv : sweep.fixed) render::SetJsonPath(item.scene_json, kv.first, kv.second, sweep.file);
+  for (const auto& kv : sweep.fixed) SetJsonPath(item.scene_json, kv.first, kv.second, sweep.file);
   int rest = item.cell;
   std::vector<int> level(sweep.grid.size());
   for (int f = static_cast<int>(sweep.grid.size()) - 1; f >= 0; --f) {
@@ -287,7 +288,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
     const GridLevel& l = sweep.grid[f].levels[level[f]];
     item.factors.emplace_back(sweep.grid[f].name, l.value);
     for (const auto& kv : l.set) {
-      render::SetJsonPath(item.scene_json, kv.first, kv.second, where);
+      SetJsonPath(item.scene_json, kv.first, kv.second, where);
       item.keys.push_back(kv);
     }
   }
@@ -302,7 +303,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
     } else {
       value = r.lo + u * (r.hi - r.lo);
     }
-    render::SetJsonPath(item.scene_json, r.path, value, where);
+    SetJsonPath(item.scene_json, r.path, value, where);
     item.factors.emplace_back(r.path, value);
     item.keys.emplace_back(r.path, value);
   }

@@ -104,14 +104,7 @@ struct Scene {
 Scene ParseScene(const nlohmann::json& j, const std::string& file, const std::string& base_dir);
 // Reads SCENE.json; InputError when unreadable, not JSON, or invalid.
 Scene LoadScene(const std::string& path);
-// Parses JSON text (InputError naming `file` and the line/column on a syntax error).
-nlohmann::json ParseJsonText(const std::string& text, const std::string& file);
 // The scene as rendered, every default filled in (truth.json's `scene`).
 nlohmann::json SceneToJson(const Scene& scene);
-
-// Sets `path` (e.g. "lights.sun.irradiance", "boxes[0].yaw") in a scene JSON to
-// `value`, creating objects on the way. InputError (naming `file`) on a path that
-// cannot exist (index past the end, indexing a non-array).
-void SetJsonPath(nlohmann::json& j, const std::string& path, const nlohmann::json& value, const std::string& file);
 
 }  // namespace stepover::render

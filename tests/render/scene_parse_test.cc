@@ -147,39 +147,6 @@ TEST(SceneParse, ImageTextureLoadsRelativeToSceneFile) {
   EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[2], 1.0f, 1e-6);
 }
 
-TEST(SceneParse, SyntaxErrorNamesLine) {
-  try {
-    ParseJsonText("{\n  \"name\": \"x\",\n  oops\n}", "broken.json");
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("broken.json: line 3"), std::string::npos) << e.what();
-  }
-}
-
-// Found by the fuzzer: a number that overflows a double is nlohmann's out_of_range, not
-// a parse_error; it must still be an InputError (exit 2), not std::terminate.
-TEST(SceneParse, NumberOverflowIsInputError) {
-  const std::string text = "{\"seed\": 1e400}";
-  try {
-    ParseJsonText(text, "huge.json");
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("huge.json"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("fit a double"), std::string::npos) << e.what();
-    EXPECT_LT(std::string(e.what()).size(), 300u);
-  }
-}
-
-TEST(SetJsonPath, NestedAndIndexed) {
-  json j = Minimal();
-  SetJsonPath(j, "lights.sun.irradiance", 1.5, "s.json");
-  SetJsonPath(j, "boxes[0].yaw", 30.0, "s.json");
-  EXPECT_DOUBLE_EQ(j["lights"]["sun"]["irradiance"].get<double>(), 1.5);
-  EXPECT_DOUBLE_EQ(j["boxes"][0]["yaw"].get<double>(), 30.0);
-  EXPECT_THROW(SetJsonPath(j, "boxes[3].yaw", 1.0, "s.json"), InputError);
-  EXPECT_THROW(SetJsonPath(j, "name.x", 1.0, "s.json"), InputError);
-}
-
 // The command line: each malformed scene file exits 2 with a one-line message naming the key.
 TEST(SceneParse, CliExitsTwoNamingTheKey) {
   const std::string dir = TmpDir();
