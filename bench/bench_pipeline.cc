@@ -16,6 +16,7 @@
 
 #include "core/atomic_file.h"
 #include "core/environment.h"
+#include "core/stats.h"
 #include "core/threads.h"
 #include "pipeline/paper_method.h"
 #include "pipeline/stage_timer.h"
@@ -24,13 +25,6 @@
 
 using namespace stepover;
 using namespace stepover::pipeline;
-
-namespace {
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
-}  // namespace
 
 int main(int argc, char** argv) {
   int reps = 7;
@@ -115,11 +109,11 @@ int main(int argc, char** argv) {
         fig += (fig.empty() ? "" : ", ") + f.str();
       }
     char line[512];
-    std::snprintf(line, sizeof line, "| %s | %.2f | %s |\n", name, Median(stage_ms[name]), fig.c_str());
+    std::snprintf(line, sizeof line, "| %s | %.2f | %s |\n", name, UpperMedian(stage_ms[name]), fig.c_str());
     md << line;
   }
   char buf[1024];
-  std::snprintf(buf, sizeof buf, "| **total** | **%.2f** | |\n\n", Median(total_ms));
+  std::snprintf(buf, sizeof buf, "| **total** | **%.2f** | |\n\n", UpperMedian(total_ms));
   md << buf;
   if (!m.obstacles.empty()) {
     const auto& b = pair.truth.at("boxes").at(0);
@@ -129,7 +123,7 @@ int main(int argc, char** argv) {
                   b.at("width").get<double>(), m.obstacles[0].height, b.at("height").get<double>());
     md << buf;
   }
-  const double mm = Median(mask_sift), fm = Median(full_sift);
+  const double mm = UpperMedian(mask_sift), fm = UpperMedian(full_sift);
   md << "## SIFT extraction + matching: obstacle mask vs full frame (same pair, same run)\n\n"
      << "| region | keypoints (L + R) | matches | final inliers | ms (median) |\n|---|---:|---:|---:|---:|\n";
   std::snprintf(buf, sizeof buf, "| mask (left %d px, right %d px) | %zu | %zu | %zu | %.2f |\n",
@@ -139,7 +133,7 @@ int main(int argc, char** argv) {
   md << buf;
   std::snprintf(buf, sizeof buf, "| mask, SIFT on the whole image (crop_to_mask off) | %zu | %zu | %zu | %.2f |\n",
                 nocrop.keypoints_left.size() + nocrop.keypoints_right.size(), nocrop.putative.size(),
-                nocrop.inliers.size(), Median(nocrop_sift));
+                nocrop.inliers.size(), UpperMedian(nocrop_sift));
   md << buf;
   std::snprintf(buf, sizeof buf, "| full frame (640x480) | %zu | %zu | %zu | %.2f |\n\n",
                 full.keypoints_left.size() + full.keypoints_right.size(), full.putative.size(), full.inliers.size(),
@@ -151,7 +145,7 @@ int main(int argc, char** argv) {
                 "passing the mask alone saves only descriptors and matching (full / mask-without-crop: %.2fx); "
                 "running SIFT on the mask's bounding box (+%d px) is what makes the paper's saving real.\n",
                 fm / std::max(mm, 1e-9), 640.0 * 480.0 / std::max(1, cv::countNonZero(d.seg_left.mask)),
-                fm / std::max(Median(nocrop_sift), 1e-9), options.sparse.crop_margin);
+                fm / std::max(UpperMedian(nocrop_sift), 1e-9), options.sparse.crop_margin);
   md << buf;
   {
     double sum = 0;
@@ -166,7 +160,7 @@ int main(int argc, char** argv) {
                   "\n## Region growing over the full frame (640x480, default RegionGrowingOptions, %zu SIFT seeds)\n\n"
                   "%.2f ms (median), %d px matched (%.1f %% of the frame), MAE %.3f px, bad-2 %.2f %% against "
                   "disp0 (the floor's tile interiors are textureless: they stay unmatched).\n",
-                  full.inliers.size(), Median(full_grow), n, 100.0 * n / (640.0 * 480.0), n ? sum / n : 0.0,
+                  full.inliers.size(), UpperMedian(full_grow), n, 100.0 * n / (640.0 * 480.0), n ? sum / n : 0.0,
                   n ? 100.0 * bad2 / n : 0.0);
     md << buf;
   }

@@ -16,3 +16,4 @@ stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
 stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/json SOURCES ${CMAKE_SOURCE_DIR}/tests/core/json_test.cc DEPS stepover_core TIMEOUT 60)
+stepover_add_test(core/stats SOURCES ${CMAKE_SOURCE_DIR}/tests/core/stats_test.cc DEPS stepover_core TIMEOUT 60)

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/stats.h"
 
 namespace stepover::eval {
 
@@ -22,13 +23,6 @@ cv::Mat AsFloat(const cv::Mat& m) {
   cv::Mat f;
   m.convertTo(f, CV_32F);
   return f;
-}
-
-// Nearest-rank quantile of a sorted vector (q in (0, 1]).
-double Quantile(const std::vector<float>& sorted, double q) {
-  if (sorted.empty()) return kNaN;
-  const size_t k = static_cast<size_t>(std::ceil(q * sorted.size()));
-  return sorted[std::min(sorted.size() - 1, k == 0 ? 0 : k - 1)];
 }
 
 double Pct(long num, long den) { return den > 0 ? 100.0 * num / den : kNaN; }
@@ -117,10 +111,10 @@ DisparityMetrics EvaluateDisparity(const cv::Mat& disp_in, const cv::Mat& gt_in,
   m.avgerr = m.covered > 0 ? sum / m.covered : kNaN;
   m.rms = m.covered > 0 ? std::sqrt(sum2 / m.covered) : kNaN;
   std::sort(errors.begin(), errors.end());
-  m.a50 = Quantile(errors, 0.50);
-  m.a90 = Quantile(errors, 0.90);
-  m.a95 = Quantile(errors, 0.95);
-  m.a99 = Quantile(errors, 0.99);
+  m.a50 = QuantileNearestRank(errors, 0.50);
+  m.a90 = QuantileNearestRank(errors, 0.90);
+  m.a95 = QuantileNearestRank(errors, 0.95);
+  m.a99 = QuantileNearestRank(errors, 0.99);
   m.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return m;
 }

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "eval/disparity_metrics.h"
 #include "eval/sweep.h"
 
@@ -163,8 +164,7 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
         if (g[x] && std::isfinite(d[x])) z.push_back(d[x]);
     }
     if (!z.empty()) {
-      std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-      r.obstacle_z = z[z.size() / 2];
+      r.obstacle_z = UpperMedianInPlace(&z);
       const double fb = pair.calib.f() * pair.calib.baseline();
       if (fb > 0) {
         r.sigma_z_budget = r.obstacle_z * r.obstacle_z * options.sigma_d_px / fb;
@@ -177,15 +177,6 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
   r.total_ms = m.total_ms;
   r.render_ms = pair.render_ms;
   return r;
-}
-
-double Percentile(std::vector<double> v, double pct) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double pos = pct / 100.0 * static_cast<double>(v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (v[hi] - v[lo]) * (pos - static_cast<double>(lo));
 }
 
 GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {

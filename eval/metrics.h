@@ -101,9 +101,6 @@ nlohmann::json ToJson(const GroupStats& s);
 // Returns false when the metric or axis is unknown.
 bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value);
 
-// The percentile (0..100) with linear interpolation; NaN for an empty list.
-double Percentile(std::vector<double> v, double pct);
-
 // Column order: the factor names in sweep order, then the stage names in order of
 // first appearance.
 struct RunTable {

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -224,13 +225,6 @@ int VisibleFaces(const double* p, const BoxFitContext& ctx) {
   return bits;
 }
 
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
-
 // One Ceres solve from one initial box: the problem (kept for the covariance) and what
 // it reached.
 struct Attempt {
@@ -386,7 +380,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   double* p0 = first.p;
   p0[0] = rr.center.x / 1000.0, p0[1] = rr.center.y / 1000.0, p0[2] = std::atan2(e1.y, e1.x);
   p0[3] = std::max(1e-3, std::hypot(e1.x, e1.y) / 1000.0), p0[4] = std::max(1e-3, std::hypot(e2.x, e2.y) / 1000.0);
-  p0[5] = std::max(1e-3, Quantile(z, options.height_percentile));
+  p0[5] = std::max(1e-3, QuantileNearest(z, options.height_percentile));
   res.initial = BoxFromParams(p0);
   double init[6];
   std::copy(p0, p0 + 6, init);
@@ -437,7 +431,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     SurfaceCost(q, best->faces)(p, r);
     dist.push_back(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
   }
-  res.residual_scale = std::max(1e-5, Quantile(dist, 0.5) / 0.6745);
+  res.residual_scale = std::max(1e-5, QuantileNearest(dist, 0.5) / 0.6745);
 
   if (options.covariance) {
     ceres::Covariance::Options co;

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -24,15 +25,6 @@ nlohmann::json Extents::Figures() const {
           {"yaw_deg", yaw_deg}, {"points_in", points_in},
           {"points_used", points_used}, {"points_footprint", points_footprint}, {"scaled_by_height", scaled_by_height}};
 }
-
-namespace {
-// Value at fraction q of the sorted values (q in [0, 1]).
-double Quantile(std::vector<double>& v, double q) {
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::floor(q * (v.size() - 1) + 0.5)));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
-}  // namespace
 
 Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
                        const ExtentsOptions& o) {
@@ -66,7 +58,7 @@ Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height
     for (int a = 0; a < 2; ++a) {
       std::vector<double> v;
       for (const auto& p : q) v.push_back(p[a]);
-      const double q0 = Quantile(v, 0.02), q1 = Quantile(v, 0.98);
+      const double q0 = QuantileNearestInPlace(&v, 0.02), q1 = QuantileNearestInPlace(&v, 0.98);
       lo[a] = q0 - o.outlier_margin * (q1 - q0);
       hi[a] = q1 + o.outlier_margin * (q1 - q0);
     }
@@ -103,7 +95,8 @@ Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height
         u[i] = ct * top[i].x() + st * top[i].y();
         v[i] = -st * top[i].x() + ct * top[i].y();
       }
-      const double area = (Quantile(u, 0.99) - Quantile(u, 0.01)) * (Quantile(v, 0.99) - Quantile(v, 0.01));
+      const double area = (QuantileNearestInPlace(&u, 0.99) - QuantileNearestInPlace(&u, 0.01)) *
+                           (QuantileNearestInPlace(&v, 0.99) - QuantileNearestInPlace(&v, 0.01));
       if (area < best_area) best_area = area, theta = th;
     }
   }
@@ -115,9 +108,9 @@ Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height
   }
   for (const auto& p : q) az.push_back(p.z());
   const double t = o.trim_fraction;
-  const double x0 = Quantile(ax, t), x1 = Quantile(ax, 1 - t);
-  const double y0 = Quantile(ay, t), y1 = Quantile(ay, 1 - t);
-  const double z0 = Quantile(az, t), z1 = Quantile(az, 1 - t);
+  const double x0 = QuantileNearestInPlace(&ax, t), x1 = QuantileNearestInPlace(&ax, 1 - t);
+  const double y0 = QuantileNearestInPlace(&ay, t), y1 = QuantileNearestInPlace(&ay, 1 - t);
+  const double z0 = QuantileNearestInPlace(&az, t), z1 = QuantileNearestInPlace(&az, 1 - t);
   e.LX = x1 - x0;
   e.LY = y1 - y0;
   e.LZ = z1 - z0;

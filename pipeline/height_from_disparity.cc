@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -29,15 +30,6 @@ double FloorDisparity(const StereoCalib& calib, double u, double v) {
   if (nr >= 0 || p[3] <= 0) return 0.0;
   return -(calib.f() * calib.baseline() / p[3]) * nr - calib.doffs();
 }
-
-namespace {
-double Median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  double m = v[v.size() / 2];
-  if (v.size() % 2 == 0) m = 0.5 * (m + *std::max_element(v.begin(), v.begin() + v.size() / 2));
-  return m;
-}
-}  // namespace
 
 HeightEstimate EstimateHeight(const cv::Mat& mask, const cv::Mat& disparity, const StereoCalib& calib,
                               const HeightOptions& o) {

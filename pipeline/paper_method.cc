@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -30,11 +31,9 @@ double AutoMaxDisparity(const StereoInput& in, const PaperOptions& o) {
 }
 
 double MedianDisparity(const std::vector<SparseMatch>& m) {
-  if (m.empty()) return 0;
   std::vector<double> d;
   for (const auto& s : m) d.push_back(s.disparity);
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  return d[d.size() / 2];
+  return UpperMedian(d);
 }
 }  // namespace
 

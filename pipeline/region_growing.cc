@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -296,8 +297,7 @@ DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::
             const float v = out.disparity.at<float>(yy, xx);
             if (std::isfinite(v)) nb.push_back(v);
           }
-        std::nth_element(nb.begin(), nb.begin() + nb.size() / 2, nb.end());
-        if (std::abs(d - nb[nb.size() / 2]) > o.outlier_threshold) {
+        if (std::abs(d - UpperMedianInPlace(&nb)) > o.outlier_threshold) {
           keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
           out.score.at<float>(y, x) = 0;
           ++out.outliers_dropped;

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/stats.h"
 #include "pipeline/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -214,8 +215,7 @@ Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, 
   if (unsegmented) {
     std::vector<double> z;
     for (const auto& q : d.cluster.points) z.push_back(q.z());
-    std::nth_element(z.begin(), z.begin() + z.size() * 98 / 100, z.end());
-    const double top = z[z.size() * 98 / 100];
+    const double top = NthSmallestInPlace(&z, z.size() * 98 / 100);
     if (top < options.unsegmented_min_height)
       return finish("cluster: the segmentation found no obstacle (" + d.segmentation.reason +
                     ") and the highest cluster without it is " + cv::format("%.1f", 1000 * top) + " mm high (< " +

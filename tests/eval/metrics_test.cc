@@ -93,13 +93,6 @@ TEST(Metrics, RunFromConstructedPair) {
   EXPECT_FALSE(MetricValue(s, "abs_error_mm.max", "depth", v));
 }
 
-TEST(Metrics, PercentileInterpolates) {
-  EXPECT_TRUE(std::isnan(Percentile({}, 95)));
-  EXPECT_DOUBLE_EQ(Percentile({3}, 95), 3);
-  EXPECT_DOUBLE_EQ(Percentile({4, 1, 3, 2}, 50), 2.5);
-  EXPECT_DOUBLE_EQ(Percentile({0, 10}, 95), 9.5);
-}
-
 TEST(Metrics, CsvHasOneRowPerRunAndFactorColumns) {
   RunTable t;
   RunRecord r;

@@ -1,0 +1,76 @@
+#pragma once
+// Order statistics: one function per convention, named for it, so that a caller's
+// choice (which element of an even count is "the median", how a quantile rounds) is
+// visible at the call and written once.
+//   UpperMedian         sorted[n / 2]: an element of the set, the upper one of an even count
+//   Median              the mean of the two middle elements of an even count
+//   QuantileNearest     sorted[round(q (n - 1))]
+//   QuantileNearestRank sorted[ceil(q n) - 1] (Middlebury's A50 .. A99)
+//   Percentile          linear interpolation between closest ranks (NumPy's default)
+// The *InPlace forms partially reorder their input (std::nth_element) and need n >= 1.
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+namespace stepover {
+
+// The k-th smallest value (0-based) of `*values`, which are partially reordered.
+template <typename T>
+T NthSmallestInPlace(std::vector<T>* values, size_t k) {
+  std::nth_element(values->begin(), values->begin() + k, values->end());
+  return (*values)[k];
+}
+
+// sorted[n / 2].
+template <typename T>
+T UpperMedianInPlace(std::vector<T>* values) {
+  return NthSmallestInPlace(values, values->size() / 2);
+}
+// sorted[n / 2], or `if_empty`.
+template <typename T>
+T UpperMedian(std::vector<T> values, T if_empty = T(0)) {
+  return values.empty() ? if_empty : UpperMedianInPlace(&values);
+}
+
+// The middle element, or the mean of the two middle ones of an even count (n >= 1).
+inline double Median(std::vector<double> values) {
+  double m = UpperMedianInPlace(&values);
+  const size_t half = values.size() / 2;
+  if (values.size() % 2 == 0) m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + half));
+  return m;
+}
+
+// sorted[round(q (n - 1))], q in [0, 1].
+template <typename T>
+T QuantileNearestInPlace(std::vector<T>* values, double q) {
+  const size_t n = values->size();
+  return NthSmallestInPlace(values, std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5)));
+}
+// The same on a copy, or `if_empty`.
+inline double QuantileNearest(std::vector<double> values, double q, double if_empty = 0) {
+  return values.empty() ? if_empty : QuantileNearestInPlace(&values, q);
+}
+
+// sorted[ceil(q n) - 1] (the nearest-rank definition), q in (0, 1], of values already
+// sorted ascending; NaN for none.
+template <typename T>
+double QuantileNearestRank(const std::vector<T>& sorted, double q) {
+  if (sorted.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const size_t k = static_cast<size_t>(std::ceil(q * sorted.size()));
+  return sorted[std::min(sorted.size() - 1, k == 0 ? 0 : k - 1)];
+}
+
+// The `pct` percentile (0..100) with linear interpolation between the closest ranks;
+// NaN for none.
+inline double Percentile(std::vector<double> values, double pct) {
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(values.begin(), values.end());
+  const double pos = pct / 100.0 * static_cast<double>(values.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(values.size() - 1, lo + 1);
+  return values[lo] + (values[hi] - values[lo]) * (pos - static_cast<double>(lo));
+}
+
+}  // namespace stepover
