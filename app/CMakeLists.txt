@@ -2,4 +2,4 @@
 file(GLOB STEPOVER_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cc)
 add_executable(stepover main.cc ${STEPOVER_COMMANDS})
 target_include_directories(stepover PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(stepover PRIVATE stepover_eval stepover_pipeline stepover_render stepover_core CLI11::CLI11)
+target_link_libraries(stepover PRIVATE stepover_eval stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core CLI11::CLI11)

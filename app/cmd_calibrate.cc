@@ -1,5 +1,5 @@
 // stepover calibrate LEFT_GLOB RIGHT_GLOB --board 9x6 --square 0.03 --out calib.yml
-// Stereo calibration from chessboard pairs (pipeline/stereo_calibration.h). Prints
+// Stereo calibration from chessboard pairs (core/stereo_calibration.h). Prints
 // the result as JSON on stdout (RMS, per-pair status and reason, intrinsics, T in mm).
 #include <cstdio>
 #include <string>
@@ -10,8 +10,8 @@
 #include "app/command.h"
 #include "core/calib.h"
 #include "core/error.h"
+#include "core/stereo_calibration.h"
 #include "core/threads.h"
-#include "pipeline/stereo_calibration.h"
 
 namespace stepover::app {
 namespace {
@@ -58,7 +58,7 @@ CommandRegistrar reg("calibrate", "Stereo calibration from chessboard image pair
   return [a]() {
     ThreadLimit limit(a->threads);
     cv::setNumThreads(a->threads);
-    pipeline::StereoCalibrationOptions o;
+    StereoCalibrationOptions o;
     o.board = ParseBoard(a->board);
     o.square = a->square;
     o.max_pair_rms = a->max_pair_rms;
@@ -66,7 +66,7 @@ CommandRegistrar reg("calibrate", "Stereo calibration from chessboard image pair
       throw InputError("--alpha", std::to_string(a->alpha), "-1 or a value in [0, 1]");
     o.alpha = a->alpha;
     const auto left = GlobSorted(a->left, "LEFT_GLOB"), right = GlobSorted(a->right, "RIGHT_GLOB");
-    const pipeline::StereoCalibrationResult r = pipeline::CalibrateStereo(left, right, o);
+    const StereoCalibrationResult r = CalibrateStereo(left, right, o);
     WriteCalibYml(a->out, r.calib);
     for (const auto& p : r.pairs)
       if (!p.used) std::fprintf(stderr, "calibrate: rejected %s / %s: %s\n", p.left.c_str(), p.right.c_str(), p.reason.c_str());

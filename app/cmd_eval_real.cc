@@ -59,7 +59,7 @@ CommandRegistrar reg("eval-real", "Score the dense matchers and the calibration 
     const auto pairs = eval::ListRealPairs(data, a->datasets);
     if (pairs.empty()) throw InputError(data, "--datasets", "at least one pair of " + a->datasets);
     const auto results = eval::EvaluateRealPairs(pairs, o);
-    pipeline::StereoCalibrationResult calib;
+    StereoCalibrationResult calib;
     const bool with_calib = !a->no_calibration;
     if (with_calib) calib = eval::CalibrateChessboardSet(data);
     const Environment env = CurrentEnvironment(CurrentThreadCount());

@@ -12,11 +12,11 @@
 #include "core/error.h"
 #include "core/json.h"
 #include "core/threads.h"
-#include "pipeline/debug_output.h"
 #include "pipeline/measurement.h"
-#include "pipeline/paper_method.h"
-#include "pipeline/robust_debug.h"
-#include "pipeline/robust_method.h"
+#include "pipeline/paper/paper_debug.h"
+#include "pipeline/paper/paper_method.h"
+#include "pipeline/robust/robust_debug.h"
+#include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo_input.h"
 
 namespace stepover::app {

@@ -11,8 +11,8 @@
 #include "core/calib.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/rectify.h"
 #include "core/threads.h"
-#include "pipeline/rectify.h"
 
 namespace stepover::app {
 namespace {
@@ -46,7 +46,7 @@ CommandRegistrar reg("rectify", "Rectify a calibrated stereo pair (undistort + r
     if (calib.image_width != left.cols || calib.image_height != left.rows)
       throw InputError(cp, "image_width/image_height",
                        "the images' size " + std::to_string(left.cols) + "x" + std::to_string(left.rows));
-    const pipeline::RectifiedPair r = pipeline::Rectify(left, right, calib);
+    const RectifiedPair r = Rectify(left, right, calib);
     MakeDirs(a->out);
     WriteImageAtomic((fs::path(a->out) / "left.png").string(), r.left);
     WriteImageAtomic((fs::path(a->out) / "right.png").string(), r.right);

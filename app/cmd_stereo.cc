@@ -12,9 +12,9 @@
 #include "app/command.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/rectify.h"
 #include "core/threads.h"
 #include "eval/real_stereo.h"
-#include "pipeline/rectify.h"
 
 namespace stepover::app {
 namespace {
@@ -59,7 +59,7 @@ CommandRegistrar reg("stereo", "Dense disparity of a stereo pair over the full f
       throw InputError(a->calib, "width/height", "the images' size " + std::to_string(left.cols) + "x" +
                                                      std::to_string(left.rows));
     if (!mc.calib.IsRectified()) {
-      const pipeline::RectifiedPair r = pipeline::Rectify(left, right, mc.calib);
+      const RectifiedPair r = Rectify(left, right, mc.calib);
       left = r.left;
       right = r.right;
     }

@@ -16,10 +16,10 @@
 
 #include "core/atomic_file.h"
 #include "core/environment.h"
+#include "core/stage_timer.h"
 #include "core/stats.h"
 #include "core/threads.h"
-#include "pipeline/paper_method.h"
-#include "pipeline/stage_timer.h"
+#include "pipeline/paper/paper_method.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
 

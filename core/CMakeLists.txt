@@ -5,8 +5,9 @@ if(NOT STEPOVER_GIT_REV)
 endif()
 
 stepover_add_library(stepover_core
-  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc threads.cc
-  DEPS opencv_core opencv_imgcodecs opencv_imgproc Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc
+    rectify.cc stereo_calibration.cc threads.cc
+  DEPS opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenEXR::OpenEXR)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
   "STEPOVER_GIT_REVISION=\"${STEPOVER_GIT_REV}\";STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\";STEPOVER_CERES_VERSION=\"${Ceres_VERSION}\";STEPOVER_PCL_VERSION=\"${PCL_VERSION}\"")
@@ -17,3 +18,9 @@ stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_
 stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/json SOURCES ${CMAKE_SOURCE_DIR}/tests/core/json_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/stats SOURCES ${CMAKE_SOURCE_DIR}/tests/core/stats_test.cc DEPS stepover_core TIMEOUT 60)
+# Calibration from chessboards and rectification (they sit beside calib.h; the rectify
+# test measures re-rectified pairs with both methods).
+stepover_add_test(core/stereo_calibration SOURCES ${CMAKE_SOURCE_DIR}/tests/core/stereo_calibration_test.cc
+  DEPS stepover_core TIMEOUT 120)
+stepover_add_test(core/rectify SOURCES ${CMAKE_SOURCE_DIR}/tests/core/rectify_test.cc
+  DEPS stepover_paper stepover_robust stepover_render opencv_video TIMEOUT 120)

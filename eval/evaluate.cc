@@ -19,8 +19,8 @@
 #include "eval/dataset.h"
 #include "eval/plots.h"
 #include "eval/report.h"
-#include "pipeline/paper_method.h"
-#include "pipeline/robust_method.h"
+#include "pipeline/paper/paper_method.h"
+#include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo_input.h"
 #include "render/stereo_pair.h"
 

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "core/stereo_calibration.h"
 #include "eval/disparity_metrics.h"
-#include "pipeline/stereo_calibration.h"
 
 namespace stepover::eval {
 
@@ -66,17 +66,17 @@ struct CalibrationReference {
 };
 
 // Calibrates from data_dir/opencv_stereo_chessboard (9x6, 30 mm). InputError if absent.
-pipeline::StereoCalibrationResult CalibrateChessboardSet(const std::string& data_dir);
+StereoCalibrationResult CalibrateChessboardSet(const std::string& data_dir);
 
 // Markdown: per pair both matchers' bad-2 (non-occluded, over covered and over all),
 // avgerr, coverage and ms side by side, means per dataset, the calibration against
 // the reference, and the machine (`environment_md`).
 std::string RealReportMarkdown(const std::vector<RealPairResult>& results, const RealEvalOptions& options,
-                               const pipeline::StereoCalibrationResult* calibration,
+                               const StereoCalibrationResult* calibration,
                                const std::string& environment_md);
 
 // The same as JSON (per pair, per method: ToJson(metrics), ms, figures).
 nlohmann::json RealResultsToJson(const std::vector<RealPairResult>& results,
-                                 const pipeline::StereoCalibrationResult* calibration);
+                                 const StereoCalibrationResult* calibration);
 
 }  // namespace stepover::eval

@@ -12,9 +12,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
-#include "pipeline/region_growing.h"
-#include "pipeline/sgbm_disparity.h"
-#include "pipeline/sparse_matching.h"
+#include "pipeline/paper/sparse_matching.h"
+#include "pipeline/stereo/region_growing.h"
+#include "pipeline/stereo/sgbm_disparity.h"
 
 namespace stepover::eval {
 

@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 #include "core/image_io.h"
-#include "pipeline/rectify.h"
+#include "core/rectify.h"
 
 namespace stepover::pipeline {
 namespace {

@@ -1,7 +1,7 @@
 #pragma once
 // The input of `measure`/`stereo`: a folder with left.png, right.png, calib.yml,
 // rendered or from a real camera. Unrectified pairs (R1/R2 not identity or D non-zero)
-// are rectified first (pipeline/rectify.h); every stage works in the rectified frame.
+// are rectified first (core/rectify.h); every stage works in the rectified frame.
 #include <string>
 
 #include <opencv2/core.hpp>

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "pipeline/robust_method.h"
+#include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"

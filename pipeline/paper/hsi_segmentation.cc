@@ -1,0 +1,385 @@
+#include "pipeline/paper/hsi_segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/geometry.h"
+#include "core/stage_timer.h"
+
+namespace stepover::pipeline {
+
+void HsiSegmentationOptions::Check() const {
+  STEPOVER_CHECK(neighbourhood >= 1);
+  STEPOVER_CHECK(hue_threshold > 0 && hue_threshold <= 180);
+  STEPOVER_CHECK(saturation_threshold > 0 && saturation_threshold <= 1);
+  STEPOVER_CHECK(patch_width_frac > 0 && patch_width_frac <= 1 && patch_height_frac > 0 && patch_height_frac <= 1);
+  STEPOVER_CHECK(patch_bottom_margin >= 0);
+  STEPOVER_CHECK(min_saturation_for_hue >= 0 && min_saturation_for_hue < 1);
+  STEPOVER_CHECK(intensity_threshold > 0);
+  STEPOVER_CHECK(shadow_min_ratio >= 0 && shadow_min_ratio < shadow_max_ratio && shadow_max_ratio <= 1);
+  STEPOVER_CHECK(shadow_chroma_tol >= 0);
+  STEPOVER_CHECK(open_kernel >= 0 && close_kernel >= 0 && boundary_refine >= 0);
+  STEPOVER_CHECK(min_component_area >= 1);
+  STEPOVER_CHECK(path_half_width > 0 && path_width_frac > 0 && path_width_frac <= 1);
+}
+
+nlohmann::json HsiSegmentation::Figures() const {
+  return {{"mask_area", mask_area},
+          {"components", components},
+          {"bbox", {bbox.x, bbox.y, bbox.width, bbox.height}},
+          {"floor_patch", {floor.patch.x, floor.patch.y, floor.patch.width, floor.patch.height}},
+          {"HA_deg", floor.hue_mean},
+          {"SA", floor.saturation_mean},
+          {"IA", floor.intensity_mean},
+          {"floor_hue_defined", floor.hue_defined},
+          {"shadow_pixels", shadow_pixels},
+          {"hue_undefined_pixels", hue_undefined_pixels}};
+}
+
+cv::Mat BgrToHsi(const cv::Mat& bgr) {
+  STEPOVER_CHECK(bgr.type() == CV_8UC3);
+  cv::Mat hsi(bgr.size(), CV_32FC3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3b* in = bgr.ptr<cv::Vec3b>(y);
+    cv::Vec3f* out = hsi.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      const double B = in[x][0] / 255.0, G = in[x][1] / 255.0, R = in[x][2] / 255.0;
+      const double sum = R + G + B;
+      // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
+      const double num = 0.5 * ((R - G) + (R - B));
+      const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
+      double h = 0;
+      if (den > 1e-12) {
+        h = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
+        if (B > G) h = 360.0 - h;
+      }
+      const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
+      out[x] = cv::Vec3f(static_cast<float>(h), static_cast<float>(s), static_cast<float>(sum / 3.0));
+    }
+  }
+  return hsi;
+}
+
+namespace {
+
+// Per-pixel quantities averaged over the neighbourhood W (eq. 3).
+struct Means {
+  cv::Mat h, s, i, r, g;  // CV_32F
+};
+
+Means NeighbourhoodMeans(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o) {
+  const cv::Size k(o.neighbourhood, o.neighbourhood);
+  std::vector<cv::Mat> ch;
+  cv::split(hsi, ch);
+  Means m;
+  cv::blur(ch[1], m.s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  cv::blur(ch[2], m.i, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  if (o.circular_hue) {
+    cv::Mat c(hsi.size(), CV_32F), s(hsi.size(), CV_32F);
+    for (int y = 0; y < hsi.rows; ++y)
+      for (int x = 0; x < hsi.cols; ++x) {
+        const float a = static_cast<float>(Deg2Rad(ch[0].at<float>(y, x)));
+        c.at<float>(y, x) = std::cos(a);
+        s.at<float>(y, x) = std::sin(a);
+      }
+    cv::blur(c, c, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+    cv::blur(s, s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+    m.h.create(hsi.size(), CV_32F);
+    for (int y = 0; y < hsi.rows; ++y)
+      for (int x = 0; x < hsi.cols; ++x) {
+        double a = Rad2Deg(std::atan2(s.at<float>(y, x), c.at<float>(y, x)));
+        if (a < 0) a += 360.0;
+        m.h.at<float>(y, x) = static_cast<float>(a);
+      }
+  } else {
+    cv::blur(ch[0], m.h, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  }
+  // Normalised rg chromaticity of the neighbourhood's mean colour (shadow rule).
+  cv::Mat f;
+  bgr.convertTo(f, CV_32FC3, 1.0 / 255.0);
+  cv::blur(f, f, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  m.r.create(hsi.size(), CV_32F);
+  m.g.create(hsi.size(), CV_32F);
+  for (int y = 0; y < f.rows; ++y)
+    for (int x = 0; x < f.cols; ++x) {
+      const cv::Vec3f v = f.at<cv::Vec3f>(y, x);
+      const float sum = std::max(v[0] + v[1] + v[2], 1e-6f);
+      m.r.at<float>(y, x) = v[2] / sum;
+      m.g.at<float>(y, x) = v[1] / sum;
+    }
+  return m;
+}
+
+cv::Rect ReferencePatch(const cv::Size& size, const HsiSegmentationOptions& o) {
+  cv::Rect r;
+  if (o.patch_width > 0 && o.patch_height > 0 && o.patch_x >= 0 && o.patch_y >= 0) {
+    r = cv::Rect(o.patch_x, o.patch_y, o.patch_width, o.patch_height);
+  } else {
+    const int w = std::max(1, static_cast<int>(std::lround(o.patch_width_frac * size.width)));
+    const int h = std::max(1, static_cast<int>(std::lround(o.patch_height_frac * size.height)));
+    r = cv::Rect((size.width - w) / 2, size.height - o.patch_bottom_margin - h, w, h);
+  }
+  return r & cv::Rect(0, 0, size.width, size.height);
+}
+
+// Eq. 2: the floor patch's mean hue HA and saturation SA (and IA, chromaticity).
+FloorReference MeasureFloor(const cv::Mat& hsi, const Means& m, const cv::Rect& patch,
+                            const HsiSegmentationOptions& o) {
+  FloorReference f;
+  f.patch = patch;
+  double c = 0, s = 0, hsum = 0, ssum = 0, isum = 0, rsum = 0, gsum = 0;
+  const double n = static_cast<double>(patch.area());
+  for (int y = patch.y; y < patch.y + patch.height; ++y)
+    for (int x = patch.x; x < patch.x + patch.width; ++x) {
+      const cv::Vec3f v = hsi.at<cv::Vec3f>(y, x);
+      c += std::cos(Deg2Rad(v[0]));
+      s += std::sin(Deg2Rad(v[0]));
+      hsum += v[0];
+      ssum += v[1];
+      isum += v[2];
+      rsum += m.r.at<float>(y, x);
+      gsum += m.g.at<float>(y, x);
+    }
+  if (o.circular_hue) {
+    f.hue_mean = Rad2Deg(std::atan2(s, c));
+    if (f.hue_mean < 0) f.hue_mean += 360.0;
+  } else {
+    f.hue_mean = hsum / n;
+  }
+  f.saturation_mean = ssum / n;
+  f.intensity_mean = isum / n;
+  f.chroma = cv::Vec2d(rsum / n, gsum / n);
+  f.hue_defined = f.saturation_mean >= o.min_saturation_for_hue;
+  return f;
+}
+
+// Eq. 4 with the open points: the per-pixel obstacle decision.
+cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& o, int* shadow_pixels,
+                 int* hue_undefined_pixels) {
+  cv::Mat obst(m.s.size(), CV_8U, cv::Scalar(0));
+  *shadow_pixels = 0;
+  *hue_undefined_pixels = 0;
+  const double ia = std::max(f.intensity_mean, 1e-6);
+  for (int y = 0; y < obst.rows; ++y)
+    for (int x = 0; x < obst.cols; ++x) {
+      const double h = m.h.at<float>(y, x), s = m.s.at<float>(y, x), i = m.i.at<float>(y, x);
+      double F = std::abs(h - f.hue_mean);
+      if (o.circular_hue) F = std::min(F, 360.0 - F);
+      const double G = std::abs(s - f.saturation_mean);
+      const bool hue_ok = o.min_saturation_for_hue <= 0 || (f.hue_defined && s >= o.min_saturation_for_hue);
+      bool is_obst = G >= o.saturation_threshold || (hue_ok && F >= o.hue_threshold);
+      if (!hue_ok) {
+        ++*hue_undefined_pixels;
+        if (o.intensity_fallback && std::abs(i - ia) / ia >= o.intensity_threshold) is_obst = true;
+      }
+      if (is_obst && o.shadow_handling) {
+        const double ratio = i / ia;
+        const double dr = m.r.at<float>(y, x) - f.chroma[0], dg = m.g.at<float>(y, x) - f.chroma[1];
+        if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio &&
+            std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
+          is_obst = false;
+          ++*shadow_pixels;
+        }
+      }
+      if (is_obst) obst.at<uchar>(y, x) = 255;
+    }
+  return obst;
+}
+
+void Morphology(cv::Mat& mask, const HsiSegmentationOptions& o) {
+  if (o.open_kernel > 1)
+    cv::morphologyEx(mask, mask, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o.open_kernel, o.open_kernel)));
+  if (o.close_kernel > 1)
+    cv::morphologyEx(mask, mask, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o.close_kernel, o.close_kernel)));
+}
+
+void FillHoles(cv::Mat& mask) {
+  cv::Mat padded;
+  cv::copyMakeBorder(mask, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(255));
+  cv::Mat holes = ~padded(cv::Rect(1, 1, mask.cols, mask.rows));
+  mask |= holes;
+}
+
+// Where the ray through pixel (u, v) meets the floor, in the floor frame; false when
+// it does not (above the horizon).
+bool PixelOnFloor(const StereoCalib& calib, double u, double v, Eigen::Vector3d* out) {
+  if (!calib.floor_plane) return false;
+  const cv::Vec4d& fp = *calib.floor_plane;
+  Plane plane;
+  plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]);
+  plane.d = fp[3];
+  const Eigen::Vector3d r((u - calib.cx()) / calib.f(), (v - calib.cy()) / calib.P1(1, 1), 1.0);
+  const double nr = plane.n.dot(r);
+  if (nr >= -1e-9) return false;
+  const double t = -plane.d / nr;
+  if (t <= 0) return false;
+  *out = MakeFloorFrame(plane).FromCamera(t * r);
+  return true;
+}
+
+// Pixel-accurate border: in a band inside the border, drop the pixels that eq. 4 calls
+// floor on their own values (no neighbourhood mean), then keep the largest piece.
+void RefineBoundary(const cv::Mat& bgr, const cv::Mat& hsi, const FloorReference& floor,
+                    const HsiSegmentationOptions& o, cv::Mat* mask) {
+  HsiSegmentationOptions single = o;
+  single.neighbourhood = 1;
+  const Means raw_means = NeighbourhoodMeans(bgr, hsi, single);
+  int sh = 0, hu = 0;
+  const cv::Mat raw = Classify(raw_means, floor, single, &sh, &hu);
+  cv::Mat inner;
+  cv::erode(*mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
+            o.boundary_refine);
+  cv::Mat band = *mask & ~inner;
+  mask->setTo(0, band & ~raw);
+  // Isolated specks left in the band go; the largest piece is the obstacle.
+  cv::Mat labels, stats, cents;
+  const int n = cv::connectedComponentsWithStats(*mask, labels, stats, cents, 4, CV_32S);
+  int best = 0, area = 0;
+  for (int k = 1; k < n; ++k)
+    if (stats.at<int>(k, cv::CC_STAT_AREA) > area) best = k, area = stats.at<int>(k, cv::CC_STAT_AREA);
+  *mask = best > 0 ? (labels == best) : cv::Mat::zeros(mask->size(), CV_8U);
+  if (o.fill_holes) FillHoles(*mask);
+}
+
+struct Component {
+  int label = 0, area = 0;
+  cv::Rect bbox;
+};
+
+}  // namespace
+
+HsiSegmentation SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
+                                const FloorReference* reference) {
+  o.Check();
+  StageTimer timer;
+  HsiSegmentation out;
+  const cv::Mat hsi = BgrToHsi(bgr);
+  const Means m = NeighbourhoodMeans(bgr, hsi, o);
+  out.floor = reference ? *reference : MeasureFloor(hsi, m, ReferencePatch(bgr.size(), o), o);
+  cv::Mat obst = Classify(m, out.floor, o, &out.shadow_pixels, &out.hue_undefined_pixels);
+  Morphology(obst, o);
+
+  // Connected components, area filter.
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(obst, labels, stats, centroids, 8, CV_32S);
+  std::vector<Component> comps;
+  out.candidates = cv::Mat::zeros(obst.size(), CV_8U);
+  for (int k = 1; k < n; ++k) {
+    const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+    if (area < o.min_component_area) continue;
+    Component c;
+    c.label = k;
+    c.area = area;
+    c.bbox = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
+                      stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    comps.push_back(c);
+    out.candidates.setTo(255, labels == k);
+  }
+  out.components = static_cast<int>(comps.size());
+
+  // The obstacle: the component in the walking path nearest the robot. With a floor
+  // plane, "nearest" is the forward distance of the component's lowest pixels on the
+  // floor; without one, the lowest component in the image within the central columns.
+  int best = -1;
+  double best_key = std::numeric_limits<double>::infinity();
+  const bool floor_known = calib && calib->floor_plane;
+  for (size_t ci = 0; ci < comps.size(); ++ci) {
+    const Component& c = comps[ci];
+    double key = std::numeric_limits<double>::infinity();
+    for (int x = c.bbox.x; x < c.bbox.x + c.bbox.width; ++x) {
+      int lowest = -1;
+      for (int y = c.bbox.y + c.bbox.height - 1; y >= c.bbox.y; --y)
+        if (labels.at<int>(y, x) == c.label) {
+          lowest = y;
+          break;
+        }
+      if (lowest < 0) continue;
+      if (floor_known) {
+        Eigen::Vector3d p;
+        if (PixelOnFloor(*calib, x, lowest + 0.5, &p) && std::abs(p.y()) <= o.path_half_width && p.x() > 0)
+          key = std::min(key, p.x());
+      } else {
+        const double band = 0.5 * o.path_width_frac * bgr.cols;
+        if (std::abs(x - 0.5 * (bgr.cols - 1)) <= band) key = std::min(key, -static_cast<double>(lowest));
+      }
+    }
+    if (key < best_key) {
+      best_key = key;
+      best = static_cast<int>(ci);
+    }
+  }
+  out.mask = cv::Mat::zeros(obst.size(), CV_8U);
+  if (best < 0) {
+    out.reason = comps.empty() ? "segmentation: no region differs from the floor reference (eq. 4)"
+                               : "segmentation: no obstacle region in the walking path";
+  } else {
+    out.mask.setTo(255, labels == comps[best].label);
+    if (o.fill_holes) FillHoles(out.mask);
+    if (o.boundary_refine > 0) RefineBoundary(bgr, hsi, out.floor, o, &out.mask);
+    out.found = cv::countNonZero(out.mask) > 0;
+  }
+  out.mask_area = cv::countNonZero(out.mask);
+  out.bbox = out.found ? cv::boundingRect(out.mask) : cv::Rect();
+  // The paper sets the obstacle-free background to black.
+  out.segmented = cv::Mat::zeros(bgr.size(), bgr.type());
+  bgr.copyTo(out.segmented, out.mask);
+  out.ms = timer.ms();
+  return out;
+}
+
+cv::Mat SweepMaskLeft(const cv::Mat& mask, int min_disparity, int max_disparity) {
+  STEPOVER_CHECK(mask.type() == CV_8U && max_disparity >= min_disparity);
+  cv::Mat out = cv::Mat::zeros(mask.size(), CV_8U);
+  for (int y = 0; y < mask.rows; ++y) {
+    const uchar* m = mask.ptr<uchar>(y);
+    uchar* o = out.ptr<uchar>(y);
+    // Runs of the mask row, each widened to the left by the disparity range.
+    for (int x = 0; x < mask.cols; ++x) {
+      if (!m[x]) continue;
+      const int lo = std::max(0, x - max_disparity), hi = std::min(mask.cols - 1, x - min_disparity);
+      for (int k = lo; k <= hi; ++k) o[k] = 255;
+    }
+  }
+  return out;
+}
+
+HsiSegmentation SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentation& left,
+                                     const HsiSegmentationOptions& o, double max_disparity) {
+  StageTimer timer;
+  HsiSegmentation r = SegmentObstacle(right_bgr, o, nullptr, &left.floor);
+  r.mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
+  r.found = false;
+  if (left.found) {
+    const cv::Mat band = SweepMaskLeft(left.mask, 0, std::max(1, static_cast<int>(std::ceil(max_disparity))));
+    cv::Mat labels;
+    const int n = cv::connectedComponents(r.candidates, labels, 8, CV_32S);
+    std::vector<int> overlap(n, 0);
+    for (int y = 0; y < labels.rows; ++y)
+      for (int x = 0; x < labels.cols; ++x)
+        if (band.at<uchar>(y, x)) ++overlap[labels.at<int>(y, x)];
+    int best = -1, best_overlap = 0;
+    for (int k = 1; k < n; ++k)
+      if (overlap[k] > best_overlap) best = k, best_overlap = overlap[k];
+    if (best > 0) {
+      r.mask.setTo(255, labels == best);
+      if (o.fill_holes) FillHoles(r.mask);
+      r.found = true;
+    }
+  }
+  r.reason = r.found ? "" : "segmentation: no obstacle region in the right image";
+  r.mask_area = cv::countNonZero(r.mask);
+  r.bbox = r.found ? cv::boundingRect(r.mask) : cv::Rect();
+  r.segmented = cv::Mat::zeros(right_bgr.size(), right_bgr.type());
+  right_bgr.copyTo(r.segmented, r.mask);
+  r.ms = timer.ms();
+  return r;
+}
+
+}  // namespace stepover::pipeline

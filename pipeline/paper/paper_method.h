@@ -1,0 +1,79 @@
+#pragma once
+// The paper's method end to end (method.md): HSI segmentation -> SIFT sparse matching ->
+// height from disparity (eqs. 5-8) -> region growing -> triangulation (eqs. 9-12) ->
+// extents and scale -> decision. Each stage reports its figures and milliseconds.
+#include <nlohmann/json.hpp>
+
+#include "core/decision.h"
+#include "pipeline/measurement.h"
+#include "pipeline/paper/extents.h"
+#include "pipeline/paper/height_from_disparity.h"
+#include "pipeline/paper/hsi_segmentation.h"
+#include "pipeline/paper/sparse_matching.h"
+#include "pipeline/paper/triangulation.h"
+#include "pipeline/stereo/matching_image.h"
+#include "pipeline/stereo/region_growing.h"
+#include "pipeline/stereo_input.h"
+
+namespace stepover::pipeline {
+
+struct PaperOptions {
+  // The paper's defaults differ from the stages' own (full-frame, noise-free) ones where
+  // an obstacle's weak texture under sensor noise needs it (measured on scenes/*.json at
+  // their own settings, spp 4 + read and shot noise: results/bench_pipeline.md):
+  // - matching images: the colour's principal axis in the mask (a red box's luma keeps
+  //   about a third of its texture contrast) and a Gaussian blur of sigma 1.5 px (the
+  //   noise is white, the texture lives at several pixels): the true match's ZNCC rises
+  //   from ~0.3 to ~0.8 on paper_box;
+  // - dense matcher: a 9 x 9 window, ZNCC >= 0.5, almost no texture floor, and a 15 x 15
+  //   median outlier filter (wrong patches grown from a false grid seed are ~10 px wide);
+  // - extents: 1 % trimmed at each end instead of 0.2 % (the noisier cloud's tails).
+  PaperOptions() {
+    matching_image.grey = MatchingImageOptions::Grey::kPrincipal;
+    matching_image.smooth_sigma = 1.5;
+    growing.window_radius = 4;
+    growing.min_zncc = 0.5;
+    growing.min_seed_zncc = 0.5;
+    growing.min_texture = 0.2;
+    growing.outlier_radius = 7;
+    growing.subpixel_steps = 4;
+    extents.trim_fraction = 0.01;
+  }
+  HsiSegmentationOptions segmentation;
+  // The right image's search mask for SIFT: kSegmentRight segments the right image
+  // against the left's floor reference (the component overlapping the left mask's
+  // disparity sweep); kSweepLeft uses the left mask swept left by [0, max_disparity].
+  enum class RightMask { kSegmentRight, kSweepLeft };
+  RightMask right_mask = RightMask::kSegmentRight;
+  // Largest disparity (px) the obstacle can have; <= 0: from the floor plane (the floor's
+  // disparity at the image's bottom row, times 1.5), else 1/4 of the image width.
+  double max_disparity = 0;
+  // The grey images SIFT and ZNCC see (luma, or the colour's principal axis in the mask).
+  MatchingImageOptions matching_image;
+  SparseMatchingOptions sparse;
+  RegionGrowingOptions growing;
+  // Fewer SIFT matches than this: seed the growth from grid block matching as well
+  // (region_growing.h GridSeeds; 0 = SIFT seeds only, the paper).
+  int min_sift_seeds = 12;
+  GridSeedOptions grid_seeds;
+  HeightOptions height;
+  TriangulationOptions triangulation;
+  ExtentsOptions extents;
+  RobotSpec robot;
+
+  void Check() const;
+};
+
+// By-products kept for --debug and the tests (the Measurement carries the summary).
+struct PaperDetails {
+  HsiSegmentation seg_left, seg_right;
+  SparseMatches sparse;
+  HeightEstimate height;
+  DenseDisparity dense;
+  Triangulation cloud;
+  Extents extents;
+};
+
+Measurement MeasurePaper(const StereoInput& input, const PaperOptions& options, PaperDetails* details = nullptr);
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,23 @@
+# The robust method (issue 4). PCL and Ceres stay out of its headers, and their usage
+# requirements (PCL drags in VTK, Qt and Boost include dirs and definitions) reach only
+# the files that include them: each group is an object library of its own, whose objects
+# go into stepover_robust.
+add_library(stepover_robust_pcl OBJECT point_cloud.cc floor_fit.cc obstacle_cluster.cc)
+target_include_directories(stepover_robust_pcl PUBLIC ${CMAKE_SOURCE_DIR} PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(stepover_robust_pcl PRIVATE ${PCL_DEFINITIONS})
+target_link_libraries(stepover_robust_pcl PUBLIC stepover_pipeline stepover_core PRIVATE ${PCL_LIBRARIES})
+
+add_library(stepover_robust_ceres OBJECT box_fit.cc refine_triangulation.cc)
+target_include_directories(stepover_robust_ceres PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(stepover_robust_ceres PUBLIC stepover_pipeline stepover_core PRIVATE Ceres::ceres)
+
+stepover_add_library(stepover_robust
+  SOURCES robust_method.cc robust_debug.cc
+  DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
+  PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
+
+# Box dimensions clean/noisy, fitted floor, yawed box, no box + CLI.
+foreach(t robust_box robust_floor robust_yaw robust_nobox)
+  stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
+    DEPS stepover_robust stepover_render TIMEOUT 180)
+endforeach()

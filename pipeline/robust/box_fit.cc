@@ -1,0 +1,475 @@
+#include "pipeline/robust/box_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include <ceres/ceres.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/stage_timer.h"
+#include "core/stats.h"
+
+namespace stepover::pipeline {
+
+void BoxFitOptions::Check() const {
+  STEPOVER_CHECK(height_percentile > 0.5 && height_percentile <= 1.0);
+  STEPOVER_CHECK(loss == "cauchy" || loss == "huber" || loss == "none");
+  STEPOVER_CHECK(loss_scale > 0);
+  STEPOVER_CHECK(free_space_margin >= 0 && free_space_stop >= 0 && free_space_weight >= 0);
+  STEPOVER_CHECK(max_points >= 10 && max_rays >= 0 && max_iterations > 0);
+  STEPOVER_CHECK(correlated_points >= 1 && edge_sigma_px >= 0 && disparity_bias_px >= 0);
+  STEPOVER_CHECK(restart_silhouette_px >= 0 && restart_gain > 0 && restart_gain <= 1);
+}
+
+nlohmann::json BoxFitResult::Figures() const {
+  auto box_json = [](const Box& b) {
+    return nlohmann::json{{"cx", b.cx}, {"cy", b.cy}, {"yaw_deg", b.yaw_deg},
+                          {"size", {b.size_x, b.size_y, b.size_z}}};
+  };
+  nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
+                      {"silhouette_rms_px", silhouette_rms_px}, {"visible_faces", visible_faces},
+                      {"restarts", restarts}, {"restarted", restarted},
+                      {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
+                      {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
+                      {"covariance_ok", covariance_ok}, {"initial", box_json(initial)}, {"fitted", box_json(box)},
+                      {"sigma_cov", {sigma_length_cov, sigma_width_cov, sigma_height_cov}},
+                      {"sigma", {sigma_length, sigma_width, sigma_height}}};
+  if (!reason.empty()) j["reason"] = reason;
+  return j;
+}
+
+namespace {
+
+// Face bits: +x, -x, +y, -y (box frame), top.
+enum : int { kPosX = 1, kNegX = 2, kPosY = 4, kNegY = 8, kTop = 16 };
+
+template <typename T>
+T Excess(const T& v, const T& half) {  // how far |v| lies outside [-half, half]
+  const T a = v < T(0) ? -v : v;
+  return a > half ? a - half : T(0);
+}
+
+// Parameters p: cx, cy, yaw (rad), size_x, size_y, size_z; the box stands on z = 0.
+template <typename T>
+void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l) {
+  using std::cos;
+  using std::sin;
+  const T c = cos(p[2]), s = sin(p[2]);
+  const T dx = T(q.x()) - p[0], dy = T(q.y()) - p[1];
+  l[0] = c * dx + s * dy;
+  l[1] = -s * dx + c * dy;
+  l[2] = T(q.z());
+}
+
+// Distance (as a 3-vector) from a point to the nearest visible face rectangle.
+struct SurfaceCost {
+  SurfaceCost(const Eigen::Vector3d& q, int faces, double excess_weight = 1.0)
+      : q_(q), faces_(faces), w_(excess_weight) {}
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    T l[3];
+    ToBoxFrame(p, q_, l);
+    const T hx = p[3] / T(2), hy = p[4] / T(2), h = p[5];
+    const T ez = l[2] > h ? l[2] - h : (l[2] < T(0) ? -l[2] : T(0));
+    bool first = true;
+    T best(0);
+    auto consider = [&](const T& a, const T& b, const T& e) {
+      const T n2 = a * a + b * b + e * e;
+      if (first || n2 < best) {
+        first = false;
+        best = n2;
+        r[0] = a, r[1] = T(w_) * b, r[2] = T(w_) * e;
+      }
+    };
+    if (faces_ & kPosX) consider(l[0] - hx, Excess(l[1], hy), ez);
+    if (faces_ & kNegX) consider(-l[0] - hx, Excess(l[1], hy), ez);
+    if (faces_ & kPosY) consider(l[1] - hy, Excess(l[0], hx), ez);
+    if (faces_ & kNegY) consider(-l[1] - hy, Excess(l[0], hx), ez);
+    if (faces_ & kTop) consider(l[2] - h, Excess(l[0], hx), Excess(l[1], hy));
+    return true;
+  }
+  Eigen::Vector3d q_;
+  int faces_;
+  double w_;
+};
+
+// Length (m) of the segment origin -> end that lies inside the box (slab method).
+template <typename T>
+T InsideLength(const T* p, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+  T o[3], e[3];
+  ToBoxFrame(p, origin, o);
+  ToBoxFrame(p, end, e);
+  const T lo[3] = {-p[3] / T(2), -p[4] / T(2), T(0)};
+  const T hi[3] = {p[3] / T(2), p[4] / T(2), p[5]};
+  T t0(0), t1(1);
+  for (int i = 0; i < 3; ++i) {
+    const T v = e[i] - o[i];
+    if (ceres::abs(v) < T(1e-12)) {
+      if (o[i] < lo[i] || o[i] > hi[i]) return T(0);
+      continue;
+    }
+    T a = (lo[i] - o[i]) / v, b = (hi[i] - o[i]) / v;
+    if (a > b) std::swap(a, b);
+    if (a > t0) t0 = a;
+    if (b < t1) t1 = b;
+  }
+  if (!(t1 > t0)) return T(0);
+  return (t1 - t0) * T((end - origin).norm());
+}
+
+struct FreeSpaceCost {
+  FreeSpaceCost(const Eigen::Vector3d& o, const Eigen::Vector3d& e, double w) : o_(o), e_(e), w_(w) {}
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    r[0] = T(w_) * InsideLength(p, o_, e_);
+    return true;
+  }
+  Eigen::Vector3d o_, e_;
+  double w_;
+};
+
+// Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
+// of the projected box: the convex hull of its 8 projected corners.
+struct SilhouetteCost {
+  // `right`: project into the right view (centre `baseline` along the left camera's +x).
+  SilhouetteCost(const Eigen::Vector2d& px, const BoxFitContext& ctx, double scale, bool right = false)
+      : px_(px), Rt_(ctx.floor_to_camera_R.transpose()), o_(ctx.floor_origin), fx_(ctx.fx), fy_(ctx.fy),
+        cx_(right ? ctx.cx_right : ctx.cx), cy_(ctx.cy), scale_(scale) {
+    if (right) o_.x() -= ctx.baseline;
+  }
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    using std::cos;
+    using std::sin;
+    const T c = cos(p[2]), s = sin(p[2]);
+    const T hx = p[3] / T(2), hy = p[4] / T(2);
+    T u[8], v[8];
+    const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+    for (int k = 0; k < 8; ++k) {
+      const T lx = T(sx[k % 4]) * hx, ly = T(sy[k % 4]) * hy;
+      const T xf[3] = {p[0] + c * lx - s * ly, p[1] + s * lx + c * ly, k < 4 ? T(0) : p[5]};
+      T xc[3];
+      for (int i = 0; i < 3; ++i)
+        xc[i] = T(Rt_(i, 0)) * xf[0] + T(Rt_(i, 1)) * xf[1] + T(Rt_(i, 2)) * xf[2] + T(o_[i]);
+      if (!(xc[2] > T(1e-6))) return false;
+      u[k] = T(fx_) * xc[0] / xc[2] + T(cx_);
+      v[k] = T(fy_) * xc[1] / xc[2] + T(cy_);
+    }
+    // Convex hull (monotone chain) of the 8 projected corners.
+    int idx[8] = {0, 1, 2, 3, 4, 5, 6, 7};
+    std::sort(idx, idx + 8, [&](int a, int b) { return u[a] < u[b] || (!(u[b] < u[a]) && v[a] < v[b]); });
+    auto cross = [&](int o, int a, int b) { return (u[a] - u[o]) * (v[b] - v[o]) - (v[a] - v[o]) * (u[b] - u[o]); };
+    int hull[16], h = 0;
+    for (int i = 0; i < 8; ++i) {
+      while (h >= 2 && !(cross(hull[h - 2], hull[h - 1], idx[i]) > T(0))) --h;
+      hull[h++] = idx[i];
+    }
+    for (int i = 6, lo = h + 1; i >= 0; --i) {
+      while (h >= lo && !(cross(hull[h - 2], hull[h - 1], idx[i]) > T(0))) --h;
+      hull[h++] = idx[i];
+    }
+    // Nearest point on the hull's edges.
+    bool first = true;
+    T best(0);
+    for (int e = 0; e + 1 < h; ++e) {
+      const int a = hull[e], b = hull[e + 1];
+      const T ex = u[b] - u[a], ey = v[b] - v[a];
+      const T len2 = ex * ex + ey * ey;
+      if (!(len2 > T(1e-12))) continue;
+      T t = ((T(px_.x()) - u[a]) * ex + (T(px_.y()) - v[a]) * ey) / len2;
+      if (t < T(0)) t = T(0);
+      if (t > T(1)) t = T(1);
+      const T dx = T(px_.x()) - (u[a] + t * ex), dy = T(px_.y()) - (v[a] + t * ey);
+      const T d2 = dx * dx + dy * dy;
+      if (first || d2 < best) {
+        first = false;
+        best = d2;
+        r[0] = T(scale_) * dx;
+        r[1] = T(scale_) * dy;
+      }
+    }
+    if (first) r[0] = r[1] = T(0);
+    return true;
+  }
+  Eigen::Vector2d px_;
+  Eigen::Matrix3d Rt_;
+  Eigen::Vector3d o_;
+  double fx_, fy_, cx_, cy_, scale_;
+};
+
+Box BoxFromParams(const double* p) {
+  Box b;
+  b.cx = p[0], b.cy = p[1], b.yaw_deg = Rad2Deg(p[2]);
+  b.size_x = p[3], b.size_y = p[4], b.size_z = p[5];
+  return b;
+}
+
+// Faces whose outward normal looks towards either camera.
+int VisibleFaces(const double* p, const BoxFitContext& ctx) {
+  const double c = std::cos(p[2]), s = std::sin(p[2]);
+  const Eigen::Vector3d ex(c, s, 0), ey(-s, c, 0), ctr(p[0], p[1], p[5] / 2);
+  const struct {
+    int bit;
+    Eigen::Vector3d n;
+    double half;
+  } faces[5] = {{kPosX, ex, p[3] / 2}, {kNegX, -ex, p[3] / 2}, {kPosY, ey, p[4] / 2},
+                {kNegY, -ey, p[4] / 2}, {kTop, Eigen::Vector3d::UnitZ(), p[5] / 2}};
+  int bits = 0;
+  for (const auto& f : faces) {
+    const Eigen::Vector3d fc = ctr + f.half * f.n;
+    if ((ctx.left_center - fc).dot(f.n) > 0 || (ctx.right_center - fc).dot(f.n) > 0) bits |= f.bit;
+  }
+  return bits;
+}
+
+// One Ceres solve from one initial box: the problem (kept for the covariance) and what
+// it reached.
+struct Attempt {
+  double p[6] = {0, 0, 0, 0, 0, 0};
+  std::unique_ptr<ceres::Problem> problem;
+  int faces = 0, rays = 0, silhouette_points = 0, iterations = 0;
+  double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0;
+  bool finite = false;
+};
+
+void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& floor,
+           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m) {
+  double* p = a->p;
+  a->faces = VisibleFaces(p, ctx);
+  a->problem = std::make_unique<ceres::Problem>();
+  ceres::Problem& problem = *a->problem;
+  auto make_loss = [&]() -> ceres::LossFunction* {
+    if (options.loss == "cauchy") return new ceres::CauchyLoss(options.loss_scale);
+    if (options.loss == "huber") return new ceres::HuberLoss(options.loss_scale);
+    return nullptr;
+  };
+  for (const auto& q : pts)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
+                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight)),
+                             make_loss(), p);
+
+  // Silhouette: the mask's outline against the projected box's.
+  if (!ctx.silhouette.empty() && options.silhouette_weight > 0) {
+    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
+                                   ctx.silhouette[i], ctx, options.silhouette_weight * px_to_m)),
+                               make_loss(), p);
+      ++a->silhouette_points;
+    }
+    const size_t rstep =
+        (ctx.silhouette_right.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette_right.size(); i += std::max<size_t>(1, rstep)) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
+                                   ctx.silhouette_right[i], ctx, options.silhouette_weight * px_to_m, true)),
+                               make_loss(), p);
+      ++a->silhouette_points;
+    }
+  }
+
+  // Free-space rays: floor points whose ray from the left camera passes near the box.
+  if (options.free_space && options.max_rays > 0) {
+    const double m = options.free_space_margin;
+    double grown[6] = {p[0], p[1], p[2], p[3] + 2 * m, p[4] + 2 * m, p[5] + m};
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays;
+    for (const auto& f : floor) {
+      const Eigen::Vector3d dir = f - ctx.left_center;
+      const double len = dir.norm();
+      if (len <= options.free_space_stop) continue;
+      const Eigen::Vector3d end = ctx.left_center + dir * ((len - options.free_space_stop) / len);
+      if (InsideLength<double>(grown, ctx.left_center, end) > 0) rays.emplace_back(ctx.left_center, end);
+    }
+    const size_t rstep = rays.empty() ? 1 : (rays.size() + options.max_rays - 1) / options.max_rays;
+    for (size_t i = 0; i < rays.size(); i += rstep) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FreeSpaceCost, 1, 6>(
+                                   new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight)),
+                               make_loss(), p);
+      ++a->rays;
+    }
+  }
+  for (int k = 3; k < 6; ++k) problem.SetParameterLowerBound(p, k, 1e-3);
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = options.max_iterations;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  a->iterations = static_cast<int>(summary.iterations.size());
+  a->initial_cost = summary.initial_cost;
+  a->final_cost = summary.final_cost;
+  a->finite = std::all_of(p, p + 6, [](double v) { return std::isfinite(v); });
+  if (a->finite && a->silhouette_points > 0) {
+    double ss = 0;
+    int n = 0;
+    const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
+      double r[2];
+      if (!SilhouetteCost(ctx.silhouette[i], ctx, 1.0)(p, r)) continue;
+      ss += r[0] * r[0] + r[1] * r[1], ++n;
+    }
+    a->silhouette_rms_px = n ? std::sqrt(ss / n) : 0;
+  }
+}
+
+// A second initial box from the silhouette alone, for when the cluster covers only part
+// of the obstacle (an edge, a lit face): centred where the ray through the outline's
+// centroid meets the plane at half the initial height, as wide as the outline.
+bool InitFromSilhouette(const BoxFitContext& ctx, const double* p0, double* p) {
+  if (ctx.silhouette.empty()) return false;
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double umin = 1e300, umax = -1e300;
+  for (const auto& s : ctx.silhouette) {
+    c += s;
+    umin = std::min(umin, s.x()), umax = std::max(umax, s.x());
+  }
+  c /= static_cast<double>(ctx.silhouette.size());
+  // Floor frame: x_f = R (x_c - origin), the camera centre is left_center.
+  const Eigen::Matrix3d R = ctx.floor_to_camera_R;
+  const Eigen::Vector3d dc((c.x() - ctx.cx) / ctx.fx, (c.y() - ctx.cy) / ctx.fy, 1.0);
+  const Eigen::Vector3d df = R * dc;
+  const double z = p0[5] / 2;
+  if (!(std::abs(df.z()) > 1e-9)) return false;
+  const double t = (z - ctx.left_center.z()) / df.z();
+  if (!(t > 0)) return false;
+  const Eigen::Vector3d x = ctx.left_center + t * df;
+  const double w = (umax - umin) * t / ctx.fx;  // camera depth of the centre is t (dc.z = 1)
+  if (!(w > 1e-3)) return false;
+  p[0] = x.x(), p[1] = x.y(), p[2] = p0[2];
+  p[3] = w, p[4] = 0.5 * w, p[5] = p0[5];
+  return true;
+}
+
+}  // namespace
+
+BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vector<Eigen::Vector3d>& floor,
+                    const BoxFitContext& ctx, const BoxFitOptions& options) {
+  options.Check();
+  StageTimer timer;
+  BoxFitResult res;
+  if (obstacle.size() < 10) {
+    res.reason = "too few obstacle points for a box (" + std::to_string(obstacle.size()) + ")";
+    res.ms = timer.ms();
+    return res;
+  }
+  const size_t step = (obstacle.size() + options.max_points - 1) / options.max_points;
+  std::vector<Eigen::Vector3d> pts;
+  for (size_t i = 0; i < obstacle.size(); i += step) pts.push_back(obstacle[i]);
+  res.points = static_cast<int>(pts.size());
+
+  // Initial box: minimum-area rectangle of the footprint (mm, for float precision)
+  // and a high percentile of the heights (the top face, not its outliers).
+  std::vector<cv::Point2f> xy;
+  std::vector<double> z;
+  double depth_sum = 0;
+  for (const auto& q : pts) {
+    xy.emplace_back(static_cast<float>(q.x() * 1000), static_cast<float>(q.y() * 1000));
+    z.push_back(q.z());
+    depth_sum += (q - ctx.left_center).norm();
+  }
+  res.mean_depth = depth_sum / pts.size();
+  const cv::RotatedRect rr = cv::minAreaRect(xy);
+  cv::Point2f corner[4];
+  rr.points(corner);
+  const cv::Point2f e1 = corner[1] - corner[0], e2 = corner[2] - corner[1];
+  Attempt first;
+  double* p0 = first.p;
+  p0[0] = rr.center.x / 1000.0, p0[1] = rr.center.y / 1000.0, p0[2] = std::atan2(e1.y, e1.x);
+  p0[3] = std::max(1e-3, std::hypot(e1.x, e1.y) / 1000.0), p0[4] = std::max(1e-3, std::hypot(e2.x, e2.y) / 1000.0);
+  p0[5] = std::max(1e-3, QuantileNearest(z, options.height_percentile));
+  res.initial = BoxFromParams(p0);
+  double init[6];
+  std::copy(p0, p0 + 6, init);
+
+  const double px_to_m = res.mean_depth / ctx.focal;
+  Solve(&first, pts, floor, ctx, options, px_to_m);
+  Attempt* best = &first;
+
+  // Restarts when the fit does not explain the silhouette (a local minimum: the cluster
+  // was only part of the box): from the silhouette's own box, and that turned 90 deg.
+  Attempt restarts[2];
+  if (options.restart_silhouette_px > 0 && first.silhouette_points > 0 &&
+      (!first.finite || first.silhouette_rms_px > options.restart_silhouette_px)) {
+    double ps[6];
+    if (InitFromSilhouette(ctx, init, ps)) {
+      for (int k = 0; k < 2; ++k) {
+        std::copy(ps, ps + 6, restarts[k].p);
+        if (k == 1) restarts[k].p[2] += kPi / 2;
+        Solve(&restarts[k], pts, floor, ctx, options, px_to_m);
+        ++res.restarts;
+        // A restart must explain the outline clearly better, not just a little: a mask
+        // with a shadow or a hole in it also leaves a good fit some px off.
+        if (restarts[k].finite &&
+            (!best->finite || restarts[k].silhouette_rms_px < options.restart_gain * best->silhouette_rms_px))
+          best = &restarts[k];
+      }
+    }
+    res.restarted = best != &first;
+  }
+  double* p = best->p;
+  res.visible_faces = __builtin_popcount(best->faces);
+  res.rays = best->rays;
+  res.silhouette_points = best->silhouette_points;
+  res.iterations = best->iterations;
+  res.initial_cost = best->initial_cost;
+  res.final_cost = best->final_cost;
+  res.silhouette_rms_px = best->silhouette_rms_px;
+  if (!best->finite) {
+    res.reason = "box fit diverged";
+    res.ms = timer.ms();
+    return res;
+  }
+
+  // Robust scale of the surface distances at the solution (MAD of the point distances).
+  std::vector<double> dist;
+  for (const auto& q : pts) {
+    double r[3];
+    SurfaceCost(q, best->faces)(p, r);
+    dist.push_back(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
+  }
+  res.residual_scale = std::max(1e-5, QuantileNearest(dist, 0.5) / 0.6745);
+
+  if (options.covariance) {
+    ceres::Covariance::Options co;
+    co.num_threads = 1;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.null_space_rank = -1;  // pseudo-inverse if a direction is unobservable
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> blocks = {{p, p}};
+    double C[36];
+    if (cov.Compute(blocks, best->problem.get()) && cov.GetCovarianceBlock(p, p, C)) {
+      const double s2 = res.residual_scale * res.residual_scale * options.correlated_points;
+      auto sd = [&](int k) { return std::sqrt(std::max(0.0, C[k * 6 + k] * s2)); };
+      res.sigma_length_cov = sd(3), res.sigma_width_cov = sd(4), res.sigma_height_cov = sd(5);
+      // Systematic terms: each of the two edges of an extent is placed to edge_sigma_px;
+      // a height is a depth difference, disparity bias b gives Z^2 b / (f B).
+      const double edge = std::sqrt(2.0) * options.edge_sigma_px * res.mean_depth / ctx.focal;
+      const double bias = res.mean_depth * res.mean_depth * options.disparity_bias_px / (ctx.focal * ctx.baseline);
+      res.sigma_length = std::hypot(res.sigma_length_cov, edge);
+      res.sigma_width = std::hypot(res.sigma_width_cov, edge);
+      res.sigma_height = std::hypot(res.sigma_height_cov, bias);
+      res.covariance_ok = std::isfinite(res.sigma_length) && std::isfinite(res.sigma_width) &&
+                          std::isfinite(res.sigma_height);
+      if (!res.covariance_ok) res.sigma_length = res.sigma_width = res.sigma_height = 0;
+    }
+  }
+
+  // Contract: size_x (length) >= size_y (width).
+  if (p[4] > p[3]) {
+    std::swap(p[3], p[4]);
+    p[2] += kPi / 2;
+    std::swap(res.sigma_length, res.sigma_width);
+    std::swap(res.sigma_length_cov, res.sigma_width_cov);
+  }
+  p[2] = std::remainder(p[2], kPi);  // a box is symmetric under a half turn
+  res.box = BoxFromParams(p);
+  res.ok = true;
+  res.ms = timer.ms();
+  return res;
+}
+
+}  // namespace stepover::pipeline

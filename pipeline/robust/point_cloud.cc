@@ -1,0 +1,117 @@
+#include "pipeline/robust/point_cloud.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/stage_timer.h"
+
+namespace stepover::pipeline {
+
+void PointCloudOptions::Check() const {
+  STEPOVER_CHECK(stride >= 1);
+  STEPOVER_CHECK(min_depth > 0 && max_depth > min_depth);
+  STEPOVER_CHECK(voxel_size >= 0);
+  STEPOVER_CHECK(sor_mean_k >= 2 && sor_stddev > 0);
+}
+
+nlohmann::json PointCloudResult::Figures() const {
+  return {{"input_points", input_points}, {"after_voxel", after_voxel}, {"after_outliers", after_outliers}};
+}
+
+RawPoints PointsFromDisparity(const cv::Mat& disparity, const cv::Mat& left_bgr, const StereoCalib& calib,
+                              const PointCloudOptions& options) {
+  options.Check();
+  STEPOVER_CHECK(disparity.type() == CV_32F);
+  const double f = calib.f(), fy = calib.P1(1, 1), cx = calib.cx(), cy = calib.cy();
+  const bool colour = !left_bgr.empty() && left_bgr.type() == CV_8UC3 && left_bgr.size() == disparity.size();
+  RawPoints raw;
+  for (int v = 0; v < disparity.rows; v += options.stride) {
+    const float* dp = disparity.ptr<float>(v);
+    for (int u = 0; u < disparity.cols; u += options.stride) {
+      const float d = dp[u];
+      if (!std::isfinite(d) || d + calib.doffs() <= 0) continue;
+      const double z = calib.DepthFromDisparity(d);
+      if (z < options.min_depth || z > options.max_depth) continue;
+      raw.xyz.emplace_back((u - cx) * z / f, (v - cy) * z / fy, z);
+      raw.uvd.emplace_back(static_cast<float>(u), static_cast<float>(v), d);
+      raw.bgr.push_back(colour ? left_bgr.at<cv::Vec3b>(v, u) : cv::Vec3b(200, 200, 200));
+    }
+  }
+  return raw;
+}
+
+PointCloudResult BuildPointCloud(const RawPoints& raw, const PointCloudOptions& options) {
+  options.Check();
+  StageTimer timer;
+  PointCloudResult res;
+  res.input_points = static_cast<int>(raw.size());
+  using PointT = pcl::PointXYZRGB;
+  pcl::PointCloud<PointT>::Ptr cloud(new pcl::PointCloud<PointT>);
+  cloud->reserve(raw.size());
+  for (size_t i = 0; i < raw.size(); ++i) {
+    PointT p;
+    p.x = static_cast<float>(raw.xyz[i].x());
+    p.y = static_cast<float>(raw.xyz[i].y());
+    p.z = static_cast<float>(raw.xyz[i].z());
+    p.b = raw.bgr[i][0], p.g = raw.bgr[i][1], p.r = raw.bgr[i][2];
+    cloud->push_back(p);
+  }
+  if (options.voxel_size > 0 && !cloud->empty()) {
+    pcl::PointCloud<PointT>::Ptr out(new pcl::PointCloud<PointT>);
+    pcl::VoxelGrid<PointT> grid;
+    grid.setInputCloud(cloud);
+    const float leaf = static_cast<float>(options.voxel_size);
+    grid.setLeafSize(leaf, leaf, leaf);
+    grid.filter(*out);
+    cloud = out;
+  }
+  res.after_voxel = static_cast<int>(cloud->size());
+  if (options.outlier_removal && static_cast<int>(cloud->size()) > options.sor_mean_k) {
+    pcl::PointCloud<PointT>::Ptr out(new pcl::PointCloud<PointT>);
+    pcl::StatisticalOutlierRemoval<PointT> sor;
+    sor.setInputCloud(cloud);
+    sor.setMeanK(options.sor_mean_k);
+    sor.setStddevMulThresh(options.sor_stddev);
+    sor.filter(*out);
+    cloud = out;
+  }
+  res.after_outliers = static_cast<int>(cloud->size());
+  res.cloud.xyz.reserve(cloud->size());
+  res.cloud.bgr.reserve(cloud->size());
+  for (const auto& p : *cloud) {
+    res.cloud.xyz.emplace_back(p.x, p.y, p.z);
+    res.cloud.bgr.emplace_back(p.b, p.g, p.r);
+  }
+  res.ms = timer.ms();
+  return res;
+}
+
+void WritePly(const std::string& path, const Cloud& cloud, const std::vector<Eigen::Vector3d>& extra_points,
+              const std::vector<std::pair<int, int>>& extra_edges, const cv::Vec3b& extra_bgr) {
+  std::ostringstream s;
+  const size_t n = cloud.size() + extra_points.size();
+  s << "ply\nformat ascii 1.0\ncomment stepover robust method: cloud (left camera frame, m)";
+  if (!extra_points.empty()) s << " + fitted box";
+  s << "\nelement vertex " << n << "\nproperty float x\nproperty float y\nproperty float z\n"
+    << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (!extra_edges.empty()) s << "element edge " << extra_edges.size() << "\nproperty int vertex1\nproperty int vertex2\n";
+  s << "end_header\n";
+  auto put = [&](const Eigen::Vector3d& p, const cv::Vec3b& c) {
+    s << static_cast<float>(p.x()) << ' ' << static_cast<float>(p.y()) << ' ' << static_cast<float>(p.z()) << ' '
+      << int(c[2]) << ' ' << int(c[1]) << ' ' << int(c[0]) << '\n';
+  };
+  for (size_t i = 0; i < cloud.size(); ++i) put(cloud.xyz[i], cloud.bgr[i]);
+  for (const auto& p : extra_points) put(p, extra_bgr);
+  const int base = static_cast<int>(cloud.size());
+  for (const auto& [a, b] : extra_edges) s << base + a << ' ' << base + b << '\n';
+  WriteFileAtomic(path, s.str());
+}
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,81 @@
+#include "pipeline/stereo/matching_image.h"
+
+#include <cmath>
+
+#include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+
+namespace stepover::pipeline {
+
+void MatchingImageOptions::Check() const { STEPOVER_CHECK(normalise_sigma >= 0 && normalise_floor > 0 && smooth_sigma >= 0); }
+
+namespace {
+cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w) {
+  cv::Mat f(bgr.size(), CV_32F);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3b* p = bgr.ptr<cv::Vec3b>(y);
+    float* o = f.ptr<float>(y);
+    for (int x = 0; x < bgr.cols; ++x) o[x] = static_cast<float>(w[0] * p[x][0] + w[1] * p[x][1] + w[2] * p[x][2]);
+  }
+  return f;
+}
+
+cv::Mat To8u(const cv::Mat& f, double sigma, double floor_sd) {
+  cv::Mat out;
+  if (sigma <= 0) {
+    f.convertTo(out, CV_8U);  // saturating
+    return out;
+  }
+  cv::Mat mu, sq, hp;
+  cv::GaussianBlur(f, mu, cv::Size(), sigma);
+  hp = f - mu;
+  cv::GaussianBlur(hp.mul(hp), sq, cv::Size(), sigma);
+  cv::sqrt(sq, sq);
+  sq += floor_sd;
+  cv::Mat n = hp / sq;  // about unit variance
+  n.convertTo(out, CV_8U, 40.0, 128.0);
+  return out;
+}
+}  // namespace
+
+MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                  const MatchingImageOptions& o) {
+  o.Check();
+  STEPOVER_CHECK(left.type() == CV_8UC3 && right.type() == CV_8UC3);
+  MatchingImages m;
+  if (o.grey == MatchingImageOptions::Grey::kPrincipal && !mask.empty() && cv::countNonZero(mask) > 10) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    long n = 0;
+    for (int y = 0; y < left.rows; ++y)
+      for (int x = 0; x < left.cols; ++x) {
+        if (!mask.at<uchar>(y, x)) continue;
+        const cv::Vec3b p = left.at<cv::Vec3b>(y, x);
+        const Eigen::Vector3d v(p[0], p[1], p[2]);
+        mean += v;
+        cov += v * v.transpose();
+        ++n;
+      }
+    mean /= static_cast<double>(n);
+    cov = cov / static_cast<double>(n) - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    Eigen::Vector3d a = es.eigenvectors().col(2);  // largest eigenvalue
+    if (a.sum() < 0) a = -a;                        // brighter = larger
+    // Unit-gain axis: weights summing to 1 keep grey levels in about [0, 255].
+    const double s = a.cwiseAbs().sum();
+    if (s > 1e-9 && a.allFinite()) m.axis = cv::Vec3d(a[0] / s, a[1] / s, a[2] / s);
+  }
+  m.left = Project(left, m.axis);
+  m.right = Project(right, m.axis);
+  m.left_8u = To8u(m.left, o.normalise_sigma, o.normalise_floor);
+  m.right_8u = To8u(m.right, o.normalise_sigma, o.normalise_floor);
+  if (o.smooth_sigma > 0) {
+    cv::GaussianBlur(m.left, m.left, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(m.right, m.right, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+  }
+  return m;
+}
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,314 @@
+#include "pipeline/stereo/region_growing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <queue>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/stage_timer.h"
+#include "core/stats.h"
+
+namespace stepover::pipeline {
+
+void RegionGrowingOptions::Check() const {
+  STEPOVER_CHECK(window_radius >= 1 && window_radius <= 15);
+  STEPOVER_CHECK(min_zncc > -1 && min_zncc < 1 && min_seed_zncc > -1 && min_seed_zncc < 1);
+  STEPOVER_CHECK(max_disparity_step >= 0);
+  STEPOVER_CHECK(min_texture >= 0);
+  STEPOVER_CHECK(max_disparity >= min_disparity);
+  STEPOVER_CHECK(outlier_radius >= 0 && outlier_threshold > 0);
+  STEPOVER_CHECK(subpixel_steps >= 0 && subpixel_steps <= 64);
+}
+
+nlohmann::json DenseDisparity::Figures() const {
+  return {{"seeds", seeds_given},
+          {"seeds_used", seeds_used},
+          {"dense_points", matched},
+          {"mask_area", mask_area},
+          {"coverage", mask_area > 0 ? static_cast<double>(matched) / mask_area : 0.0},
+          {"outliers_dropped", outliers_dropped},
+          {"zncc_evaluations", zncc_evaluations}};
+}
+
+namespace {
+
+cv::Mat GreyF(const cv::Mat& img) {
+  cv::Mat g = img;
+  if (img.channels() == 3) cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
+  else if (img.channels() == 4) cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
+  cv::Mat f;
+  g.convertTo(f, CV_32F);
+  return f;
+}
+
+// Window mean and 1 / (n sigma) per pixel, so that ZNCC = (sum LR - n muL muR) * invL * invR.
+struct WindowStats {
+  cv::Mat mean, inv, sigma;  // CV_32F
+};
+
+WindowStats Stats(const cv::Mat& f, int r) {
+  const cv::Size k(2 * r + 1, 2 * r + 1);
+  const double n = static_cast<double>(k.area());
+  WindowStats s;
+  cv::Mat sq;
+  cv::boxFilter(f, s.mean, CV_32F, k, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  cv::boxFilter(f.mul(f), sq, CV_32F, k, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+  s.sigma.create(f.size(), CV_32F);
+  s.inv.create(f.size(), CV_32F);
+  for (int y = 0; y < f.rows; ++y)
+    for (int x = 0; x < f.cols; ++x) {
+      const float m = s.mean.at<float>(y, x);
+      const float var = std::max(0.0f, sq.at<float>(y, x) - m * m);
+      const float sd = std::sqrt(var);
+      s.sigma.at<float>(y, x) = sd;
+      s.inv.at<float>(y, x) = sd > 1e-6f ? static_cast<float>(1.0 / (std::sqrt(n) * sd)) : 0.0f;
+    }
+  return s;
+}
+
+struct Candidate {
+  float score;
+  int x, y, d;
+  bool operator<(const Candidate& o) const { return score < o.score; }
+};
+
+class Matcher {
+ public:
+  Matcher(const cv::Mat& left, const cv::Mat& right, const RegionGrowingOptions& o)
+      : L_(GreyF(left)), R_(GreyF(right)), o_(o), r_(o.window_radius) {
+    sl_ = Stats(L_, r_);
+    sr_ = Stats(R_, r_);
+  }
+  bool Inside(int x, int y, int d) const {
+    const int xr = x - d;
+    return y - r_ >= 0 && y + r_ < L_.rows && x - r_ >= 0 && x + r_ < L_.cols && xr - r_ >= 0 && xr + r_ < R_.cols;
+  }
+  bool Textured(int x, int y, int d) const {
+    return sl_.sigma.at<float>(y, x) >= o_.min_texture && sr_.sigma.at<float>(y, x - d) >= o_.min_texture;
+  }
+  // ZNCC of the left window at (x, y) and the right one at (x - d, y); -2 when undefined.
+  float Zncc(int x, int y, int d) {
+    if (!Inside(x, y, d)) return -2.0f;
+    const float il = sl_.inv.at<float>(y, x), ir = sr_.inv.at<float>(y, x - d);
+    if (il == 0.0f || ir == 0.0f) return -2.0f;
+    ++evaluations;
+    double sum = 0;
+    for (int dy = -r_; dy <= r_; ++dy) {
+      const float* l = L_.ptr<float>(y + dy) + x;
+      const float* rr = R_.ptr<float>(y + dy) + (x - d);
+      for (int dx = -r_; dx <= r_; ++dx) sum += l[dx] * rr[dx];
+    }
+    const double n = (2 * r_ + 1) * (2 * r_ + 1);
+    return static_cast<float>((sum - n * sl_.mean.at<float>(y, x) * sr_.mean.at<float>(y, x - d)) * il * ir);
+  }
+  long long evaluations = 0;
+
+  // ZNCC against the right image linearly interpolated at x - dd (dd real).
+  float ZnccInterp(int x, int y, double dd) {
+    const double xr = x - dd;
+    const int x0 = static_cast<int>(std::floor(xr));
+    const float a = static_cast<float>(xr - x0);
+    if (y - r_ < 0 || y + r_ >= L_.rows || x - r_ < 0 || x + r_ >= L_.cols || x0 - r_ < 0 || x0 + r_ + 1 >= R_.cols)
+      return -2.0f;
+    ++evaluations;
+    double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
+    for (int dy = -r_; dy <= r_; ++dy) {
+      const float* l = L_.ptr<float>(y + dy) + x;
+      const float* rr = R_.ptr<float>(y + dy) + x0;
+      for (int dx = -r_; dx <= r_; ++dx) {
+        const double u = l[dx], v = (1.0f - a) * rr[dx] + a * rr[dx + 1];
+        sl += u, sr += v, sll += u * u, srr += v * v, slr += u * v;
+      }
+    }
+    const double n = (2 * r_ + 1) * (2 * r_ + 1);
+    const double den = std::sqrt(std::max(0.0, sll - sl * sl / n) * std::max(0.0, srr - sr * sr / n));
+    return den > 1e-9 ? static_cast<float>((slr - sl * sr / n) / den) : -2.0f;
+  }
+
+ private:
+  cv::Mat L_, R_;
+  WindowStats sl_, sr_;
+  const RegionGrowingOptions& o_;
+  int r_;
+};
+
+}  // namespace
+
+void GridSeedOptions::Check() const {
+  STEPOVER_CHECK(step >= 1 && window_radius >= 1 && mask_margin >= 0);
+  STEPOVER_CHECK(min_zncc > -1 && min_zncc < 1 && max_second_ratio > 0 && max_second_ratio <= 1);
+}
+
+std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                 const std::function<double(int, int)>& min_disparity, double max_disparity,
+                                 const GridSeedOptions& g) {
+  g.Check();
+  RegionGrowingOptions ro;
+  ro.window_radius = g.window_radius;
+  Matcher m(left, right, ro);
+  cv::Mat inner = mask;
+  if (!mask.empty() && g.mask_margin > 0)
+    cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * g.mask_margin + 1, 2 * g.mask_margin + 1)));
+  std::vector<DenseSeed> seeds;
+  std::vector<float> z;
+  for (int y = g.window_radius; y < left.rows - g.window_radius; y += g.step)
+    for (int x = g.window_radius; x < left.cols - g.window_radius; x += g.step) {
+      if (!inner.empty() && !inner.at<uchar>(y, x)) continue;
+      const int d0 = std::max(0, static_cast<int>(std::floor(min_disparity(x, y))));
+      const int d1 = static_cast<int>(std::ceil(max_disparity));
+      if (d1 - d0 < 2) continue;
+      z.assign(d1 - d0 + 1, -2.0f);
+      int best = -1;
+      for (int d = d0; d <= d1; ++d) {
+        z[d - d0] = m.Zncc(x, y, d);
+        if (best < 0 || z[d - d0] > z[best]) best = d - d0;
+      }
+      if (best <= 0 || best >= static_cast<int>(z.size()) - 1 || z[best] < g.min_zncc) continue;
+      float second = -1.0f;
+      for (int k = 0; k < static_cast<int>(z.size()); ++k)
+        if (std::abs(k - best) > 1) second = std::max(second, z[k]);
+      if (second > g.max_second_ratio * z[best]) continue;
+      const float den = z[best - 1] - 2.0f * z[best] + z[best + 1];
+      const float off = den < -1e-6f ? std::clamp(0.5f * (z[best - 1] - z[best + 1]) / den, -0.5f, 0.5f) : 0.0f;
+      seeds.push_back(DenseSeed{cv::Point2f(static_cast<float>(x), static_cast<float>(y)), d0 + best + off});
+    }
+  return seeds;
+}
+
+DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                           const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& o) {
+  o.Check();
+  STEPOVER_CHECK(left.size() == right.size());
+  STEPOVER_CHECK(mask.empty() || (mask.type() == CV_8U && mask.size() == left.size()));
+  StageTimer timer;
+  const int W = left.cols, H = left.rows;
+  DenseDisparity out;
+  out.seeds_given = static_cast<int>(seeds.size());
+  out.mask_area = mask.empty() ? W * H : cv::countNonZero(mask);
+  Matcher m(left, right, o);
+  cv::Mat disp_int(H, W, CV_32S, cv::Scalar(std::numeric_limits<int>::min()));
+  cv::Mat right_taken = cv::Mat::zeros(H, W, CV_8U);
+  auto in_mask = [&](int x, int y) { return mask.empty() || mask.at<uchar>(y, x) != 0; };
+  auto d_ok = [&](int d) { return d >= o.min_disparity && d <= o.max_disparity; };
+
+  std::priority_queue<Candidate> queue;
+  // Seeds: the best integer disparity within +/- 1 of the sparse match's.
+  for (const auto& s : seeds) {
+    const int x = static_cast<int>(std::lround(s.left.x)), y = static_cast<int>(std::lround(s.left.y));
+    if (x < 0 || y < 0 || x >= W || y >= H || !in_mask(x, y)) continue;
+    const int d0 = static_cast<int>(std::lround(s.disparity));
+    Candidate best{-2.0f, x, y, d0};
+    for (int d = d0 - 1; d <= d0 + 1; ++d) {
+      if (!d_ok(d) || !m.Inside(x, y, d) || !m.Textured(x, y, d)) continue;
+      const float z = m.Zncc(x, y, d);
+      if (z > best.score) best = Candidate{z, x, y, d};
+    }
+    if (best.score >= o.min_seed_zncc) {
+      queue.push(best);
+      ++out.seeds_used;
+    }
+  }
+
+  static const int kN4[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+  static const int kN8[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+  const int nn = o.eight_connected ? 8 : 4;
+  const int (*nbr)[2] = o.eight_connected ? kN8 : kN4;
+
+  // Best-first propagation: the most reliable match is always accepted first.
+  while (!queue.empty()) {
+    const Candidate c = queue.top();
+    queue.pop();
+    int& dl = disp_int.at<int>(c.y, c.x);
+    if (dl != std::numeric_limits<int>::min()) continue;
+    if (o.uniqueness && right_taken.at<uchar>(c.y, c.x - c.d)) continue;
+    dl = c.d;
+    right_taken.at<uchar>(c.y, c.x - c.d) = 1;
+    for (int k = 0; k < nn; ++k) {
+      const int x = c.x + nbr[k][0], y = c.y + nbr[k][1];
+      if (x < 0 || y < 0 || x >= W || y >= H || !in_mask(x, y)) continue;
+      if (disp_int.at<int>(y, x) != std::numeric_limits<int>::min()) continue;
+      Candidate best{-2.0f, x, y, 0};
+      for (int d = c.d - o.max_disparity_step; d <= c.d + o.max_disparity_step; ++d) {
+        if (!d_ok(d) || !m.Inside(x, y, d) || !m.Textured(x, y, d)) continue;
+        if (o.uniqueness && right_taken.at<uchar>(y, x - d)) continue;
+        const float z = m.Zncc(x, y, d);
+        if (z > best.score) best = Candidate{z, x, y, d};
+      }
+      if (best.score >= o.min_zncc) queue.push(best);
+    }
+  }
+
+  // Sub-pixel refinement (and the peak test) on the accepted integer disparities.
+  out.disparity.create(H, W, CV_32F);
+  out.disparity.setTo(std::numeric_limits<float>::infinity());
+  out.score = cv::Mat::zeros(H, W, CV_32F);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const int d = disp_int.at<int>(y, x);
+      if (d == std::numeric_limits<int>::min()) continue;
+      const float c0 = m.Zncc(x, y, d);
+      const float cm = m.Zncc(x, y, d - 1), cp = m.Zncc(x, y, d + 1);
+      const bool have_both = cm > -2.0f && cp > -2.0f;
+      if (o.require_peak && have_both && (cm > c0 || cp > c0)) continue;
+      float dd = static_cast<float>(d);
+      if (o.subpixel && have_both) {
+        const float den = cm - 2.0f * c0 + cp;
+        if (den < -1e-6f) dd += std::clamp(0.5f * (cm - cp) / den, -0.5f, 0.5f);
+        if (o.subpixel_steps > 0) {
+          // Fine search on the interpolated right image around the parabola's estimate.
+          const int K = o.subpixel_steps;
+          const double step = 1.0 / K;
+          std::vector<float> z(2 * K + 1);
+          int best = -1;
+          for (int k = -K; k <= K; ++k) {
+            z[k + K] = m.ZnccInterp(x, y, dd + k * step * 0.5);
+            if (best < 0 || z[k + K] > z[best]) best = k + K;
+          }
+          if (best > 0 && best < 2 * K && z[best - 1] > -2.0f && z[best + 1] > -2.0f) {
+            const float den2 = z[best - 1] - 2.0f * z[best] + z[best + 1];
+            double off = 0;
+            if (den2 < -1e-9f) off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den2, -0.5, 0.5);
+            dd = static_cast<float>(dd + (best - K + off) * step * 0.5);
+          } else if (best >= 0 && z[best] > -2.0f) {
+            dd = static_cast<float>(dd + (best - K) * step * 0.5);
+          }
+        }
+      }
+      out.disparity.at<float>(y, x) = dd;
+      out.score.at<float>(y, x) = c0;
+      ++out.matched;
+    }
+  // Median outlier filter: wrong patches of a few pixels and window-straddling edges.
+  if (o.outlier_radius > 0) {
+    const int r = o.outlier_radius;
+    cv::Mat keep = out.disparity.clone();
+    std::vector<float> nb;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const float d = out.disparity.at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        nb.clear();
+        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
+          for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) {
+            const float v = out.disparity.at<float>(yy, xx);
+            if (std::isfinite(v)) nb.push_back(v);
+          }
+        if (std::abs(d - UpperMedianInPlace(&nb)) > o.outlier_threshold) {
+          keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
+          out.score.at<float>(y, x) = 0;
+          ++out.outliers_dropped;
+          --out.matched;
+        }
+      }
+    out.disparity = keep;
+  }
+  out.zncc_evaluations = m.evaluations;
+  out.ms = timer.ms();
+  return out;
+}
+
+}  // namespace stepover::pipeline

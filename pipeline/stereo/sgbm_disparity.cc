@@ -1,0 +1,308 @@
+#include "pipeline/stereo/sgbm_disparity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+#include <limits>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/stage_timer.h"
+
+namespace stepover::pipeline {
+
+void SgbmOptions::Check() const {
+  STEPOVER_CHECK(num_disparities > 0 && num_disparities % 16 == 0);
+  STEPOVER_CHECK(block_size >= 1 && block_size % 2 == 1 && block_size <= 11);
+  STEPOVER_CHECK(p1_factor > 0 && p2_factor > p1_factor);
+  STEPOVER_CHECK(uniqueness_ratio >= 0 && uniqueness_ratio < 100);
+  STEPOVER_CHECK(speckle_window >= 0 && speckle_range >= 0);
+  STEPOVER_CHECK(pre_filter_cap > 0);
+  STEPOVER_CHECK(mode == "sgbm" || mode == "hh" || mode == "3way");
+  STEPOVER_CHECK(lr_tolerance >= 0);
+  STEPOVER_CHECK(edge_erode >= 0 && edge_jump > 0);
+  STEPOVER_CHECK(min_texture >= 0);
+  STEPOVER_CHECK(refine_radius >= 0 && refine_search >= 0 && refine_lk_iterations >= 0);
+  STEPOVER_CHECK(refine_min_zncc > -1 && refine_min_zncc < 1 && refine_min_std >= 0);
+}
+
+nlohmann::json SgbmResult::Figures() const {
+  return {{"roi", {roi.x, roi.y, roi.width, roi.height}}, {"roi_pixels", roi_pixels}, {"valid", valid},
+          {"lr_rejected", lr_rejected}, {"edge_rejected", edge_rejected},
+          {"texture_rejected", texture_rejected}, {"refined", refined}, {"refine_rejected", refine_rejected},
+          {"mean_refine_shift", mean_refine_shift}};
+}
+
+namespace {
+
+cv::Mat ToGray(const cv::Mat& img) {
+  STEPOVER_CHECK(img.depth() == CV_8U);
+  if (img.channels() == 1) return img;
+  cv::Mat g;
+  cv::cvtColor(img, g, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return g;
+}
+
+cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
+  const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
+                   : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
+                                      : cv::StereoSGBM::MODE_SGBM;
+  const int area = o.block_size * o.block_size;
+  // disp12MaxDiff = -1: the consistency check below is our own, on both full maps.
+  return cv::StereoSGBM::create(o.min_disparity, o.num_disparities, o.block_size, o.p1_factor * area,
+                                o.p2_factor * area, -1, o.pre_filter_cap, o.uniqueness_ratio, o.speckle_window,
+                                o.speckle_range, mode);
+}
+
+// Window statistics and matching along a row, on float grey images.
+struct Matcher {
+  const cv::Mat& L;  // CV_32F
+  const cv::Mat& R;  // CV_32F
+  int r;
+
+  // ZNCC between the left window at (x, y) and the right window at (x - d, y), integer d.
+  double Zncc(int x, int y, int d) const {
+    double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
+    const int n = (2 * r + 1) * (2 * r + 1);
+    for (int dy = -r; dy <= r; ++dy) {
+      const float* lp = L.ptr<float>(y + dy);
+      const float* rp = R.ptr<float>(y + dy);
+      for (int dx = -r; dx <= r; ++dx) {
+        const double a = lp[x + dx], b = rp[x + dx - d];
+        sl += a, sr += b, sll += a * a, srr += b * b, slr += a * b;
+      }
+    }
+    const double vl = sll - sl * sl / n, vr = srr - sr * sr / n;
+    if (vl <= 1e-9 || vr <= 1e-9) return -1;
+    return (slr - sl * sr / n) / std::sqrt(vl * vr);
+  }
+
+  double StdLeft(int x, int y) const {
+    double s = 0, ss = 0;
+    const int n = (2 * r + 1) * (2 * r + 1);
+    for (int dy = -r; dy <= r; ++dy)
+      for (int dx = -r; dx <= r; ++dx) {
+        const double a = L.at<float>(y + dy, x + dx);
+        s += a, ss += a * a;
+      }
+    return std::sqrt(std::max(0.0, ss / n - (s / n) * (s / n)));
+  }
+
+  // Gauss-Newton on sum (l~ - r~(d))^2 with r~ the right window sampled at x - d
+  // (linear interpolation along the row), both normalised to zero mean, unit contrast.
+  bool LucasKanade(int x, int y, double* d, int iterations) const {
+    const int w = 2 * r + 1, n = w * w;
+    std::vector<double> l(n), rv(n), g(n);
+    double ml = 0;
+    for (int k = 0; k < n; ++k) {
+      l[k] = L.at<float>(y + k / w - r, x + k % w - r);
+      ml += l[k];
+    }
+    ml /= n;
+    double sl = 0;
+    for (double& v : l) v -= ml, sl += v * v;
+    sl = std::sqrt(sl / n);
+    if (sl <= 1e-9) return false;
+    for (double& v : l) v /= sl;
+    for (int it = 0; it < iterations; ++it) {
+      double mr = 0;
+      for (int k = 0; k < n; ++k) {
+        const double xs = x + k % w - r - *d;
+        const int x0 = static_cast<int>(std::floor(xs));
+        if (x0 < 0 || x0 + 1 >= R.cols) return false;
+        const double t = xs - x0;
+        const float* rp = R.ptr<float>(y + k / w - r);
+        rv[k] = (1 - t) * rp[x0] + t * rp[x0 + 1];
+        g[k] = rp[x0 + 1] - rp[x0];  // dR/dx at the sample
+        mr += rv[k];
+      }
+      mr /= n;
+      double sr = 0;
+      for (int k = 0; k < n; ++k) rv[k] -= mr, sr += rv[k] * rv[k];
+      sr = std::sqrt(sr / n);
+      if (sr <= 1e-9) return false;
+      // e = l~ - r~(d); d r~/dd = -g / sr  =>  step = sum(J e) / sum(J^2), J = -g / sr.
+      double jj = 0, je = 0;
+      for (int k = 0; k < n; ++k) {
+        const double J = -g[k] / sr, e = l[k] - rv[k] / sr;
+        jj += J * J, je += J * e;
+      }
+      if (jj <= 1e-12) return false;
+      const double step = je / jj;
+      *d += std::clamp(step, -0.5, 0.5);
+      if (std::abs(step) < 1e-3) break;
+    }
+    return true;
+  }
+};
+
+}  // namespace
+
+SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const cv::Mat& roi_mask,
+                                const SgbmOptions& options) {
+  options.Check();
+  StageTimer timer;
+  STEPOVER_CHECK(left.size() == right.size());
+  const cv::Mat gl = ToGray(left), gr = ToGray(right);
+  const int W = gl.cols, H = gl.rows;
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+
+  SgbmResult res;
+  res.disparity = cv::Mat(H, W, CV_32F, cv::Scalar(kInf));
+  cv::Mat mask = roi_mask.empty() ? cv::Mat(H, W, CV_8U, cv::Scalar(255)) : (roi_mask != 0);
+  STEPOVER_CHECK(mask.size() == gl.size());
+  res.roi_pixels = cv::countNonZero(mask);
+  if (res.roi_pixels == 0) {
+    res.ms = timer.ms();
+    return res;
+  }
+  res.roi = cv::boundingRect(mask);
+
+  // The strip that is matched: the ROI's rows, its columns widened on both sides by the
+  // search range (left: the right-image pixels the left ROI can match; right: the
+  // right-view pass needs the same range to the other side for the LR check).
+  const int dmin = options.min_disparity, dmax = options.min_disparity + options.num_disparities;
+  const int x0 = std::max(0, res.roi.x - dmax), x1 = std::min(W, res.roi.x + res.roi.width + dmax);
+  const cv::Rect strip(x0, res.roi.y, x1 - x0, res.roi.height);
+  const cv::Mat cl = gl(strip), cr = gr(strip);
+
+  auto sgbm = MakeSgbm(options);
+  cv::Mat d16l;
+  sgbm->compute(cl, cr, d16l);
+  cv::Mat d16r;
+  if (options.lr_check) {
+    // The right view's disparity: match the mirrored pair with the roles swapped.
+    cv::Mat fl, fr, d16rf;
+    cv::flip(cr, fr, 1);
+    cv::flip(cl, fl, 1);
+    sgbm->compute(fr, fl, d16rf);
+    cv::flip(d16rf, d16r, 1);
+  }
+  const short invalid16 = static_cast<short>((dmin - 1) * 16);
+
+  // Local grey-level standard deviation over the matching window (textureless test).
+  cv::Mat texture;
+  if (options.min_texture > 0) {
+    cv::Mat f, mean, sq;
+    cl.convertTo(f, CV_32F);
+    const cv::Size win(options.block_size, options.block_size);
+    cv::boxFilter(f, mean, CV_32F, win);
+    cv::boxFilter(f.mul(f), sq, CV_32F, win);
+    texture = sq - mean.mul(mean);
+  }
+  const float min_var = static_cast<float>(options.min_texture * options.min_texture);
+
+  // Valid, consistent disparities (float px, sub-pixel from SGBM's 1/16 px output).
+  cv::Mat disp(strip.size(), CV_32F, cv::Scalar(kInf));
+  for (int y = 0; y < strip.height; ++y) {
+    const short* dl = d16l.ptr<short>(y);
+    const short* dr = options.lr_check ? d16r.ptr<short>(y) : nullptr;
+    const uchar* m = mask.ptr<uchar>(y + strip.y) + strip.x;
+    float* out = disp.ptr<float>(y);
+    for (int x = 0; x < strip.width; ++x) {
+      if (!m[x] || dl[x] <= invalid16) continue;
+      const float d = dl[x] / 16.0f;
+      if (d <= 0) continue;
+      if (!texture.empty() && texture.at<float>(y, x) < min_var) {
+        ++res.texture_rejected;
+        continue;
+      }
+      if (dr) {
+        const int xr = static_cast<int>(std::lround(x - d));
+        if (xr < 0 || xr >= strip.width || dr[xr] <= invalid16 ||
+            std::abs(dr[xr] / 16.0f - d) > options.lr_tolerance) {
+          ++res.lr_rejected;
+          continue;
+        }
+      }
+      out[x] = d;
+    }
+  }
+
+  // Sub-pixel refinement on the grey images (see SgbmOptions::refine_radius).
+  if (options.refine_radius > 0) {
+    cv::Mat fl, fr;
+    cl.convertTo(fl, CV_32F);
+    cr.convertTo(fr, CV_32F);
+    const Matcher mt{fl, fr, options.refine_radius};
+    const int r = options.refine_radius, s = options.refine_search;
+    double shift_sum = 0;
+    for (int y = 0; y < strip.height; ++y) {
+      float* out = disp.ptr<float>(y);
+      for (int x = 0; x < strip.width; ++x) {
+        const float d0 = out[x];
+        if (!std::isfinite(d0)) continue;
+        const int di = static_cast<int>(std::lround(d0));
+        bool ok = y - r >= 0 && y + r < strip.height && x - r >= 0 && x + r < strip.width &&
+                  x - r - (di + s + 1) >= 0 && x + r - (di - s - 1) < strip.width;
+        ok = ok && mt.StdLeft(x, y) >= options.refine_min_std;
+        double best = -2, zm = 0, zp = 0;
+        int bd = di;
+        if (ok) {
+          double z[64];
+          const int n = 2 * s + 3;  // di - s - 1 .. di + s + 1
+          for (int k = 0; k < n && k < 64; ++k) z[k] = mt.Zncc(x, y, di - s - 1 + k);
+          for (int k = 1; k + 1 < n; ++k)
+            if (z[k] > best) best = z[k], bd = di - s - 1 + k, zm = z[k - 1], zp = z[k + 1];
+          ok = best >= options.refine_min_zncc && best >= zm && best >= zp;
+        }
+        double d = bd;
+        if (ok) {
+          const double den = zm - 2 * best + zp;
+          if (den < 0) d += std::clamp(0.5 * (zm - zp) / den, -0.5, 0.5);
+          ok = mt.LucasKanade(x, y, &d, options.refine_lk_iterations) && std::abs(d - bd) <= 1.0;
+        }
+        if (!ok || d <= 0) {
+          out[x] = kInf;
+          ++res.refine_rejected;
+          continue;
+        }
+        shift_sum += std::abs(d - d0);
+        out[x] = static_cast<float>(d);
+        ++res.refined;
+      }
+    }
+    res.mean_refine_shift = res.refined ? shift_sum / res.refined : 0;
+  }
+
+  // Drop pixels next to disparity jumps: their windows straddle two surfaces.
+  if (options.edge_erode > 0) {
+    cv::Mat jump(strip.size(), CV_8U, cv::Scalar(0));
+    for (int y = 0; y < strip.height; ++y) {
+      for (int x = 0; x < strip.width; ++x) {
+        const float d = disp.at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        const float dx = x + 1 < strip.width ? disp.at<float>(y, x + 1) : d;
+        const float dy = y + 1 < strip.height ? disp.at<float>(y + 1, x) : d;
+        if ((std::isfinite(dx) && std::abs(dx - d) > options.edge_jump) ||
+            (std::isfinite(dy) && std::abs(dy - d) > options.edge_jump)) {
+          jump.at<uchar>(y, x) = 255;
+          if (x + 1 < strip.width) jump.at<uchar>(y, x + 1) = 255;
+          if (y + 1 < strip.height) jump.at<uchar>(y + 1, x) = 255;
+        }
+      }
+    }
+    if (options.edge_erode > 1) {
+      const int k = 2 * (options.edge_erode - 1) + 1;
+      cv::dilate(jump, jump, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)));
+    }
+    for (int y = 0; y < strip.height; ++y)
+      for (int x = 0; x < strip.width; ++x)
+        if (jump.at<uchar>(y, x) && std::isfinite(disp.at<float>(y, x))) {
+          disp.at<float>(y, x) = kInf;
+          ++res.edge_rejected;
+        }
+  }
+
+  disp.copyTo(res.disparity(strip));
+  for (int y = 0; y < H; ++y) {
+    const float* p = res.disparity.ptr<float>(y);
+    for (int x = 0; x < W; ++x) res.valid += std::isfinite(p[x]) ? 1 : 0;
+  }
+  res.ms = timer.ms();
+  return res;
+}
+
+}  // namespace stepover::pipeline

@@ -1,0 +1,102 @@
+// HSI segmentation (eqs. 1-4 + the open points) against the renderer's mask_left.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/paper/hsi_segmentation.h"
+#include "tests/pipeline/paper_test_util.h"
+
+namespace stepover::pipeline {
+namespace {
+using namespace paper_testing;
+
+TEST(HsiSegmentation, Eq1KnownColours) {
+  cv::Mat bgr(1, 4, CV_8UC3);
+  bgr.at<cv::Vec3b>(0, 0) = {0, 0, 255};    // red: H 0, S 1
+  bgr.at<cv::Vec3b>(0, 1) = {0, 255, 0};    // green: H 120
+  bgr.at<cv::Vec3b>(0, 2) = {255, 0, 0};    // blue: H 240 (B > G branch)
+  bgr.at<cv::Vec3b>(0, 3) = {128, 128, 128};  // grey: S 0
+  const cv::Mat hsi = BgrToHsi(bgr);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 0)[0], 0.0, 1e-3);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 0)[1], 1.0, 1e-6);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 1)[0], 120.0, 1e-3);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 2)[0], 240.0, 1e-3);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 3)[1], 0.0, 1e-6);
+  EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 3)[2], 128.0 / 255.0, 1e-6);
+}
+
+// A floor of hue ~355 deg and a patch of hue ~5 deg: 10 deg apart on the circle, 350
+// apart on the line. Circular handling keeps it floor; the literal |h - HA| does not.
+TEST(HsiSegmentation, CircularHue) {
+  cv::Mat hsv(120, 160, CV_8UC3, cv::Scalar(178, 160, 200));  // OpenCV H in [0,180): 356 deg
+  cv::rectangle(hsv, cv::Rect(60, 30, 40, 40), cv::Scalar(2, 160, 200), cv::FILLED);  // 4 deg
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  HsiSegmentationOptions o;
+  o.hue_threshold = 20;
+  o.min_component_area = 50;
+  o.circular_hue = true;
+  EXPECT_FALSE(SegmentObstacle(bgr, o).found);
+  o.circular_hue = false;
+  const HsiSegmentation lit = SegmentObstacle(bgr, o);
+  ASSERT_TRUE(lit.found);
+  EXPECT_GT(lit.mask_area, 1000);
+}
+
+TEST(HsiSegmentation, PaperBoxIoU) {
+  const render::StereoPair& clean = CleanPaperBoxPair();
+  const HsiSegmentation seg = SegmentObstacle(clean.left, HsiSegmentationOptions{}, &clean.calib);
+  ASSERT_TRUE(seg.found) << seg.reason;
+  const double iou = IoU(seg.mask, GtMask(clean.mask_left));
+  std::printf("paper_box clean: IoU %.4f, mask %d px, shadow pixels %d\n", iou, seg.mask_area, seg.shadow_pixels);
+  EXPECT_GE(iou, 0.9);
+  // The background is black (as in the paper) and the obstacle is kept.
+  EXPECT_EQ(cv::countNonZero(seg.segmented.reshape(1) != 0) > 0, true);
+  cv::Mat outside;
+  cv::cvtColor(seg.segmented, outside, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(cv::countNonZero(outside & ~seg.mask), 0);
+
+  render::Scene noisy = CleanPaperBox();
+  noisy.sensor.read_sigma = 4.0;
+  noisy.sensor.full_well = 6000;
+  noisy.render.spp = 4;  // the scene's own
+  const render::StereoPair np = Render(noisy);
+  const HsiSegmentation sn = SegmentObstacle(np.left, HsiSegmentationOptions{}, &np.calib);
+  ASSERT_TRUE(sn.found) << sn.reason;
+  const double iou_n = IoU(sn.mask, GtMask(np.mask_left));
+  std::printf("paper_box read noise 4 DN: IoU %.4f\n", iou_n);
+  EXPECT_GE(iou_n, 0.8);
+
+  // The right image's mask against mask_right.
+  const HsiSegmentation sr = SegmentRightFromLeft(clean.right, seg, HsiSegmentationOptions{}, 120);
+  ASSERT_TRUE(sr.found);
+  EXPECT_GE(IoU(sr.mask, GtMask(clean.mask_right)), 0.9);
+}
+
+// The shadow rule is what keeps the box's cast shadow out of the mask: without it the
+// shadow joins the box and the IoU drops.
+TEST(HsiSegmentation, ShadowRuleMatters) {
+  render::Scene s = CleanPaperBox();
+  s.render.spp = 4;
+  const render::StereoPair p = Render(s);
+  HsiSegmentationOptions with, without;
+  without.shadow_handling = false;
+  const HsiSegmentation a = SegmentObstacle(p.left, with, &p.calib), b = SegmentObstacle(p.left, without, &p.calib);
+  ASSERT_TRUE(a.found);
+  const double ia = IoU(a.mask, GtMask(p.mask_left)), ib = b.found ? IoU(b.mask, GtMask(p.mask_left)) : 0.0;
+  std::printf("IoU with shadow rule %.4f, without %.4f\n", ia, ib);
+  EXPECT_GT(ia, ib + 0.05);
+}
+
+TEST(HsiSegmentation, SweepMaskLeft) {
+  cv::Mat m = cv::Mat::zeros(5, 20, CV_8U);
+  m.at<uchar>(2, 15) = 255;
+  const cv::Mat s = SweepMaskLeft(m, 2, 5);
+  EXPECT_EQ(cv::countNonZero(s), 4);
+  EXPECT_EQ(s.at<uchar>(2, 10), 255);
+  EXPECT_EQ(s.at<uchar>(2, 13), 255);
+  EXPECT_EQ(s.at<uchar>(2, 14), 0);
+}
+
+}  // namespace
+}  // namespace stepover::pipeline
