@@ -24,6 +24,7 @@
 #include "pipeline/paper/paper_method.h"
 #include "pipeline/robust/robust_debug.h"
 #include "pipeline/robust/robust_method.h"
+#include "pipeline/stereo/zncc.h"
 #include "pipeline/stereo_input.h"
 #include "render/scene.h"
 #include "render/stereo_pair.h"
@@ -164,18 +165,17 @@ int main(int argc, char** argv) {
               gl.convertTo(gl, CV_32F);
               gr.convertTo(gr, CV_32F);
               auto zncc = [&](int x, int y, double d) {
-                double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
-                const int r = 4, n = 81;
+                const int r = 4;
+                pipeline::ZnccSums s;
                 for (int dy = -r; dy <= r; ++dy)
                   for (int dx = -r; dx <= r; ++dx) {
                     const double xs = x + dx - d;
                     const int x0 = int(std::floor(xs));
                     const double t = xs - x0;
-                    const double a = gl.at<float>(y + dy, x + dx);
-                    const double b = (1 - t) * gr.at<float>(y + dy, x0) + t * gr.at<float>(y + dy, x0 + 1);
-                    sl += a, sr += b, sll += a * a, srr += b * b, slr += a * b;
+                    s.Add(gl.at<float>(y + dy, x + dx),
+                          (1 - t) * gr.at<float>(y + dy, x0) + t * gr.at<float>(y + dy, x0 + 1));
                   }
-                return (slr - sl * sr / n) / std::sqrt((sll - sl * sl / n) * (srr - sr * sr / n) + 1e-12);
+                return pipeline::Zncc(s, (2 * r + 1) * (2 * r + 1), 0.0);
               };
               for (double sy : {-1.0, -0.5, 0.0, 0.5, 1.0})
                 for (double sx : {-0.5, 0.0, 0.5}) {

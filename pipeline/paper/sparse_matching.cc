@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
 #include <utility>
 
@@ -11,6 +12,8 @@
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "pipeline/stereo/subpixel.h"
+#include "pipeline/stereo/zncc.h"
 
 namespace stepover::pipeline {
 
@@ -55,21 +58,11 @@ cv::Mat GreyF(const cv::Mat& img) {
   cv::cvtColor(c, f, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
   return f;
 }
-// ZNCC of the (2 r + 1)^2 windows at left (x, y) and right (x - d, y); -2 if outside.
+// ZNCC of the (2 r + 1)^2 windows at left (x, y) and right (x - d, y); -2 if outside or
+// flat.
 double Zncc(const cv::Mat& L, const cv::Mat& R, int x, int y, int d, int r) {
   if (y - r < 0 || y + r >= L.rows || x - r < 0 || x + r >= L.cols || x - d - r < 0 || x - d + r >= R.cols) return -2;
-  double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
-  for (int dy = -r; dy <= r; ++dy) {
-    const float* a = L.ptr<float>(y + dy) + x;
-    const float* b = R.ptr<float>(y + dy) + (x - d);
-    for (int dx = -r; dx <= r; ++dx) {
-      const double u = a[dx], v = b[dx];
-      sl += u, sr += v, sll += u * u, srr += v * v, slr += u * v;
-    }
-  }
-  const double n = (2 * r + 1) * (2 * r + 1);
-  const double den = std::sqrt(std::max(0.0, sll - sl * sl / n) * std::max(0.0, srr - sr * sr / n));
-  return den > 1e-9 ? (slr - sl * sr / n) / den : -2;
+  return ZnccAt(L, R, x, x - d, y, r, -2);
 }
 
 // The refined match on the integer left pixel, or false when it is dropped.
@@ -116,10 +109,9 @@ bool RefineOnce(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const S
   }
   if (z[best] < o.refine_min_zncc || best == 0 || best == n - 1) return false;
   if (z[best - 1] <= -2 || z[best + 1] <= -2) return false;  // a window left the image
-  const double den = z[best - 1] - 2 * z[best] + z[best + 1];
-  if (den >= -1e-9) return false;  // no peak to refine
-  const double off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den, -0.5, 0.5);
-  const double d = d0 - o.refine_search + best + off;
+  const std::optional<double> off = ParabolaPeakOffset(z[best - 1], z[best], z[best + 1], 1e-9);
+  if (!off) return false;  // no peak to refine
+  const double d = d0 - o.refine_search + best + *off;
   m->left = cv::Point2f(static_cast<float>(x), static_cast<float>(y));
   m->right = cv::Point2f(static_cast<float>(x - d), static_cast<float>(y));
   m->disparity = static_cast<float>(d);

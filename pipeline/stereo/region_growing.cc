@@ -11,6 +11,8 @@
 #include "core/error.h"
 #include "core/stage_timer.h"
 #include "core/stats.h"
+#include "pipeline/stereo/subpixel.h"
+#include "pipeline/stereo/zncc.h"
 
 namespace stepover::pipeline {
 
@@ -45,31 +47,6 @@ cv::Mat GreyF(const cv::Mat& img) {
   return f;
 }
 
-// Window mean and 1 / (n sigma) per pixel, so that ZNCC = (sum LR - n muL muR) * invL * invR.
-struct WindowStats {
-  cv::Mat mean, inv, sigma;  // CV_32F
-};
-
-WindowStats Stats(const cv::Mat& f, int r) {
-  const cv::Size k(2 * r + 1, 2 * r + 1);
-  const double n = static_cast<double>(k.area());
-  WindowStats s;
-  cv::Mat sq;
-  cv::boxFilter(f, s.mean, CV_32F, k, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-  cv::boxFilter(f.mul(f), sq, CV_32F, k, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-  s.sigma.create(f.size(), CV_32F);
-  s.inv.create(f.size(), CV_32F);
-  for (int y = 0; y < f.rows; ++y)
-    for (int x = 0; x < f.cols; ++x) {
-      const float m = s.mean.at<float>(y, x);
-      const float var = std::max(0.0f, sq.at<float>(y, x) - m * m);
-      const float sd = std::sqrt(var);
-      s.sigma.at<float>(y, x) = sd;
-      s.inv.at<float>(y, x) = sd > 1e-6f ? static_cast<float>(1.0 / (std::sqrt(n) * sd)) : 0.0f;
-    }
-  return s;
-}
-
 struct Candidate {
   float score;
   int x, y, d;
@@ -80,8 +57,8 @@ class Matcher {
  public:
   Matcher(const cv::Mat& left, const cv::Mat& right, const RegionGrowingOptions& o)
       : L_(GreyF(left)), R_(GreyF(right)), o_(o), r_(o.window_radius) {
-    sl_ = Stats(L_, r_);
-    sr_ = Stats(R_, r_);
+    sl_ = ComputeWindowStats(L_, r_);
+    sr_ = ComputeWindowStats(R_, r_);
   }
   bool Inside(int x, int y, int d) const {
     const int xr = x - d;
@@ -90,24 +67,18 @@ class Matcher {
   bool Textured(int x, int y, int d) const {
     return sl_.sigma.at<float>(y, x) >= o_.min_texture && sr_.sigma.at<float>(y, x - d) >= o_.min_texture;
   }
-  // ZNCC of the left window at (x, y) and the right one at (x - d, y); -2 when undefined.
+  // ZNCC of the left window at (x, y) and the right one at (x - d, y), from the window
+  // statistics (zncc.h); -2 when undefined (outside, or a flat window).
   float Zncc(int x, int y, int d) {
     if (!Inside(x, y, d)) return -2.0f;
-    const float il = sl_.inv.at<float>(y, x), ir = sr_.inv.at<float>(y, x - d);
-    if (il == 0.0f || ir == 0.0f) return -2.0f;
+    if (sl_.inv.at<float>(y, x) == 0.0f || sr_.inv.at<float>(y, x - d) == 0.0f) return -2.0f;
     ++evaluations;
-    double sum = 0;
-    for (int dy = -r_; dy <= r_; ++dy) {
-      const float* l = L_.ptr<float>(y + dy) + x;
-      const float* rr = R_.ptr<float>(y + dy) + (x - d);
-      for (int dx = -r_; dx <= r_; ++dx) sum += l[dx] * rr[dx];
-    }
-    const double n = (2 * r_ + 1) * (2 * r_ + 1);
-    return static_cast<float>((sum - n * sl_.mean.at<float>(y, x) * sr_.mean.at<float>(y, x - d)) * il * ir);
+    return ZnccWithStats(L_, R_, sl_, sr_, x, x - d, y, -2.0f);
   }
   long long evaluations = 0;
 
-  // ZNCC against the right image linearly interpolated at x - dd (dd real).
+  // ZNCC against the right image linearly interpolated at x - dd (dd real); -2 when
+  // undefined.
   float ZnccInterp(int x, int y, double dd) {
     const double xr = x - dd;
     const int x0 = static_cast<int>(std::floor(xr));
@@ -115,18 +86,7 @@ class Matcher {
     if (y - r_ < 0 || y + r_ >= L_.rows || x - r_ < 0 || x + r_ >= L_.cols || x0 - r_ < 0 || x0 + r_ + 1 >= R_.cols)
       return -2.0f;
     ++evaluations;
-    double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
-    for (int dy = -r_; dy <= r_; ++dy) {
-      const float* l = L_.ptr<float>(y + dy) + x;
-      const float* rr = R_.ptr<float>(y + dy) + x0;
-      for (int dx = -r_; dx <= r_; ++dx) {
-        const double u = l[dx], v = (1.0f - a) * rr[dx] + a * rr[dx + 1];
-        sl += u, sr += v, sll += u * u, srr += v * v, slr += u * v;
-      }
-    }
-    const double n = (2 * r_ + 1) * (2 * r_ + 1);
-    const double den = std::sqrt(std::max(0.0, sll - sl * sl / n) * std::max(0.0, srr - sr * sr / n));
-    return den > 1e-9 ? static_cast<float>((slr - sl * sr / n) / den) : -2.0f;
+    return static_cast<float>(ZnccInterpolatedAt(L_, R_, x, x0, a, y, r_, -2.0));
   }
 
  private:
@@ -172,8 +132,7 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
       for (int k = 0; k < static_cast<int>(z.size()); ++k)
         if (std::abs(k - best) > 1) second = std::max(second, z[k]);
       if (second > g.max_second_ratio * z[best]) continue;
-      const float den = z[best - 1] - 2.0f * z[best] + z[best + 1];
-      const float off = den < -1e-6f ? std::clamp(0.5f * (z[best - 1] - z[best + 1]) / den, -0.5f, 0.5f) : 0.0f;
+      const float off = static_cast<float>(ParabolaPeakOffset(z[best - 1], z[best], z[best + 1], 1e-6f).value_or(0.0));
       seeds.push_back(DenseSeed{cv::Point2f(static_cast<float>(x), static_cast<float>(y)), d0 + best + off});
     }
   return seeds;
@@ -256,8 +215,7 @@ DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::
       if (o.require_peak && have_both && (cm > c0 || cp > c0)) continue;
       float dd = static_cast<float>(d);
       if (o.subpixel && have_both) {
-        const float den = cm - 2.0f * c0 + cp;
-        if (den < -1e-6f) dd += std::clamp(0.5f * (cm - cp) / den, -0.5f, 0.5f);
+        if (const auto off = ParabolaPeakOffset(cm, c0, cp, 1e-6f)) dd += static_cast<float>(*off);
         if (o.subpixel_steps > 0) {
           // Fine search on the interpolated right image around the parabola's estimate.
           const int K = o.subpixel_steps;
@@ -269,9 +227,7 @@ DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::
             if (best < 0 || z[k + K] > z[best]) best = k + K;
           }
           if (best > 0 && best < 2 * K && z[best - 1] > -2.0f && z[best + 1] > -2.0f) {
-            const float den2 = z[best - 1] - 2.0f * z[best] + z[best + 1];
-            double off = 0;
-            if (den2 < -1e-9f) off = std::clamp(0.5 * (z[best - 1] - z[best + 1]) / den2, -0.5, 0.5);
+            const double off = ParabolaPeakOffset(z[best - 1], z[best], z[best + 1], 1e-9f).value_or(0.0);
             dd = static_cast<float>(dd + (best - K + off) * step * 0.5);
           } else if (best >= 0 && z[best] > -2.0f) {
             dd = static_cast<float>(dd + (best - K) * step * 0.5);

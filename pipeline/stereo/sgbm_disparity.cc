@@ -10,6 +10,8 @@
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "pipeline/stereo/subpixel.h"
+#include "pipeline/stereo/zncc.h"
 
 namespace stepover::pipeline {
 
@@ -62,22 +64,11 @@ struct Matcher {
   const cv::Mat& R;  // CV_32F
   int r;
 
-  // ZNCC between the left window at (x, y) and the right window at (x - d, y), integer d.
-  double Zncc(int x, int y, int d) const {
-    double sl = 0, sr = 0, sll = 0, srr = 0, slr = 0;
-    const int n = (2 * r + 1) * (2 * r + 1);
-    for (int dy = -r; dy <= r; ++dy) {
-      const float* lp = L.ptr<float>(y + dy);
-      const float* rp = R.ptr<float>(y + dy);
-      for (int dx = -r; dx <= r; ++dx) {
-        const double a = lp[x + dx], b = rp[x + dx - d];
-        sl += a, sr += b, sll += a * a, srr += b * b, slr += a * b;
-      }
-    }
-    const double vl = sll - sl * sl / n, vr = srr - sr * sr / n;
-    if (vl <= 1e-9 || vr <= 1e-9) return -1;
-    return (slr - sl * sr / n) / std::sqrt(vl * vr);
-  }
+  // ZNCC between the left window at (x, y) and the right window at (x - d, y), integer d;
+  // -1 where a window is flat. (The images are 8-bit grey levels, so a window's centred
+  // sum of squares is either exactly 0 or at least 1/n: the kernel's flat test, on the
+  // product of the two, refuses exactly the windows where either one is 0.)
+  double Zncc(int x, int y, int d) const { return ZnccAt(L, R, x, x - d, y, r, -1); }
 
   double StdLeft(int x, int y) const {
     double s = 0, ss = 0;
@@ -250,8 +241,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
         }
         double d = bd;
         if (ok) {
-          const double den = zm - 2 * best + zp;
-          if (den < 0) d += std::clamp(0.5 * (zm - zp) / den, -0.5, 0.5);
+          if (const auto off = ParabolaPeakOffset(zm, best, zp, 0.0)) d += *off;
           ok = mt.LucasKanade(x, y, &d, options.refine_lk_iterations) && std::abs(d - bd) <= 1.0;
         }
         if (!ok || d <= 0) {
