@@ -1,5 +1,5 @@
 #pragma once
-// Stage 6 of the paper (sec. IV.C): the obstacle's 3-D proportion. LX, LY, LZ of its
+// Stage 6 of the paper's method (sec. IV.C): the obstacle's 3-D proportion. LX, LY, LZ of its
 // triangulated points in the floor-aligned frame, their ratio LX : LY : LZ, and the
 // real length and width as the ratio times the real height PH (eqs. 5-8).
 #include <array>

@@ -1,5 +1,5 @@
 #pragma once
-// Stage 3 of the paper (sec. IV.B, eqs. 5-8): the obstacle's height from the disparity
+// Stage 4 of the paper's method (sec. IV.B, eqs. 5-8): the obstacle's height from the disparity
 // of its top edge against the floor's disparity along the same line of sight,
 //   PH = Hc (1 - dF / dP).
 #include <string>

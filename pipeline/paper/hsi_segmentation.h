@@ -1,5 +1,5 @@
 #pragma once
-// Stage 1 of the paper (sec. III, eqs. 1-4): colour segmentation in HSI against a floor
+// Stage 1 of the paper's method (sec. III, eqs. 1-4): colour segmentation in HSI against a floor
 // reference patch, plus the points the paper leaves open (circular hue, undefined hue
 // at low saturation, cast shadows, clean-up, choice of the obstacle component).
 #include <optional>

@@ -1,7 +1,15 @@
 #pragma once
-// The paper's method end to end (method.md): HSI segmentation -> SIFT sparse matching ->
-// height from disparity (eqs. 5-8) -> region growing -> triangulation (eqs. 9-12) ->
-// extents and scale -> decision. Each stage reports its figures and milliseconds.
+// The paper's method end to end (method.md), stages numbered as they run:
+//   1. HSI segmentation (sec. III, eqs. 1-4)          pipeline/paper/hsi_segmentation.h
+//   2. SIFT sparse matching + RANSAC (sec. IV.A)      pipeline/paper/sparse_matching.h
+//   3. dense matching by region growing (sec. V)      pipeline/stereo/region_growing.h
+//   4. height from disparity (sec. IV.B, eqs. 5-8)    pipeline/paper/height_from_disparity.h
+//   5. triangulation (sec. IV.C, eqs. 9-12)           pipeline/paper/triangulation.h
+//   6. extents, ratio and scale by PH (sec. IV.C)     pipeline/paper/extents.h
+//   7. decision                                       core/decision.h
+// The paper presents height (IV) before region growing (V); the height needs the top
+// edge's disparity, which the dense map gives (SIFT leaves the edge almost bare), so
+// region growing runs first. Each stage reports its figures and milliseconds.
 #include <nlohmann/json.hpp>
 
 #include "core/decision.h"

@@ -1,5 +1,5 @@
 #pragma once
-// Stage 2 of the paper (sec. IV.A): SIFT keypoints in the obstacle region of both
+// Stage 2 of the paper's method (sec. IV.A): SIFT keypoints in the obstacle region of both
 // images, descriptor matching (Lowe's ratio test + mutual check), then the rectified
 // rig's same-row constraint and RANSAC on the fundamental matrix to drop false matches.
 // An empty mask means the whole image (used over full frames by `stereo --method grow`).

@@ -1,5 +1,5 @@
 #pragma once
-// Stage 5 of the paper (sec. IV.C, eqs. 9-12): each match (u1, v1) <-> (u2, v2) gives,
+// Stage 5 of the paper's method (sec. IV.C, eqs. 9-12): each match (u1, v1) <-> (u2, v2) gives,
 // after eliminating Zc1 and Zc2, four linear equations in (X, Y, Z), solved by least
 // squares (Eigen).
 #include <vector>

@@ -1,5 +1,5 @@
 #pragma once
-// Stage 4 of the paper (sec. V): dense matching by region growing. Best-first match
+// Stage 3 of the paper's method (sec. V): dense matching by region growing. Best-first match
 // propagation (Lhuillier & Quan) from the sparse matches as seeds: a priority queue on
 // the ZNCC score, each accepted match proposing its neighbours at the same disparity
 // +/- 1 (disparity continuity), each right pixel used once (uniqueness), textureless
