@@ -53,15 +53,309 @@ cv::Mat ObstacleMask(const std::vector<Eigen::Vector3d>& pts_floor, const FloorF
   return m;
 }
 
-}  // namespace
+// The pixel centres of a mask's outer boundary.
+std::vector<Eigen::Vector2d> Outline(const cv::Mat& mask) {
+  std::vector<Eigen::Vector2d> out;
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  for (const auto& c : contours)
+    for (const auto& q : c) out.emplace_back(q.x, q.y);
+  return out;
+}
 
-namespace {
-Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, RobustDetails* details);
+// Stage 1: the segmented obstacle's bounding box widened by the margins, down to the
+// bottom row and to the least width; the whole image without a segmentation.
+void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, Measurement* m) {
+  StageTimer t;
+  const cv::Size size = in.left.size();
+  cv::Rect roi(0, 0, size.width, size.height);
+  nlohmann::json fig;
+  if (o.use_segmentation) {
+    D->segmentation = SegmentObstacle(in.left, o.segmentation, &in.calib);
+    fig["segmentation"] = D->segmentation.Figures();
+    if (D->segmentation.found && D->segmentation.bbox.area() > 0) {
+      const cv::Rect b = D->segmentation.bbox;
+      const int mx = std::max(o.roi_margin_px, static_cast<int>(o.roi_margin_frac * b.width));
+      const int my = std::max(o.roi_margin_px, static_cast<int>(o.roi_margin_frac * b.height));
+      int x0 = b.x - mx, x1 = b.x + b.width + mx, y0 = b.y - my, y1 = b.y + b.height + my;
+      if (o.roi_to_bottom) y1 = size.height;
+      const int min_w = static_cast<int>(o.roi_min_width_frac * size.width);
+      if (x1 - x0 < min_w) {
+        const int grow = (min_w - (x1 - x0) + 1) / 2;
+        x0 -= grow, x1 += grow;
+      }
+      roi = cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, size.width, size.height);
+    }
+  }
+  D->roi = roi;
+  fig["from"] = roi.area() == size.area() ? "full_image" : "segmentation";
+  fig["roi"] = {roi.x, roi.y, roi.width, roi.height};
+  m->stages.push_back({"roi", t.ms(), fig});
+}
+
+// Stage 2: the disparity the points come from, over the ROI: SGBM's; with matcher
+// "region_growing", the paper's matcher grown from SGBM's consistent disparities on a
+// grid; or the precomputed map.
+cv::Mat DisparityStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, Measurement* m) {
+  const cv::Size size = in.left.size();
+  cv::Mat roi_mask(size, CV_8U, cv::Scalar(0));
+  roi_mask(D->roi).setTo(255);
+  if (o.precomputed_disparity.empty()) {
+    D->sgbm = ComputeSgbmDisparity(in.left, in.right, roi_mask, o.sgbm);
+    m->stages.push_back({"sgbm", D->sgbm.ms, D->sgbm.Figures()});
+  }
+  cv::Mat disparity = D->sgbm.disparity;
+  if (!o.precomputed_disparity.empty()) {
+    STEPOVER_CHECK(o.precomputed_disparity.type() == CV_32F && o.precomputed_disparity.size() == size);
+    disparity = cv::Mat(size, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+    o.precomputed_disparity(D->roi).copyTo(disparity(D->roi));
+  } else if (o.matcher == "region_growing") {
+    std::vector<DenseSeed> seeds;
+    for (int y = D->roi.y; y < D->roi.y + D->roi.height; y += o.growing_seed_step)
+      for (int x = D->roi.x; x < D->roi.x + D->roi.width; x += o.growing_seed_step) {
+        const float v = disparity.at<float>(y, x);
+        if (std::isfinite(v)) seeds.push_back({cv::Point2f(float(x), float(y)), v});
+      }
+    DenseDisparity grown = GrowRegions(in.left, in.right, roi_mask, seeds, o.growing);
+    m->stages.push_back({"region_growing", grown.ms, grown.Figures()});
+    disparity = grown.disparity;
+  }
+  return disparity;
+}
+
+// Stage 3: every disparity triangulated (optionally refined by Ceres), then VoxelGrid
+// and outlier removal. Returns the unfiltered points (the cluster's gate picks from them).
+RawPoints PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const RobustOptions& o, RobustDetails* D,
+                          Measurement* m) {
+  StageTimer t;
+  RawPoints raw = PointsFromDisparity(disparity, in.left, in.calib, o.cloud);
+  const double raw_ms = t.ms();
+  if (o.refine_triangulation) {
+    D->refine = RefineTriangulation(&raw, in.calib, o.refine);
+    m->stages.push_back({"refine_triangulation", D->refine.ms, D->refine.Figures()});
+  }
+  D->cloud = BuildPointCloud(raw, o.cloud);
+  D->cloud.ms += raw_ms;
+  m->stages.push_back({"point_cloud", D->cloud.ms, D->cloud.Figures()});
+  return raw;
+}
+
+// Stage 4: the floor plane fitted to the cloud, or, when the fit is refused, calib.yml's
+// (calib_floor_fallback). False when there is neither.
+bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D, Measurement* m) {
+  D->floor = FitFloor(D->cloud.cloud, calib, o.floor);
+  nlohmann::json fig = D->floor.Figures();
+  D->floor_plane = D->floor.plane;
+  if (!D->floor.ok) {
+    if (!o.calib_floor_fallback || !calib.floor_plane) {
+      m->stages.push_back({"floor_fit", D->floor.ms, fig});
+      return false;
+    }
+    const cv::Vec4d& fp = *calib.floor_plane;
+    D->floor_plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]).normalized();
+    D->floor_plane.d = fp[3];
+    D->floor_from_calib = true;
+  }
+  fig["source"] = D->floor_from_calib ? "calib" : "fitted";
+  m->stages.push_back({"floor_fit", D->floor.ms, fig});
+  D->frame = MakeFloorFrame(D->floor_plane);
+  return true;
+}
+
+// Stage 5: the obstacle's points above the floor, clustered; with a segmentation, only
+// those inside its mask dilated by mask_dilate_px (and every cluster there is the
+// obstacle's). Returns the reason when there is none ("" when found).
+std::string ClusterStage(const StereoCalib& calib, const RawPoints& raw, bool gated, const RobustOptions& o,
+                         RobustDetails* D, Measurement* m) {
+  const Cloud* candidates = &D->cloud.cloud;
+  if (gated) {
+    cv::Mat gate = D->segmentation.mask.clone();
+    if (o.mask_dilate_px > 0) {
+      const int k = 2 * o.mask_dilate_px + 1;
+      cv::dilate(gate, gate, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+    }
+    D->obstacle_gate = gate;
+    RawPoints inside;
+    for (size_t i = 0; i < raw.size(); ++i) {
+      const int u = static_cast<int>(raw.uvd[i][0]), v = static_cast<int>(raw.uvd[i][1]);
+      if (!gate.at<uchar>(v, u)) continue;
+      inside.xyz.push_back(raw.xyz[i]);
+      inside.uvd.push_back(raw.uvd[i]);
+      inside.bgr.push_back(raw.bgr[i]);
+    }
+    D->obstacle_cloud = BuildPointCloud(inside, o.cloud);
+    candidates = &D->obstacle_cloud.cloud;
+  }
+  ObstacleClusterOptions co = o.cluster;
+  co.merge_all = co.merge_all || gated;  // the mask already chose one obstacle
+  const bool unsegmented = o.use_segmentation && !D->segmentation.found;
+  if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
+  D->cluster = ClusterObstacle(*candidates, D->frame, co, calib.f() * calib.baseline());
+  D->cluster.ms += D->obstacle_cloud.ms;
+  if (gated) D->cluster.floor_points.clear();
+  nlohmann::json fig = D->cluster.Figures();
+  fig["gated_by_mask"] = gated;
+  if (gated) fig["gated_cloud"] = D->obstacle_cloud.Figures();
+  m->stages.push_back({"cluster", D->cluster.ms, fig});
+  if (!D->cluster.found) return "cluster: " + D->cluster.reason;
+  if (unsegmented) {
+    // Without a mask the disparity alone must show a clearer obstacle (unsegmented_min_height).
+    std::vector<double> z;
+    for (const auto& q : D->cluster.points) z.push_back(q.z());
+    const double top = NthSmallestInPlace(&z, z.size() * 98 / 100);
+    if (top < o.unsegmented_min_height)
+      return "cluster: the segmentation found no obstacle (" + D->segmentation.reason +
+             ") and the highest cluster without it is " + cv::format("%.1f", 1000 * top) + " mm high (< " +
+             cv::format("%.0f", 1000 * o.unsegmented_min_height) + " mm)";
+  }
+  return "";
+}
+
+// Stage 6's evidence besides the points: with a segmentation, the mask's outline in
+// both images (silhouette) or the rays through a ring of pixels just outside it, cast
+// to the floor (free space); without one, the rays to the cluster's floor points.
+BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOptions& o, RobustDetails* D,
+                             std::vector<Eigen::Vector3d>* ray_ends) {
+  const StereoCalib& calib = in.calib;
+  BoxFitContext ctx;
+  ctx.left_center = D->frame.FromCamera(Eigen::Vector3d::Zero());
+  ctx.right_center = D->frame.FromCamera(Eigen::Vector3d(calib.baseline(), 0, 0));
+  ctx.focal = calib.f();
+  ctx.baseline = calib.baseline();
+  *ray_ends = D->cluster.floor_points;
+  if (gated && o.silhouette) {
+    ctx.silhouette = Outline(D->segmentation.mask);
+    if (o.silhouette_right) {
+      D->segmentation_right = SegmentRightFromLeft(in.right, D->segmentation, o.segmentation,
+                                                   o.sgbm.min_disparity + o.sgbm.num_disparities);
+      if (D->segmentation_right.found) ctx.silhouette_right = Outline(D->segmentation_right.mask);
+    }
+    ctx.cx_right = calib.cx_right();
+    ctx.floor_to_camera_R = D->frame.R;
+    ctx.floor_origin = D->frame.origin;
+    ctx.fx = calib.f(), ctx.fy = calib.P1(1, 1), ctx.cx = calib.cx(), ctx.cy = calib.cy();
+  } else if (gated) {
+    cv::Mat outer, inner;
+    const int ko = 2 * o.ring_outer_px + 1, ki = 2 * o.ring_inner_px + 1;
+    cv::dilate(D->segmentation.mask, outer, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ko, ko)));
+    cv::dilate(D->segmentation.mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ki, ki)));
+    const Plane& floor = D->floor_plane;
+    for (int v = 0; v < outer.rows; ++v)
+      for (int u = 0; u < outer.cols; ++u) {
+        if (!outer.at<uchar>(v, u) || inner.at<uchar>(v, u)) continue;
+        const Eigen::Vector3d dir((u - calib.cx()) / calib.f(), (v - calib.cy()) / calib.P1(1, 1), 1.0);
+        const double den = floor.n.dot(dir);
+        if (den >= -1e-9) continue;  // the ray does not come down to the floor
+        const double t = -floor.d / den;
+        ray_ends->push_back(D->frame.FromCamera(t * dir));
+      }
+  }
+  return ctx;
+}
+
+// The fitted box's silhouette in the left image (the convex hull of its projected
+// corners); empty when a corner lies behind the camera.
+cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& calib, cv::Size size) {
+  std::vector<cv::Point> px;
+  for (const auto& c : box.Corners()) {
+    const Eigen::Vector3d x = frame.ToCamera(c);
+    if (x.z() <= 1e-6) return cv::Mat();
+    px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()), cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
+  }
+  std::vector<cv::Point> hull;
+  cv::convexHull(px, hull);
+  cv::Mat mask = cv::Mat::zeros(size, CV_8UC1);
+  cv::fillConvexPoly(mask, hull, cv::Scalar(255));
+  return mask;
+}
+
+// The obstacle the box describes: dimensions, footprint and distance along the walk
+// (floor frame), and the fit's 1-sigma where its covariance is usable.
+Obstacle ObstacleFromBox(const BoxFitResult& fit) {
+  const Box& b = fit.box;
+  Obstacle ob;
+  ob.length = b.length();
+  ob.width = b.width();
+  ob.height = b.height();
+  const auto corners = b.Corners();
+  double xmin = 1e300, xmax = -1e300;
+  for (int k = 0; k < 4; ++k) {
+    ob.footprint_floor[k] = corners[k];
+    xmin = std::min(xmin, corners[k].x());
+    xmax = std::max(xmax, corners[k].x());
+  }
+  ob.distance = xmin;
+  ob.extent_along_walk = xmax - xmin;
+  if (fit.covariance_ok && AllFinite({fit.sigma_length, fit.sigma_width, fit.sigma_height})) {
+    ob.sigma_length = fit.sigma_length;
+    ob.sigma_width = fit.sigma_width;
+    ob.sigma_height = fit.sigma_height;
+  }
+  return ob;
+}
+
+// Stage 7: the crossing decision on the obstacle's upper bound (decision_sigmas).
+StageReport DecisionStage(const RobustOptions& o, Obstacle* ob) {
+  StageTimer t;
+  const double k = o.decision_sigmas;
+  const double margin_h = k * ob->sigma_height.value_or(0.0);
+  const double margin_x = k * std::max(ob->sigma_length.value_or(0.0), ob->sigma_width.value_or(0.0));
+  ob->decision = Decide(o.robot, ob->height + margin_h, ob->extent_along_walk + margin_x);
+  return {"decision", t.ms(),
+          {{"crossable", ob->decision.crossable}, {"step_height", ob->decision.step_height},
+           {"step_length", ob->decision.step_length}, {"height_margin", margin_h},
+           {"extent_margin", margin_x}}};
+}
+
+Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
+  StageTimer total;
+  RobustDetails local;
+  RobustDetails& D = details ? *details : local;
+  Measurement m;
+  m.method = "robust";
+  auto finish = [&](const std::string& reason) {
+    m.reason = reason;
+    m.total_ms = total.ms();
+    return m;
+  };
+
+  // 1. Region of interest: the HSI segmentation's obstacle and the floor around it.
+  RoiStage(in, o, &D, &m);
+  // 2. Dense disparity over the ROI.
+  m.disparity = DisparityStage(in, o, &D, &m);
+  // 3. Point cloud.
+  const RawPoints raw = PointCloudStage(in, m.disparity, o, &D, &m);
+  // 4. Floor plane from the images (or calib.yml's).
+  if (!FloorStage(in.calib, o, &D, &m)) return finish("floor_fit: " + D.floor.reason);
+  // 5. The obstacle cluster above the floor, among the points the segmentation allows.
+  const bool gated = o.use_segmentation && D.segmentation.found;
+  const std::string no_obstacle = ClusterStage(in.calib, raw, gated, o, &D, &m);
+  if (!no_obstacle.empty()) return finish(no_obstacle);
+  m.mask = ObstacleMask(D.cluster.points, D.frame, in.calib, in.left.size());
+  // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
+  std::vector<Eigen::Vector3d> ray_ends;
+  const BoxFitContext ctx = BoxFitEvidence(in, gated, o, &D, &ray_ends);
+  D.box = FitBox(D.cluster.points, ray_ends, ctx, o.box);
+  m.stages.push_back({"box_fit", D.box.ms, D.box.Figures()});
+  if (!D.box.ok) return finish("box_fit: " + D.box.reason);
+  const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());
+  if (!box_mask.empty()) m.mask = box_mask;
+  Obstacle ob = ObstacleFromBox(D.box);
+  if (!AllFinite({ob.length, ob.width, ob.height, ob.distance, ob.extent_along_walk}))
+    return finish("box_fit: the fit gave a non-finite value");
+  // 7. Decision.
+  m.stages.push_back(DecisionStage(o, &ob));
+  m.obstacles.push_back(ob);
+  return finish("");
+}
+
 }  // namespace
 
 Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options, RobustDetails* details) {
   options.Check();
   Measurement m = MeasureOnce(input, options, details);
+  // Dim, noisy images can leave the refined disparities no obstacle: measure again from
+  // SGBM's own sub-pixel disparities (unrefined_fallback).
   if (m.obstacles.empty() && options.unrefined_fallback && options.sgbm.refine_radius > 0 &&
       options.precomputed_disparity.empty()) {
     RobustOptions o = options;
@@ -76,254 +370,5 @@ Measurement MeasureRobust(const StereoInput& input, const RobustOptions& options
   }
   return m;
 }
-
-namespace {
-Measurement MeasureOnce(const StereoInput& input, const RobustOptions& options, RobustDetails* details) {
-  StageTimer total;
-  RobustDetails local;
-  RobustDetails& d = details ? *details : local;
-  Measurement m;
-  m.method = "robust";
-  const StereoCalib& calib = input.calib;
-  const cv::Size size = input.left.size();
-  auto finish = [&](const std::string& reason) {
-    m.reason = reason;
-    m.total_ms = total.ms();
-    return m;
-  };
-
-  // Region of interest: the segmented obstacle and the floor around it.
-  {
-    StageTimer t;
-    cv::Rect roi(0, 0, size.width, size.height);
-    nlohmann::json fig;
-    if (options.use_segmentation) {
-      d.segmentation = SegmentObstacle(input.left, options.segmentation, &calib);
-      fig["segmentation"] = d.segmentation.Figures();
-      if (d.segmentation.found && d.segmentation.bbox.area() > 0) {
-        const cv::Rect b = d.segmentation.bbox;
-        const int mx = std::max(options.roi_margin_px, static_cast<int>(options.roi_margin_frac * b.width));
-        const int my = std::max(options.roi_margin_px, static_cast<int>(options.roi_margin_frac * b.height));
-        int x0 = b.x - mx, x1 = b.x + b.width + mx, y0 = b.y - my, y1 = b.y + b.height + my;
-        if (options.roi_to_bottom) y1 = size.height;
-        const int min_w = static_cast<int>(options.roi_min_width_frac * size.width);
-        if (x1 - x0 < min_w) {
-          const int grow = (min_w - (x1 - x0) + 1) / 2;
-          x0 -= grow, x1 += grow;
-        }
-        roi = cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, size.width, size.height);
-      }
-    }
-    d.roi = roi;
-    fig["from"] = roi.area() == size.area() ? "full_image" : "segmentation";
-    fig["roi"] = {roi.x, roi.y, roi.width, roi.height};
-    m.stages.push_back({"roi", t.ms(), fig});
-  }
-
-  // Dense disparity over the ROI.
-  cv::Mat roi_mask(size, CV_8U, cv::Scalar(0));
-  roi_mask(d.roi).setTo(255);
-  if (options.precomputed_disparity.empty()) {
-    d.sgbm = ComputeSgbmDisparity(input.left, input.right, roi_mask, options.sgbm);
-    m.stages.push_back({"sgbm", d.sgbm.ms, d.sgbm.Figures()});
-  }
-  cv::Mat disparity = d.sgbm.disparity;
-  if (!options.precomputed_disparity.empty()) {
-    STEPOVER_CHECK(options.precomputed_disparity.type() == CV_32F && options.precomputed_disparity.size() == size);
-    disparity = cv::Mat(size, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
-    options.precomputed_disparity(d.roi).copyTo(disparity(d.roi));
-  } else if (options.matcher == "region_growing") {
-    // The paper's matcher, seeded from the consistent SGBM disparities on a grid.
-    std::vector<DenseSeed> seeds;
-    for (int y = d.roi.y; y < d.roi.y + d.roi.height; y += options.growing_seed_step)
-      for (int x = d.roi.x; x < d.roi.x + d.roi.width; x += options.growing_seed_step) {
-        const float v = disparity.at<float>(y, x);
-        if (std::isfinite(v)) seeds.push_back({cv::Point2f(float(x), float(y)), v});
-      }
-    DenseDisparity grown = GrowRegions(input.left, input.right, roi_mask, seeds, options.growing);
-    m.stages.push_back({"region_growing", grown.ms, grown.Figures()});
-    disparity = grown.disparity;
-  }
-  m.disparity = disparity;
-
-  // Points, optionally refined, then filtered.
-  StageTimer tp;
-  RawPoints raw = PointsFromDisparity(disparity, input.left, calib, options.cloud);
-  const double raw_ms = tp.ms();
-  if (options.refine_triangulation) {
-    d.refine = RefineTriangulation(&raw, calib, options.refine);
-    m.stages.push_back({"refine_triangulation", d.refine.ms, d.refine.Figures()});
-  }
-  d.cloud = BuildPointCloud(raw, options.cloud);
-  d.cloud.ms += raw_ms;
-  m.stages.push_back({"point_cloud", d.cloud.ms, d.cloud.Figures()});
-
-  // Floor from the images.
-  d.floor = FitFloor(d.cloud.cloud, calib, options.floor);
-  nlohmann::json floor_fig = d.floor.Figures();
-  Plane floor_plane = d.floor.plane;
-  if (!d.floor.ok) {
-    if (options.calib_floor_fallback && calib.floor_plane) {
-      const cv::Vec4d& fp = *calib.floor_plane;
-      floor_plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]).normalized();
-      floor_plane.d = fp[3];
-      d.floor_from_calib = true;
-    } else {
-      m.stages.push_back({"floor_fit", d.floor.ms, floor_fig});
-      return finish("floor_fit: " + d.floor.reason);
-    }
-  }
-  floor_fig["source"] = d.floor_from_calib ? "calib" : "fitted";
-  m.stages.push_back({"floor_fit", d.floor.ms, floor_fig});
-  d.frame = MakeFloorFrame(floor_plane);
-
-  // The obstacle cluster, among the points the segmentation allows.
-  const bool gated = options.use_segmentation && d.segmentation.found;
-  const Cloud* candidates = &d.cloud.cloud;
-  if (gated) {
-    cv::Mat gate = d.segmentation.mask.clone();
-    if (options.mask_dilate_px > 0) {
-      const int k = 2 * options.mask_dilate_px + 1;
-      cv::dilate(gate, gate, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
-    }
-    d.obstacle_gate = gate;
-    RawPoints inside;
-    for (size_t i = 0; i < raw.size(); ++i) {
-      const int u = static_cast<int>(raw.uvd[i][0]), v = static_cast<int>(raw.uvd[i][1]);
-      if (!gate.at<uchar>(v, u)) continue;
-      inside.xyz.push_back(raw.xyz[i]);
-      inside.uvd.push_back(raw.uvd[i]);
-      inside.bgr.push_back(raw.bgr[i]);
-    }
-    d.obstacle_cloud = BuildPointCloud(inside, options.cloud);
-    candidates = &d.obstacle_cloud.cloud;
-  }
-  ObstacleClusterOptions co = options.cluster;
-  co.merge_all = co.merge_all || gated;  // the mask already chose one obstacle
-  const bool unsegmented = options.use_segmentation && !d.segmentation.found;
-  if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, options.unsegmented_min_points);
-  d.cluster = ClusterObstacle(*candidates, d.frame, co, calib.f() * calib.baseline());
-  d.cluster.ms += d.obstacle_cloud.ms;
-  if (gated) d.cluster.floor_points.clear();
-  {
-    nlohmann::json f = d.cluster.Figures();
-    f["gated_by_mask"] = gated;
-    if (gated) f["gated_cloud"] = d.obstacle_cloud.Figures();
-    m.stages.push_back({"cluster", d.cluster.ms, f});
-  }
-  if (!d.cluster.found) return finish("cluster: " + d.cluster.reason);
-  if (unsegmented) {
-    std::vector<double> z;
-    for (const auto& q : d.cluster.points) z.push_back(q.z());
-    const double top = NthSmallestInPlace(&z, z.size() * 98 / 100);
-    if (top < options.unsegmented_min_height)
-      return finish("cluster: the segmentation found no obstacle (" + d.segmentation.reason +
-                    ") and the highest cluster without it is " + cv::format("%.1f", 1000 * top) + " mm high (< " +
-                    cv::format("%.0f", 1000 * options.unsegmented_min_height) + " mm)");
-  }
-  m.mask = ObstacleMask(d.cluster.points, d.frame, calib, size);
-
-  // The box.
-  BoxFitContext ctx;
-  ctx.left_center = d.frame.FromCamera(Eigen::Vector3d::Zero());
-  ctx.right_center = d.frame.FromCamera(Eigen::Vector3d(calib.baseline(), 0, 0));
-  ctx.focal = calib.f();
-  ctx.baseline = calib.baseline();
-  std::vector<Eigen::Vector3d> ray_ends = d.cluster.floor_points;
-  if (gated && options.silhouette) {
-    // The mask's outline (pixel centres of its boundary pixels).
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(d.segmentation.mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    for (const auto& c : contours)
-      for (const auto& q : c) ctx.silhouette.emplace_back(q.x, q.y);
-    if (options.silhouette_right) {
-      d.segmentation_right = SegmentRightFromLeft(input.right, d.segmentation, options.segmentation,
-                                                  options.sgbm.min_disparity + options.sgbm.num_disparities);
-      if (d.segmentation_right.found) {
-        std::vector<std::vector<cv::Point>> rc;
-        cv::findContours(d.segmentation_right.mask.clone(), rc, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-        for (const auto& c : rc)
-          for (const auto& q : c) ctx.silhouette_right.emplace_back(q.x, q.y);
-      }
-    }
-    ctx.cx_right = calib.cx_right();
-    ctx.floor_to_camera_R = d.frame.R;
-    ctx.floor_origin = d.frame.origin;
-    ctx.fx = calib.f(), ctx.fy = calib.P1(1, 1), ctx.cx = calib.cx(), ctx.cy = calib.cy();
-  } else if (gated) {
-    // Silhouette rays: ring pixels just outside the mask, cast to the fitted floor.
-    cv::Mat outer, inner;
-    const int ko = 2 * options.ring_outer_px + 1, ki = 2 * options.ring_inner_px + 1;
-    cv::dilate(d.segmentation.mask, outer, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ko, ko)));
-    cv::dilate(d.segmentation.mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ki, ki)));
-    for (int v = 0; v < size.height; ++v)
-      for (int u = 0; u < size.width; ++u) {
-        if (!outer.at<uchar>(v, u) || inner.at<uchar>(v, u)) continue;
-        const Eigen::Vector3d dir((u - calib.cx()) / calib.f(), (v - calib.cy()) / calib.P1(1, 1), 1.0);
-        const double den = floor_plane.n.dot(dir);
-        if (den >= -1e-9) continue;  // the ray does not come down to the floor
-        const double t = -floor_plane.d / den;
-        ray_ends.push_back(d.frame.FromCamera(t * dir));
-      }
-  }
-  d.box = FitBox(d.cluster.points, ray_ends, ctx, options.box);
-  m.stages.push_back({"box_fit", d.box.ms, d.box.Figures()});
-  if (!d.box.ok) return finish("box_fit: " + d.box.reason);
-
-  const Box& b = d.box.box;
-  // The obstacle's region is now the fitted box's silhouette in the left image (the
-  // convex hull of its projected corners), replacing the cluster points' footprint.
-  {
-    std::vector<cv::Point> px;
-    bool in_front = true;
-    for (const auto& c : b.Corners()) {
-      const Eigen::Vector3d x = d.frame.ToCamera(c);
-      if (x.z() <= 1e-6) in_front = false;
-      else
-        px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()),
-                        cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
-    }
-    if (in_front) {
-      std::vector<cv::Point> hull;
-      cv::convexHull(px, hull);
-      m.mask = cv::Mat::zeros(size, CV_8UC1);
-      cv::fillConvexPoly(m.mask, hull, cv::Scalar(255));
-    }
-  }
-  Obstacle o;
-  o.length = b.length();
-  o.width = b.width();
-  o.height = b.height();
-  const auto corners = b.Corners();
-  double xmin = 1e300, xmax = -1e300;
-  for (int k = 0; k < 4; ++k) {
-    o.footprint_floor[k] = corners[k];
-    xmin = std::min(xmin, corners[k].x());
-    xmax = std::max(xmax, corners[k].x());
-  }
-  o.distance = xmin;
-  o.extent_along_walk = xmax - xmin;
-  if (!AllFinite({o.length, o.width, o.height, o.distance, o.extent_along_walk}))
-    return finish("box_fit: the fit gave a non-finite value");
-  if (d.box.covariance_ok && AllFinite({d.box.sigma_length, d.box.sigma_width, d.box.sigma_height})) {
-    o.sigma_length = d.box.sigma_length;
-    o.sigma_width = d.box.sigma_width;
-    o.sigma_height = d.box.sigma_height;
-  }
-  {
-    StageTimer t;
-    const double k = options.decision_sigmas;
-    const double margin_h = k * o.sigma_height.value_or(0.0);
-    const double margin_x = k * std::max(o.sigma_length.value_or(0.0), o.sigma_width.value_or(0.0));
-    o.decision = Decide(options.robot, o.height + margin_h, o.extent_along_walk + margin_x);
-    m.stages.push_back({"decision", t.ms(),
-                        {{"crossable", o.decision.crossable}, {"step_height", o.decision.step_height},
-                         {"step_length", o.decision.step_length}, {"height_margin", margin_h},
-                         {"extent_margin", margin_x}}});
-  }
-  m.obstacles.push_back(o);
-  return finish("");
-}
-}  // namespace
 
 }  // namespace stepover::pipeline

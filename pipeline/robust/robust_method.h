@@ -1,10 +1,22 @@
 #pragma once
-// The robust method (issue 4), beside the paper's: dense SGBM disparity over the
-// obstacle and the floor around it -> point cloud (VoxelGrid, outlier removal) ->
-// floor plane fitted by RANSAC (camera height and pitch from the images) -> obstacle
-// cluster above the floor -> box fitted with a robust loss, with 1-sigma per
-// dimension -> decision. Same input, segmentation and output as the paper method.
-// This header is PCL- and Ceres-free: those stay in the stages' .cc files.
+// The robust method (issue 4), beside the paper's, stages numbered as they run (each
+// pushes its StageReport into the Measurement, under the name in quotes):
+//   1. "roi": the HSI segmentation's obstacle (the paper's stage 1) widened to the
+//      floor around it                                  pipeline/paper/hsi_segmentation.h
+//   2. "sgbm" (or "region_growing"): dense disparity over the ROI
+//                                                       pipeline/stereo/sgbm_disparity.h
+//   3. "point_cloud" (after the optional "refine_triangulation"): VoxelGrid, outlier
+//      removal                                          point_cloud.h, refine_triangulation.h
+//   4. "floor_fit": the floor plane fitted by RANSAC (camera height and pitch from the
+//      images), or calib.yml's                           floor_fit.h
+//   5. "cluster": the obstacle's points above the floor  obstacle_cluster.h
+//   6. "box_fit": a box fitted with a robust loss and the mask's outline, 1-sigma per
+//      dimension                                        box_fit.h
+//   7. "decision": on the upper bound (decision_sigmas)  core/decision.h
+// When the refined disparities leave no obstacle, the method runs again on SGBM's own
+// (unrefined_fallback) and reports the first attempt as "refined_attempt".
+// Same input, segmentation and output as the paper method. This header is PCL- and
+// Ceres-free: those stay in the stages' .cc files.
 #include <string>
 
 #include "core/decision.h"
@@ -98,6 +110,7 @@ struct RobustDetails {
   PointCloudResult obstacle_cloud;  // the points inside the dilated mask (cluster), when a mask gates them
   cv::Mat obstacle_gate;            // CV_8U the gate used (empty: none)
   FloorFitResult floor;
+  Plane floor_plane;                // the floor measured on: the fit's, or calib.yml's
   bool floor_from_calib = false;
   FloorFrame frame;
   ObstacleClusterResult cluster;
