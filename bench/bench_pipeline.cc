@@ -52,10 +52,10 @@ int main(int argc, char** argv) {
   const PaperOptions options;
   std::map<std::string, std::vector<double>> stage_ms;
   std::vector<double> total_ms, mask_sift, full_sift, nocrop_sift, full_grow;
-  DenseDisparity full_dense;
+  RegionGrowingResult full_dense;
   PaperDetails d;
   Measurement m;
-  SparseMatches masked, full, nocrop;
+  SparseMatchingResult masked, full, nocrop;
   for (int r = 0; r < reps; ++r) {
     m = MeasurePaper(in, options, &d);
     for (const auto& s : m.stages) stage_ms[s.name].push_back(s.ms);

@@ -93,7 +93,7 @@ StereoMatcherResult RunGrow(const cv::Mat& left, const cv::Mat& right, const Ste
   pipeline::SparseMatchingOptions so;
   so.min_disparity = 0;
   so.max_disparity = o.ndisp;
-  const pipeline::SparseMatches sparse = pipeline::MatchSparse(gl, gr, cv::Mat(), cv::Mat(), so);
+  const pipeline::SparseMatchingResult sparse = pipeline::MatchSparse(gl, gr, cv::Mat(), cv::Mat(), so);
   std::vector<pipeline::DenseSeed> seeds;
   seeds.reserve(sparse.inliers.size());
   for (const auto& m : sparse.inliers) seeds.push_back({m.left, m.disparity});
@@ -101,7 +101,7 @@ StereoMatcherResult RunGrow(const cv::Mat& left, const cv::Mat& right, const Ste
   pipeline::RegionGrowingOptions go;
   go.min_disparity = 0;
   go.max_disparity = o.ndisp;
-  const pipeline::DenseDisparity dense = pipeline::GrowRegions(gl, gr, cv::Mat(), seeds, go);
+  const pipeline::RegionGrowingResult dense = pipeline::GrowRegions(gl, gr, cv::Mat(), seeds, go);
   r.ms = Ms(t0);
   r.disparity = dense.disparity;
   r.figures = {{"sparse", sparse.Figures()}, {"dense", dense.Figures()}};

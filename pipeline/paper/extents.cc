@@ -19,18 +19,18 @@ void ExtentsOptions::Check() const {
   STEPOVER_CHECK(footprint_min_height_frac >= 0 && footprint_min_height_frac < 1);
 }
 
-nlohmann::json Extents::Figures() const {
+nlohmann::json ExtentsResult::Figures() const {
   return {{"LX", LX},         {"LY", LY},
           {"LZ", LZ},         {"ratio", {ratio[0], ratio[1], ratio[2]}},
           {"yaw_deg", yaw_deg}, {"points_in", points_in},
           {"points_used", points_used}, {"points_footprint", points_footprint}, {"scaled_by_height", scaled_by_height}};
 }
 
-Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
-                       const ExtentsOptions& o) {
+ExtentsResult MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
+                             const ExtentsOptions& o) {
   o.Check();
   StageTimer timer;
-  Extents e;
+  ExtentsResult e;
   e.points_in = static_cast<int>(points.size());
   if (!calib.floor_plane) {
     e.reason = "extents: calib.yml has no floor_plane, so there is no floor-aligned frame for LX, LY, LZ";

@@ -41,7 +41,7 @@ struct ExtentsOptions {
   void Check() const;
 };
 
-struct Extents {
+struct ExtentsResult {
   bool ok = false;
   std::string reason;
   double LX = 0, LY = 0, LZ = 0;       // metric extents (m) in the (aligned) floor frame
@@ -59,7 +59,7 @@ struct Extents {
 
 // `points`: left camera frame; `height`: PH from eqs. 5-8 (used for the scale and the
 // height filter). Needs calib.floor_plane.
-Extents MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
-                       const ExtentsOptions& options);
+ExtentsResult MeasureExtents(const std::vector<Eigen::Vector3d>& points, double height, const StereoCalib& calib,
+                             const ExtentsOptions& options);
 
 }  // namespace stepover::pipeline

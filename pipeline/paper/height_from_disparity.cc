@@ -17,7 +17,7 @@ void HeightOptions::Check() const {
   STEPOVER_CHECK(min_points >= 1);
 }
 
-nlohmann::json HeightEstimate::Figures() const {
+nlohmann::json HeightResult::Figures() const {
   return {{"height", height},       {"camera_height", camera_height}, {"spread_mad", spread},
           {"top_edge_points", points}, {"median_dP", median_dP},     {"median_dF", median_dF}};
 }
@@ -31,11 +31,11 @@ double FloorDisparity(const StereoCalib& calib, double u, double v) {
   return -(calib.f() * calib.baseline() / p[3]) * nr - calib.doffs();
 }
 
-HeightEstimate EstimateHeight(const cv::Mat& mask, const cv::Mat& disparity, const StereoCalib& calib,
-                              const HeightOptions& o) {
+HeightResult EstimateHeight(const cv::Mat& mask, const cv::Mat& disparity, const StereoCalib& calib,
+                            const HeightOptions& o) {
   o.Check();
   StageTimer timer;
-  HeightEstimate out;
+  HeightResult out;
   if (!calib.floor_plane) {
     out.reason = "height: calib.yml has no floor_plane, and eqs. 5-8 need the floor's disparity";
     out.ms = timer.ms();

@@ -29,7 +29,7 @@ struct HeightOptions {
   void Check() const;
 };
 
-struct HeightEstimate {
+struct HeightResult {
   bool ok = false;
   std::string reason;
   double height = 0;       // PH (m)
@@ -51,7 +51,7 @@ double FloorDisparity(const StereoCalib& calib, double u, double v);
 
 // Eqs. 5-8 on the top edge of `mask` with the dense disparity `disparity` (CV_32F, inf
 // = none). Needs calib.floor_plane (camera_height defaults to the plane's d).
-HeightEstimate EstimateHeight(const cv::Mat& mask, const cv::Mat& disparity, const StereoCalib& calib,
-                              const HeightOptions& options);
+HeightResult EstimateHeight(const cv::Mat& mask, const cv::Mat& disparity, const StereoCalib& calib,
+                            const HeightOptions& options);
 
 }  // namespace stepover::pipeline

@@ -27,7 +27,7 @@ void HsiSegmentationOptions::Check() const {
   STEPOVER_CHECK(path_half_width > 0 && path_width_frac > 0 && path_width_frac <= 1);
 }
 
-nlohmann::json HsiSegmentation::Figures() const {
+nlohmann::json HsiSegmentationResult::Figures() const {
   return {{"mask_area", mask_area},
           {"components", components},
           {"bbox", {bbox.x, bbox.y, bbox.width, bbox.height}},
@@ -255,11 +255,11 @@ struct Component {
 
 }  // namespace
 
-HsiSegmentation SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
-                                const FloorReference* reference) {
+HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
+                                      const FloorReference* reference) {
   o.Check();
   StageTimer timer;
-  HsiSegmentation out;
+  HsiSegmentationResult out;
   const cv::Mat hsi = BgrToHsi(bgr);
   const Means m = NeighbourhoodMeans(bgr, hsi, o);
   out.floor = reference ? *reference : MeasureFloor(hsi, m, ReferencePatch(bgr.size(), o), o);
@@ -350,10 +350,10 @@ cv::Mat SweepMaskLeft(const cv::Mat& mask, int min_disparity, int max_disparity)
   return out;
 }
 
-HsiSegmentation SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentation& left,
-                                     const HsiSegmentationOptions& o, double max_disparity) {
+HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
+                                           const HsiSegmentationOptions& o, double max_disparity) {
   StageTimer timer;
-  HsiSegmentation r = SegmentObstacle(right_bgr, o, nullptr, &left.floor);
+  HsiSegmentationResult r = SegmentObstacle(right_bgr, o, nullptr, &left.floor);
   r.mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
   r.found = false;
   if (left.found) {

@@ -71,7 +71,7 @@ struct FloorReference {
   bool hue_defined = true;     // SA >= min_saturation_for_hue
 };
 
-struct HsiSegmentation {
+struct HsiSegmentationResult {
   cv::Mat mask;          // CV_8U, 255 = the chosen obstacle component
   cv::Mat candidates;    // CV_8U, 255 = every obstacle pixel after clean-up (all components)
   cv::Mat segmented;     // the input with the background set to black (as in the paper)
@@ -92,13 +92,13 @@ cv::Mat BgrToHsi(const cv::Mat& bgr);
 
 // Eqs. 1-4 + clean-up + choice of the obstacle. `calib` (optional) gives the floor plane
 // for the walking path; `reference` (optional) reuses another image's floor reference.
-HsiSegmentation SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,
-                                const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr);
+HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,
+                                      const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr);
 
 // The right image's mask: segment `right_bgr` with the left image's floor reference and
 // keep the component that overlaps most the left mask swept left by [0, max_disparity].
-HsiSegmentation SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentation& left,
-                                     const HsiSegmentationOptions& options, double max_disparity);
+HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
+                                           const HsiSegmentationOptions& options, double max_disparity);
 
 // The left mask swept left by every disparity in [min_disparity, max_disparity]: where
 // the obstacle can appear in the right image of a rectified pair.

@@ -74,12 +74,12 @@ struct PaperOptions {
 
 // By-products kept for --debug and the tests (the Measurement carries the summary).
 struct PaperDetails {
-  HsiSegmentation seg_left, seg_right;
-  SparseMatches sparse;
-  HeightEstimate height;
-  DenseDisparity dense;
-  Triangulation cloud;
-  Extents extents;
+  HsiSegmentationResult seg_left, seg_right;
+  SparseMatchingResult sparse;
+  HeightResult height;
+  RegionGrowingResult dense;
+  TriangulationResult cloud;
+  ExtentsResult extents;
 };
 
 Measurement MeasurePaper(const StereoInput& input, const PaperOptions& options, PaperDetails* details = nullptr);

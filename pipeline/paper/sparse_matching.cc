@@ -27,7 +27,7 @@ void SparseMatchingOptions::Check() const {
   STEPOVER_CHECK(ransac_threshold > 0 && ransac_confidence > 0 && ransac_confidence < 1 && ransac_max_iters > 0);
 }
 
-nlohmann::json SparseMatches::Figures() const {
+nlohmann::json SparseMatchingResult::Figures() const {
   return {{"keypoints_left", keypoints_left.size()}, {"keypoints_right", keypoints_right.size()},
           {"keypoints", keypoints_left.size() + keypoints_right.size()},
           {"matches", putative.size()},           {"row_consistent", row_consistent.size()},
@@ -120,16 +120,16 @@ bool RefineOnce(const cv::Mat& L, const cv::Mat& R, const cv::Mat& mask, const S
 
 }  // namespace
 
-SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
-                          const cv::Mat& mask_right, const SparseMatchingOptions& o, const cv::Mat& refine_left,
-                          const cv::Mat& refine_right) {
+SparseMatchingResult MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
+                                 const cv::Mat& mask_right, const SparseMatchingOptions& o, const cv::Mat& refine_left,
+                                 const cv::Mat& refine_right) {
   o.Check();
   STEPOVER_CHECK(left.size() == right.size());
   STEPOVER_CHECK(refine_left.empty() == refine_right.empty());
   STEPOVER_CHECK(refine_left.empty() || (refine_left.type() == CV_32F && refine_right.type() == CV_32F &&
                                          refine_left.size() == left.size() && refine_right.size() == left.size()));
   StageTimer total;
-  SparseMatches out;
+  SparseMatchingResult out;
   const cv::Mat gl = Grey(left), gr = Grey(right);
 
   // SIFT restricted to the obstacle region in both images.

@@ -67,7 +67,7 @@ struct SparseMatch {
   float size = 0;       // keypoint size (left)
 };
 
-struct SparseMatches {
+struct SparseMatchingResult {
   std::vector<cv::KeyPoint> keypoints_left, keypoints_right;
   std::vector<SparseMatch> putative;   // after ratio + mutual checks
   std::vector<SparseMatch> row_consistent;  // after the same-row constraint
@@ -84,8 +84,8 @@ struct SparseMatches {
 // `refine_left`, `refine_right` (optional, CV_32F grey, same size): the images the
 // disparity refinement correlates instead of the inputs' grey (e.g. the paper method's
 // pre-smoothed matching images, matching_image.h).
-SparseMatches MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
-                          const cv::Mat& mask_right, const SparseMatchingOptions& options,
-                          const cv::Mat& refine_left = cv::Mat(), const cv::Mat& refine_right = cv::Mat());
+SparseMatchingResult MatchSparse(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask_left,
+                                 const cv::Mat& mask_right, const SparseMatchingOptions& options,
+                                 const cv::Mat& refine_left = cv::Mat(), const cv::Mat& refine_right = cv::Mat());
 
 }  // namespace stepover::pipeline

@@ -11,7 +11,7 @@ namespace stepover::pipeline {
 
 void TriangulationOptions::Check() const { STEPOVER_CHECK(stride >= 1 && min_disparity >= 0); }
 
-nlohmann::json Triangulation::Figures() const {
+nlohmann::json TriangulationResult::Figures() const {
   return {{"points", points.size()}, {"mean_residual_px", mean_residual_px}};
 }
 
@@ -45,12 +45,12 @@ Eigen::Vector3d TriangulateLinear(const cv::Matx34d& M1, const cv::Matx34d& M2, 
   return A.colPivHouseholderQr().solve(b);
 }
 
-Triangulation TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
-                                   const TriangulationOptions& o) {
+TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
+                                         const TriangulationOptions& o) {
   o.Check();
   STEPOVER_CHECK(disparity.empty() || disparity.type() == CV_32F);
   StageTimer timer;
-  Triangulation out;
+  TriangulationResult out;
   double res = 0;
   for (int y = 0; y < disparity.rows; y += o.stride) {
     const float* d = disparity.ptr<float>(y);

@@ -19,7 +19,7 @@ struct TriangulationOptions {
   void Check() const;
 };
 
-struct Triangulation {
+struct TriangulationResult {
   std::vector<Eigen::Vector3d> points;  // left (rectified) camera frame, metres
   std::vector<cv::Point2f> pixels;      // their left pixels
   double mean_residual_px = 0;          // mean reprojection residual (both views)
@@ -32,7 +32,7 @@ Eigen::Vector3d TriangulateLinear(const cv::Matx34d& M1, const cv::Matx34d& M2, 
                                   const cv::Point2d& x2);
 
 // Every finite disparity of `disparity` (CV_32F): (u, v) <-> (u - d, v).
-Triangulation TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
-                                   const TriangulationOptions& options);
+TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
+                                         const TriangulationOptions& options);
 
 }  // namespace stepover::pipeline

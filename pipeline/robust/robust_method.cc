@@ -116,7 +116,7 @@ cv::Mat DisparityStage(const StereoInput& in, const RobustOptions& o, RobustDeta
         const float v = disparity.at<float>(y, x);
         if (std::isfinite(v)) seeds.push_back({cv::Point2f(float(x), float(y)), v});
       }
-    DenseDisparity grown = GrowRegions(in.left, in.right, roi_mask, seeds, o.growing);
+    RegionGrowingResult grown = GrowRegions(in.left, in.right, roi_mask, seeds, o.growing);
     m->stages.push_back({"region_growing", grown.ms, grown.Figures()});
     disparity = grown.disparity;
   }
@@ -260,7 +260,8 @@ cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& cali
   for (const auto& c : box.Corners()) {
     const Eigen::Vector3d x = frame.ToCamera(c);
     if (x.z() <= 1e-6) return cv::Mat();
-    px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()), cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
+    px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()),
+                    cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
   }
   std::vector<cv::Point> hull;
   cv::convexHull(px, hull);

@@ -101,8 +101,8 @@ struct RobustOptions {
 
 // By-products for --debug and the tests.
 struct RobustDetails {
-  HsiSegmentation segmentation;
-  HsiSegmentation segmentation_right;
+  HsiSegmentationResult segmentation;
+  HsiSegmentationResult segmentation_right;
   cv::Rect roi;
   SgbmResult sgbm;
   RefineTriangulationResult refine;

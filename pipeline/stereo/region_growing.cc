@@ -26,7 +26,7 @@ void RegionGrowingOptions::Check() const {
   STEPOVER_CHECK(subpixel_steps >= 0 && subpixel_steps <= 64);
 }
 
-nlohmann::json DenseDisparity::Figures() const {
+nlohmann::json RegionGrowingResult::Figures() const {
   return {{"seeds", seeds_given},
           {"seeds_used", seeds_used},
           {"dense_points", matched},
@@ -138,14 +138,14 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
   return seeds;
 }
 
-DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
-                           const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& o) {
+RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& o) {
   o.Check();
   STEPOVER_CHECK(left.size() == right.size());
   STEPOVER_CHECK(mask.empty() || (mask.type() == CV_8U && mask.size() == left.size()));
   StageTimer timer;
   const int W = left.cols, H = left.rows;
-  DenseDisparity out;
+  RegionGrowingResult out;
   out.seeds_given = static_cast<int>(seeds.size());
   out.mask_area = mask.empty() ? W * H : cv::countNonZero(mask);
   Matcher m(left, right, o);

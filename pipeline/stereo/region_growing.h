@@ -53,7 +53,7 @@ struct DenseSeed {
   float disparity = 0;
 };
 
-struct DenseDisparity {
+struct RegionGrowingResult {
   cv::Mat disparity;  // CV_32F, inf where no match
   cv::Mat score;      // CV_32F ZNCC of the accepted match, 0 where none
   int seeds_given = 0, seeds_used = 0;
@@ -84,7 +84,7 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
                                  const GridSeedOptions& options);
 
 // `left`, `right`: CV_8UC1 or CV_8UC3 (converted to grey); `mask`: CV_8U or empty.
-DenseDisparity GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
-                           const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& options);
+RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
+                                const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& options);
 
 }  // namespace stepover::pipeline

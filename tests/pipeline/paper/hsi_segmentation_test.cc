@@ -38,14 +38,14 @@ TEST(HsiSegmentation, CircularHue) {
   o.circular_hue = true;
   EXPECT_FALSE(SegmentObstacle(bgr, o).found);
   o.circular_hue = false;
-  const HsiSegmentation lit = SegmentObstacle(bgr, o);
+  const HsiSegmentationResult lit = SegmentObstacle(bgr, o);
   ASSERT_TRUE(lit.found);
   EXPECT_GT(lit.mask_area, 1000);
 }
 
 TEST(HsiSegmentation, PaperBoxIoU) {
   const render::StereoPair& clean = CleanPaperBoxPair();
-  const HsiSegmentation seg = SegmentObstacle(clean.left, HsiSegmentationOptions{}, &clean.calib);
+  const HsiSegmentationResult seg = SegmentObstacle(clean.left, HsiSegmentationOptions{}, &clean.calib);
   ASSERT_TRUE(seg.found) << seg.reason;
   const double iou = IoU(seg.mask, GtMask(clean.mask_left));
   std::printf("paper_box clean: IoU %.4f, mask %d px, shadow pixels %d\n", iou, seg.mask_area, seg.shadow_pixels);
@@ -61,14 +61,14 @@ TEST(HsiSegmentation, PaperBoxIoU) {
   noisy.sensor.full_well = 6000;
   noisy.render.spp = 4;  // the scene's own
   const render::StereoPair np = Render(noisy);
-  const HsiSegmentation sn = SegmentObstacle(np.left, HsiSegmentationOptions{}, &np.calib);
+  const HsiSegmentationResult sn = SegmentObstacle(np.left, HsiSegmentationOptions{}, &np.calib);
   ASSERT_TRUE(sn.found) << sn.reason;
   const double iou_n = IoU(sn.mask, GtMask(np.mask_left));
   std::printf("paper_box read noise 4 DN: IoU %.4f\n", iou_n);
   EXPECT_GE(iou_n, 0.8);
 
   // The right image's mask against mask_right.
-  const HsiSegmentation sr = SegmentRightFromLeft(clean.right, seg, HsiSegmentationOptions{}, 120);
+  const HsiSegmentationResult sr = SegmentRightFromLeft(clean.right, seg, HsiSegmentationOptions{}, 120);
   ASSERT_TRUE(sr.found);
   EXPECT_GE(IoU(sr.mask, GtMask(clean.mask_right)), 0.9);
 }
@@ -81,7 +81,8 @@ TEST(HsiSegmentation, ShadowRuleMatters) {
   const render::StereoPair p = Render(s);
   HsiSegmentationOptions with, without;
   without.shadow_handling = false;
-  const HsiSegmentation a = SegmentObstacle(p.left, with, &p.calib), b = SegmentObstacle(p.left, without, &p.calib);
+  const HsiSegmentationResult a = SegmentObstacle(p.left, with, &p.calib);
+  const HsiSegmentationResult b = SegmentObstacle(p.left, without, &p.calib);
   ASSERT_TRUE(a.found);
   const double ia = IoU(a.mask, GtMask(p.mask_left)), ib = b.found ? IoU(b.mask, GtMask(p.mask_left)) : 0.0;
   std::printf("IoU with shadow rule %.4f, without %.4f\n", ia, ib);

@@ -16,11 +16,11 @@ using namespace paper_testing;
 
 TEST(SparseMatching, PaperBoxInliersAgreeWithGroundTruth) {
   const render::StereoPair& p = CleanPaperBoxPair();
-  const HsiSegmentation sl = SegmentObstacle(p.left, HsiSegmentationOptions{}, &p.calib);
+  const HsiSegmentationResult sl = SegmentObstacle(p.left, HsiSegmentationOptions{}, &p.calib);
   ASSERT_TRUE(sl.found);
-  const HsiSegmentation sr = SegmentRightFromLeft(p.right, sl, HsiSegmentationOptions{}, 120);
+  const HsiSegmentationResult sr = SegmentRightFromLeft(p.right, sl, HsiSegmentationOptions{}, 120);
   ASSERT_TRUE(sr.found);
-  const SparseMatches m = MatchSparse(p.left, p.right, sl.mask, sr.mask, SparseMatchingOptions{});
+  const SparseMatchingResult m = MatchSparse(p.left, p.right, sl.mask, sr.mask, SparseMatchingOptions{});
   std::printf("keypoints %zu + %zu, matches %zu, row-consistent %zu, RANSAC %zu, final %zu\n",
               m.keypoints_left.size(), m.keypoints_right.size(), m.putative.size(), m.row_consistent.size(),
               m.ransac_inliers.size(), m.inliers.size());
@@ -50,7 +50,7 @@ TEST(SparseMatching, FullFrameKnownShift) {
   cv::GaussianBlur(big, big, cv::Size(0, 0), 1.2);
   cv::Mat left = big(cv::Rect(40, 0, 320, 240)).clone(), right = big(cv::Rect(47, 0, 320, 240)).clone();
   // A point at big's column X is at X - 40 in the left image and X - 47 in the right: d = 7.
-  const SparseMatches m = MatchSparse(left, right, cv::Mat(), cv::Mat(), SparseMatchingOptions{});
+  const SparseMatchingResult m = MatchSparse(left, right, cv::Mat(), cv::Mat(), SparseMatchingOptions{});
   ASSERT_GE(m.inliers.size(), 50u);
   for (const auto& s : m.inliers) EXPECT_NEAR(s.disparity, 7.0, 0.2);
 }

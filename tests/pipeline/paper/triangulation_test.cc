@@ -62,7 +62,7 @@ TEST(Triangulation, DisparityMapSkipsInf) {
   const StereoCalib c = MakeParallelRig(64, 48, 600, 600, 31.5, 23.5, 0.06);
   cv::Mat d(48, 64, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   d.at<float>(10, 20) = 36.0f;  // Z = 600 * 0.06 / 36 = 1 m
-  const Triangulation t = TriangulateDisparity(d, c.P1, c.P2, TriangulationOptions{});
+  const TriangulationResult t = TriangulateDisparity(d, c.P1, c.P2, TriangulationOptions{});
   ASSERT_EQ(t.points.size(), 1u);
   EXPECT_NEAR(t.points[0].z(), 1.0, 1e-12);
   EXPECT_NEAR(t.points[0].x(), (20 - 31.5) / 600.0, 1e-12);

@@ -69,11 +69,11 @@ TEST(RegionGrowing, FullFrameSlantedPlane) {
   cv::Mat rf;
   cv::remap(tex, rf, mapx, mapy, cv::INTER_CUBIC);
   rf.convertTo(right, CV_8U);
-  const SparseMatches sm = MatchSparse(left, right, cv::Mat(), cv::Mat(), SparseMatchingOptions{});
+  const SparseMatchingResult sm = MatchSparse(left, right, cv::Mat(), cv::Mat(), SparseMatchingOptions{});
   std::vector<DenseSeed> seeds;
   for (const auto& s : sm.inliers) seeds.push_back({s.left, s.disparity});
   ASSERT_GE(seeds.size(), 20u);
-  const DenseDisparity dd = GrowRegions(left, right, cv::Mat(), seeds, RegionGrowingOptions{});
+  const RegionGrowingResult dd = GrowRegions(left, right, cv::Mat(), seeds, RegionGrowingOptions{});
   double sum = 0;
   int n = 0, bad1 = 0;
   for (int y = 0; y < H; ++y)
