@@ -112,6 +112,30 @@ json EvalTiming::ToJson() const {
 
 std::string LevelLabelOf(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 
+bool IsBoxFactor(const GridFactor& f) {
+  for (const auto& l : f.levels)
+    for (const auto& kv : l.set)
+      if (kv.first.rfind("boxes", 0) == 0) return true;
+  return false;
+}
+
+std::vector<const RunRecord*> SelectPaperBoxRuns(const RunTable& t, const Sweep& sweep, const std::string& method,
+                                                 bool reference_only) {
+  std::vector<const RunRecord*> out;
+  for (const RunRecord* r : SelectRuns(t, method)) {
+    bool paper_box = true;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(r->true_dim[a] - kPaperTable1.real_cm[a] / 100) > 5e-4) paper_box = false;
+    if (!paper_box) continue;
+    bool reference = true;
+    if (reference_only)
+      for (const auto& f : sweep.grid)
+        if (!IsBoxFactor(f) && LevelLabelOf(r->Lookup(f.name)) != f.levels.front().label) reference = false;
+    if (reference) out.push_back(r);
+  }
+  return out;
+}
+
 std::vector<const RunRecord*> SelectRuns(const RunTable& t, const std::string& method, const std::string& factor,
                                          const std::string& label) {
   std::vector<const RunRecord*> out;
@@ -303,31 +327,15 @@ json Summarize(const Sweep& sweep, const RunTable& table, const EvalTiming& timi
   s["factors"] = factors;
   // The paper's Table I scene: the runs whose true box is paper_box's.
   json pb = json::object();
-  for (const auto& m : methods) {
-    std::vector<const RunRecord*> all, ref;
-    for (const RunRecord* r : SelectRuns(table, m)) {
-      if (std::abs(r->true_dim[0] - 0.0985) > 5e-4 || std::abs(r->true_dim[1] - 0.0475) > 5e-4 ||
-          std::abs(r->true_dim[2] - 0.1198) > 5e-4)
-        continue;
-      all.push_back(r);
-      bool reference = true;  // every other factor at its first (reference) level
-      for (const auto& f : sweep.grid) {
-        const std::string lab = LevelLabelOf(r->Lookup(f.name));
-        bool box_factor = false;
-        for (const auto& l : f.levels)
-          for (const auto& kv : l.set)
-            if (kv.first.rfind("boxes", 0) == 0) box_factor = true;
-        if (!box_factor && lab != f.levels.front().label) reference = false;
-      }
-      if (reference) ref.push_back(r);
-    }
-    pb[m] = {{"all_conditions", ToJson(ComputeStats(all))}, {"reference_conditions", ToJson(ComputeStats(ref))}};
-  }
+  for (const auto& m : methods)
+    pb[m] = {{"all_conditions", ToJson(ComputeStats(SelectPaperBoxRuns(table, sweep, m, false)))},
+             {"reference_conditions", ToJson(ComputeStats(SelectPaperBoxRuns(table, sweep, m, true)))}};
   s["paper_box"] = pb;
-  s["paper_table1"] = {{"real_cm", {9.85, 4.75, 11.98}},
-                       {"measured_cm", {9.93, 4.93, 12.23}},
-                       {"error_mm", {0.8, 1.8, 2.5}},
-                       {"error_pct", {0.8, 3.8, 2.1}}};
+  const PaperTable1& t1 = kPaperTable1;
+  s["paper_table1"] = {{"real_cm", t1.real_cm},
+                       {"measured_cm", t1.measured_cm},
+                       {"error_mm", t1.error_mm},
+                       {"error_pct", t1.error_pct}};
   return s;
 }
 

@@ -5,6 +5,7 @@
 // Work goes in batches: a batch of pairs is rendered in parallel (TBB, one pair per
 // task), then every (pair, method) of the batch is measured in parallel, so memory
 // stays bounded and the wall time splits cleanly into render and measure.
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -86,5 +87,22 @@ std::string DefaultResultsDir();
 std::vector<const RunRecord*> SelectRuns(const RunTable& t, const std::string& method, const std::string& factor = "",
                                          const std::string& label = "");
 std::string LevelLabelOf(const nlohmann::json& v);
+
+// The paper's Table I (method.md), as it prints it: length, width, height.
+struct PaperTable1 {
+  std::array<double, 3> real_cm;
+  std::array<double, 3> measured_cm;
+  std::array<double, 3> error_mm;
+  std::array<double, 3> error_pct;
+};
+inline constexpr PaperTable1 kPaperTable1 = {{9.85, 4.75, 11.98}, {9.93, 4.93, 12.23}, {0.8, 1.8, 2.5}, {0.8, 3.8, 2.1}};
+
+// True for a grid factor that sets box keys (the box, not a condition).
+bool IsBoxFactor(const GridFactor& f);
+// Runs of `method` whose true box has the paper's dimensions (within 0.5 mm); with
+// `reference_only`, only those at the reference conditions: every factor that is not a
+// box factor at its first level.
+std::vector<const RunRecord*> SelectPaperBoxRuns(const RunTable& t, const Sweep& sweep, const std::string& method,
+                                                 bool reference_only);
 
 }  // namespace stepover::eval

@@ -50,19 +50,6 @@ std::vector<std::string> Methods(const RunTable& t) {
   return m;
 }
 
-bool IsPaperBox(const RunRecord& r) {
-  return std::abs(r.true_dim[0] - 0.0985) <= 5e-4 && std::abs(r.true_dim[1] - 0.0475) <= 5e-4 &&
-         std::abs(r.true_dim[2] - 0.1198) <= 5e-4;
-}
-
-// True when the factor sets box keys (it is then not a "condition").
-bool IsBoxFactor(const GridFactor& f) {
-  for (const auto& l : f.levels)
-    for (const auto& kv : l.set)
-      if (kv.first.rfind("boxes", 0) == 0) return true;
-  return false;
-}
-
 bool IsSensorFactor(const GridFactor& f) {
   for (const auto& l : f.levels)
     for (const auto& kv : l.set)
@@ -123,8 +110,10 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   }
 
   // Table I.
+  const PaperTable1& t1 = kPaperTable1;
   md << "## The paper's Table I beside both methods on `paper_box`\n\n";
-  md << "The paper's box (9.85 x 4.75 x 11.98 cm) in this sweep: the runs whose true box has paper_box's dimensions. "
+  md << "The paper's box (" << F(t1.real_cm[0]) << " x " << F(t1.real_cm[1]) << " x " << F(t1.real_cm[2])
+     << " cm) in this sweep: the runs whose true box has paper_box's dimensions. "
         "*Reference conditions*: every non-box factor at its first level";
   std::vector<std::string> refs;
   for (const auto& f : sweep.grid)
@@ -132,23 +121,18 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   for (size_t i = 0; i < refs.size(); ++i) md << (i ? ", " : " (") << refs[i] << (i + 1 == refs.size() ? ")" : "");
   md << ". Measured = mean measured dimension; error = mean signed error (mean |error| %).\n\n";
   md << "| | n | length cm | width cm | height cm | length error | width error | height error |\n|---|---|---|---|---|---|---|---|\n";
-  md << "| paper: real box | 1 | 9.85 | 4.75 | 11.98 | | | |\n";
-  md << "| paper: measured | 1 | 9.93 | 4.93 | 12.23 | +0.8 mm (0.8 %) | +1.8 mm (3.8 %) | +2.5 mm (2.1 %) |\n";
+  md << "| paper: real box | 1";
+  for (int a = 0; a < 3; ++a) md << " | " << F(t1.real_cm[a]);
+  md << " | | | |\n| paper: measured | 1";
+  for (int a = 0; a < 3; ++a) md << " | " << F(t1.measured_cm[a]);
+  for (int a = 0; a < 3; ++a) md << " | " << Signed(t1.error_mm[a]) << " mm (" << F(t1.error_pct[a], 1) << " %)";
+  md << " |\n";
   for (const auto& m : methods) {
     for (int pass = 0; pass < 2; ++pass) {
-      std::vector<const RunRecord*> sel;
-      for (const RunRecord* r : SelectRuns(t, m)) {
-        if (!IsPaperBox(*r)) continue;
-        bool ref = true;
-        for (const auto& f : sweep.grid)
-          if (!IsBoxFactor(f) && LevelLabelOf(r->Lookup(f.name)) != f.levels.front().label) ref = false;
-        if (pass == 1 || ref) sel.push_back(r);
-      }
-      const GroupStats s = ComputeStats(sel);
+      const GroupStats s = ComputeStats(SelectPaperBoxRuns(t, sweep, m, pass == 0));
       md << "| " << m << ", " << (pass == 0 ? "reference conditions" : "all conditions") << " | " << s.n << " ("
          << s.detected << " detected)";
-      const double truth[3] = {9.85, 4.75, 11.98};
-      for (int a = 0; a < 3; ++a) md << " | " << F(truth[a] + s.axis[a].signed_mean / 10.0, 2);
+      for (int a = 0; a < 3; ++a) md << " | " << F(t1.real_cm[a] + s.axis[a].signed_mean / 10.0, 2);
       for (int a = 0; a < 3; ++a)
         md << " | " << Signed(s.axis[a].signed_mean) << " mm (" << F(s.axis[a].rel_mean, 1) << " %)";
       md << " |\n";
