@@ -1,5 +1,6 @@
 stepover_add_library(stepover_eval
   SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
+    eval_benchmark.cc
   DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core)
 # The evaluation suite (issue 5): the default sweep is found relative to the source tree.
 set_source_files_properties(evaluate.cc PROPERTIES COMPILE_DEFINITIONS "STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\"")
