@@ -85,8 +85,8 @@ CommandRegistrar reg(
           ->check(CLI::IsMember({"paper", "robust"}));
       sub.add_option("--out", a->out, "Output measurement.json (default: DIR/measurement.json)");
       sub.add_option("--debug", a->debug,
-                     "Folder for debug output: mask overlay, matches before/after RANSAC, disparity colour map, "
-                     "point cloud PLY");
+                     "Folder for debug output, either method: overlay_left.png, disparity_color.png, "
+                     "disparity.pfm, cloud.ply; the paper's adds its segmented images and matches before/after RANSAC");
       sub.add_option("--robot", a->robot,
                      "Robot JSON (max_step_height, max_step_length, foot_length, clearance; top level or under "
                      "\"robot\"); default: DIR/truth.json's scene.robot, else built-in defaults");

@@ -1,14 +1,12 @@
 #include "pipeline/robust/point_cloud.h"
 
 #include <cmath>
-#include <sstream>
 
 #include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
-#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/stage_timer.h"
 
@@ -91,27 +89,6 @@ PointCloudResult BuildPointCloud(const RawPoints& raw, const PointCloudOptions& 
   }
   res.ms = timer.ms();
   return res;
-}
-
-void WritePly(const std::string& path, const Cloud& cloud, const std::vector<Eigen::Vector3d>& extra_points,
-              const std::vector<std::pair<int, int>>& extra_edges, const cv::Vec3b& extra_bgr) {
-  std::ostringstream s;
-  const size_t n = cloud.size() + extra_points.size();
-  s << "ply\nformat ascii 1.0\ncomment stepover robust method: cloud (left camera frame, m)";
-  if (!extra_points.empty()) s << " + fitted box";
-  s << "\nelement vertex " << n << "\nproperty float x\nproperty float y\nproperty float z\n"
-    << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-  if (!extra_edges.empty()) s << "element edge " << extra_edges.size() << "\nproperty int vertex1\nproperty int vertex2\n";
-  s << "end_header\n";
-  auto put = [&](const Eigen::Vector3d& p, const cv::Vec3b& c) {
-    s << static_cast<float>(p.x()) << ' ' << static_cast<float>(p.y()) << ' ' << static_cast<float>(p.z()) << ' '
-      << int(c[2]) << ' ' << int(c[1]) << ' ' << int(c[0]) << '\n';
-  };
-  for (size_t i = 0; i < cloud.size(); ++i) put(cloud.xyz[i], cloud.bgr[i]);
-  for (const auto& p : extra_points) put(p, extra_bgr);
-  const int base = static_cast<int>(cloud.size());
-  for (const auto& [a, b] : extra_edges) s << base + a << ' ' << base + b << '\n';
-  WriteFileAtomic(path, s.str());
 }
 
 }  // namespace stepover::pipeline

@@ -56,9 +56,4 @@ RawPoints PointsFromDisparity(const cv::Mat& disparity, const cv::Mat& left_bgr,
 // VoxelGrid + StatisticalOutlierRemoval over `raw` (whose xyz may have been refined).
 PointCloudResult BuildPointCloud(const RawPoints& raw, const PointCloudOptions& options);
 
-// Writes an ASCII PLY of `cloud` (with colour), plus optional extra coloured points
-// and edges (e.g. a fitted box), atomically.
-void WritePly(const std::string& path, const Cloud& cloud, const std::vector<Eigen::Vector3d>& extra_points = {},
-              const std::vector<std::pair<int, int>>& extra_edges = {}, const cv::Vec3b& extra_bgr = {0, 255, 0});
-
 }  // namespace stepover::pipeline

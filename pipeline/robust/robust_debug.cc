@@ -1,12 +1,12 @@
 #include "pipeline/robust/robust_debug.h"
 
-#include <algorithm>
-#include <cmath>
+#include <filesystem>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
 #include "core/image_io.h"
+#include "pipeline/debug_output.h"
 
 namespace stepover::pipeline {
 
@@ -40,6 +40,7 @@ void DrawBox(cv::Mat* image, const Box& box, const FloorFrame& frame, const Ster
 
 void WriteRobustDebug(const std::string& dir, const StereoInput& input, const Measurement& m,
                       const RobustDetails& d) {
+  namespace fs = std::filesystem;
   MakeDirs(dir);
   cv::Mat vis = input.left.clone();
   cv::rectangle(vis, d.roi, cv::Scalar(255, 128, 0), 1);
@@ -53,31 +54,9 @@ void WriteRobustDebug(const std::string& dir, const StereoInput& input, const Me
                                              1000 * m.obstacles[0].width, 1000 * m.obstacles[0].height);
   cv::putText(vis, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
   cv::putText(vis, label, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  WriteImageAtomic(dir + "/robust_box_left.png", vis);
+  WriteImageAtomic((fs::path(dir) / kDebugOverlay).string(), vis);
 
-  if (!d.sgbm.disparity.empty()) {
-    const cv::Mat& disp = m.disparity.empty() ? d.sgbm.disparity : m.disparity;
-    double lo = 1e30, hi = -1e30;
-    for (int y = 0; y < disp.rows; ++y)
-      for (int x = 0; x < disp.cols; ++x) {
-        const float v = disp.at<float>(y, x);
-        if (std::isfinite(v)) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
-      }
-    cv::Mat grey(disp.size(), CV_8U, cv::Scalar(0)), valid(disp.size(), CV_8U, cv::Scalar(0));
-    if (hi > lo)
-      for (int y = 0; y < disp.rows; ++y)
-        for (int x = 0; x < disp.cols; ++x) {
-          const float v = disp.at<float>(y, x);
-          if (!std::isfinite(v)) continue;
-          grey.at<uchar>(y, x) = cv::saturate_cast<uchar>(255.0 * (v - lo) / (hi - lo));
-          valid.at<uchar>(y, x) = 255;
-        }
-    cv::Mat colour;
-    cv::applyColorMap(grey, colour, cv::COLORMAP_JET);
-    colour.setTo(cv::Scalar(0, 0, 0), valid == 0);
-    WriteImageAtomic(dir + "/robust_disparity.png", colour);
-    WritePfm(dir + "/robust_disparity.pfm", disp);
-  }
+  if (!d.sgbm.disparity.empty()) WriteDisparityDebug(dir, m.disparity.empty() ? d.sgbm.disparity : m.disparity);
 
   std::vector<Eigen::Vector3d> box_pts;
   std::vector<std::pair<int, int>> edges;
@@ -85,7 +64,9 @@ void WriteRobustDebug(const std::string& dir, const StereoInput& input, const Me
     for (const auto& p : BoxCornersInCamera(d.box.box, d.frame)) box_pts.push_back(p);
     for (const auto& e : kEdges) edges.emplace_back(e[0], e[1]);
   }
-  WritePly(dir + "/robust_cloud_box.ply", d.cloud.cloud, box_pts, edges);
+  WritePly((fs::path(dir) / kDebugCloud).string(),
+           std::string("stepover robust method: cloud (left camera frame, m)") + (box_pts.empty() ? "" : " + fitted box"),
+           d.cloud.cloud.xyz, d.cloud.cloud.bgr, box_pts, edges);
 }
 
 }  // namespace stepover::pipeline

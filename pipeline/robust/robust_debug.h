@@ -1,6 +1,7 @@
 #pragma once
-// --debug DIR for the robust method: the fitted box (and the initial one) drawn into
-// the left image, the SGBM disparity as a colour map, the cloud with the box as PLY.
+// `measure --debug DIR` for the robust method (the files both methods write:
+// pipeline/debug_output.h): the fitted box (and the initial one) drawn into the left
+// image, the disparity, the cloud with the box.
 #include <array>
 #include <string>
 
@@ -17,7 +18,10 @@ std::array<Eigen::Vector3d, 8> BoxCornersInCamera(const Box& box, const FloorFra
 void DrawBox(cv::Mat* image, const Box& box, const FloorFrame& frame, const StereoCalib& calib,
              const cv::Scalar& bgr, int thickness = 1);
 
-// Writes DIR/robust_box_left.png, DIR/robust_disparity.png, DIR/robust_cloud_box.ply.
+// Writes into `dir` (created): overlay_left.png (the ROI in blue, the initial box in
+// yellow, the fitted box in green, the dimensions), disparity_color.png and
+// disparity.pfm (the disparity the points came from), cloud.ply (the filtered cloud with
+// the fitted box's 8 corners and 12 edges).
 void WriteRobustDebug(const std::string& dir, const StereoInput& input, const Measurement& m,
                       const RobustDetails& details);
 

@@ -153,8 +153,8 @@ TEST(PaperMethod, MeasureCli) {
     EXPECT_TRUE(j.at("obstacles")[0].contains(k)) << k;
   EXPECT_TRUE(j.at("stages").at("sparse_matching").contains("inliers"));
   EXPECT_TRUE(j.at("stages").at("segmentation").contains("ms"));
-  for (const char* f : {"mask_overlay.png", "matches_putative.png", "matches_ransac.png", "disparity_color.png",
-                        "cloud.ply"})
+  for (const char* f : {"overlay_left.png", "matches_putative.png", "matches_ransac.png", "disparity_color.png",
+                        "disparity.pfm", "cloud.ply"})
     EXPECT_TRUE(std::filesystem::exists(tmp + "/dbg/" + f)) << f;
   // --robot FILE overrides truth.json's robot: a tiny robot cannot cross.
   WriteFileAtomic(tmp + "/robot.json", R"({"max_step_height": 0.05, "max_step_length": 0.1})");

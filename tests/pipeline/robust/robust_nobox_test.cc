@@ -29,12 +29,17 @@ TEST(RobustNoBox, EmptyObstaclesWithReason) {
   render::WriteStereoPair(dir, pair);
   const std::string out = dir + "/m.json";
   std::filesystem::remove(out);
-  const std::string cmd = std::string(STEPOVER_BINARY) + " measure " + dir + " --method robust --quiet --out " + out;
+  std::filesystem::remove_all(dir + "/dbg");
+  const std::string cmd =
+      std::string(STEPOVER_BINARY) + " measure " + dir + " --method robust --quiet --out " + out + " --debug " + dir + "/dbg";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   const nlohmann::json jf = nlohmann::json::parse(ReadFile(out));
   EXPECT_EQ(jf["method"], "robust");
   EXPECT_TRUE(jf["obstacles"].empty());
   EXPECT_FALSE(jf["reason"].get<std::string>().empty());
+  // --debug writes the files both methods write, under the same names (pipeline/debug_output.h).
+  for (const char* f : {"overlay_left.png", "disparity_color.png", "disparity.pfm", "cloud.ply"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/dbg/" + f)) << f;
 }
 
 TEST(RobustRefineTriangulation, ExactMatchesStayPut) {
