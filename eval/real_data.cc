@@ -160,7 +160,17 @@ LoadedRealPair LoadRealPair(const RealPair& p) {
   return l;
 }
 
+void RealEvalOptions::Check() const {
+  if (methods.empty()) throw InputError("--methods", "", "at least one of grow, opencv-sgbm, sgbm");
+  for (const std::string& m : methods)
+    if (m != "grow" && m != "opencv-sgbm" && m != "sgbm") throw InputError("--methods", m, "one of grow, opencv-sgbm, sgbm");
+  STEPOVER_CHECK_GE(block_size, 1);
+  STEPOVER_CHECK_EQ(block_size % 2, 1);
+  STEPOVER_CHECK_LE(block_size, 11);
+}
+
 std::vector<RealPairResult> EvaluateRealPairs(const std::vector<RealPair>& pairs, const RealEvalOptions& options) {
+  options.Check();
   std::vector<RealPairResult> results;
   Progress::SetGloballyEnabled(options.progress);
   Progress progress("eval-real", static_cast<long>(pairs.size() * options.methods.size()), "runs");

@@ -54,6 +54,7 @@ struct RealEvalOptions {
   std::vector<std::string> methods = {"grow", "opencv-sgbm", "sgbm"};
   int block_size = 5;   // SGBM block
   bool progress = true; // progress on stderr
+  void Check() const;   // InputError naming --methods on none or an unknown one
 };
 
 std::vector<RealPairResult> EvaluateRealPairs(const std::vector<RealPair>& pairs, const RealEvalOptions& options);

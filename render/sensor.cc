@@ -34,6 +34,7 @@ double SensorNoiseVariance(const SensorSpec& s, double signal) {
 }
 
 cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed, int eye, const SensorOptions& opt) {
+  opt.Check();
   CV_Assert(radiance.type() == CV_32FC3);
   // Optical blur on the radiance (before anything saturates, as a lens would).
   cv::Mat lin = radiance;

@@ -25,6 +25,7 @@ namespace stepover::render {
 struct SensorOptions {
   bool noise = true;     // false: the clean chain (no shot or read noise), for tests
   bool quantise = true;  // false: return CV_32FC3 values in [0, 1] after gamma (no quantisation, no JPEG)
+  void Check() const {}  // every combination is valid (the sensor's numbers are the scene's, SensorSpec)
 };
 
 // `radiance`: CV_32FC3 BGR linear. Returns CV_8UC3 (bit_depth 8) or CV_16UC3

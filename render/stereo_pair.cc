@@ -14,6 +14,7 @@
 namespace stepover::render {
 
 StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
+  options.Check();
   const auto start = std::chrono::steady_clock::now();
   const EmbreeScene embree(scene);
   const Renderer renderer(scene, embree);

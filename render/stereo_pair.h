@@ -14,6 +14,7 @@ namespace stepover::render {
 struct RenderOptions {
   bool progress = true;  // progress on stderr for long renders
   // Threads come from the caller's core/threads.h ThreadLimit (TBB's global control).
+  void Check() const {}  // every value is valid (what is rendered is the scene's, checked by ParseScene)
 };
 
 struct StereoPair {
