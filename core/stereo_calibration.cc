@@ -71,11 +71,12 @@ JointFit Fit(const std::vector<Corners>& left, const std::vector<Corners>& right
 }  // namespace
 
 void StereoCalibrationOptions::Check() const {
-  STEPOVER_CHECK(board.width >= 2 && board.height >= 2);
-  STEPOVER_CHECK(square > 0);
-  STEPOVER_CHECK(subpix_half_window >= 1);
-  STEPOVER_CHECK(max_pair_rms > 0);
-  STEPOVER_CHECK(alpha == -1 || (alpha >= 0 && alpha <= 1));
+  STEPOVER_CHECK_GE(board.width, 2);
+  STEPOVER_CHECK_GE(board.height, 2);
+  STEPOVER_CHECK_GT(square, 0);
+  STEPOVER_CHECK_GE(subpix_half_window, 1);
+  STEPOVER_CHECK_GT(max_pair_rms, 0);
+  STEPOVER_CHECK_MSG(alpha == -1 || (alpha >= 0 && alpha <= 1), "alpha = " + std::to_string(alpha));
 }
 
 nlohmann::json StereoCalibrationResult::ToJson() const {

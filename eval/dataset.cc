@@ -65,7 +65,9 @@ void RemoveStaleTemporaries(const fs::path& dir) {
 
 void DatasetOptions::Check() const {
   if (out_dir.empty()) throw InputError("--out", "", "a dataset folder");
-  STEPOVER_CHECK(shard.count >= 1 && shard.index >= 0 && shard.index < shard.count);
+  STEPOVER_CHECK_GE(shard.count, 1);
+  STEPOVER_CHECK_GE(shard.index, 0);
+  STEPOVER_CHECK_LT(shard.index, shard.count);
 }
 
 const std::vector<std::string>& PairFiles() {

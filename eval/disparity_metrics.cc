@@ -36,11 +36,13 @@ std::string Lower(std::string s) {
 }  // namespace
 
 void EvalDispOptions::Check() const {
-  STEPOVER_CHECK(!bad_thresholds.empty());
-  for (double t : bad_thresholds) STEPOVER_CHECK(t > 0);
-  STEPOVER_CHECK(mask_threshold >= 1 && mask_threshold <= 255);
-  STEPOVER_CHECK(max_disparity >= 0);
-  STEPOVER_CHECK(d1_abs >= 0 && d1_rel >= 0);
+  STEPOVER_CHECK_GE(bad_thresholds.size(), size_t{1});
+  for (double t : bad_thresholds) STEPOVER_CHECK_GT(t, 0);
+  STEPOVER_CHECK_GE(mask_threshold, 1);
+  STEPOVER_CHECK_LE(mask_threshold, 255);
+  STEPOVER_CHECK_GE(max_disparity, 0);
+  STEPOVER_CHECK_GE(d1_abs, 0);
+  STEPOVER_CHECK_GE(d1_rel, 0);
 }
 
 double DisparityMetrics::BadValid(double t) const {

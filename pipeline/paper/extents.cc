@@ -13,10 +13,13 @@
 namespace stepover::pipeline {
 
 void ExtentsOptions::Check() const {
-  STEPOVER_CHECK(max_height_factor > 1 && outlier_margin >= 0);
-  STEPOVER_CHECK(trim_fraction >= 0 && trim_fraction < 0.25);
-  STEPOVER_CHECK(min_points >= 3);
-  STEPOVER_CHECK(footprint_min_height_frac >= 0 && footprint_min_height_frac < 1);
+  STEPOVER_CHECK_GT(max_height_factor, 1);
+  STEPOVER_CHECK_GE(outlier_margin, 0);
+  STEPOVER_CHECK_GE(trim_fraction, 0);
+  STEPOVER_CHECK_LT(trim_fraction, 0.25);
+  STEPOVER_CHECK_GE(min_points, 3);
+  STEPOVER_CHECK_GE(footprint_min_height_frac, 0);
+  STEPOVER_CHECK_LT(footprint_min_height_frac, 1);
 }
 
 nlohmann::json ExtentsResult::Figures() const {

@@ -12,9 +12,12 @@
 namespace stepover::pipeline {
 
 void HeightOptions::Check() const {
-  STEPOVER_CHECK(edge_offset >= 0 && edge_band >= 1 && column_margin >= 0);
-  STEPOVER_CHECK(trim_fraction >= 0 && trim_fraction < 0.5);
-  STEPOVER_CHECK(min_points >= 1);
+  STEPOVER_CHECK_GE(edge_offset, 0);
+  STEPOVER_CHECK_GE(edge_band, 1);
+  STEPOVER_CHECK_GE(column_margin, 0);
+  STEPOVER_CHECK_GE(trim_fraction, 0);
+  STEPOVER_CHECK_LT(trim_fraction, 0.5);
+  STEPOVER_CHECK_GE(min_points, 1);
 }
 
 nlohmann::json HeightResult::Figures() const {

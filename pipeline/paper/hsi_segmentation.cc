@@ -13,18 +13,30 @@
 namespace stepover::pipeline {
 
 void HsiSegmentationOptions::Check() const {
-  STEPOVER_CHECK(neighbourhood >= 1);
-  STEPOVER_CHECK(hue_threshold > 0 && hue_threshold <= 180);
-  STEPOVER_CHECK(saturation_threshold > 0 && saturation_threshold <= 1);
-  STEPOVER_CHECK(patch_width_frac > 0 && patch_width_frac <= 1 && patch_height_frac > 0 && patch_height_frac <= 1);
-  STEPOVER_CHECK(patch_bottom_margin >= 0);
-  STEPOVER_CHECK(min_saturation_for_hue >= 0 && min_saturation_for_hue < 1);
-  STEPOVER_CHECK(intensity_threshold > 0);
-  STEPOVER_CHECK(shadow_min_ratio >= 0 && shadow_min_ratio < shadow_max_ratio && shadow_max_ratio <= 1);
-  STEPOVER_CHECK(shadow_chroma_tol >= 0);
-  STEPOVER_CHECK(open_kernel >= 0 && close_kernel >= 0 && boundary_refine >= 0);
-  STEPOVER_CHECK(min_component_area >= 1);
-  STEPOVER_CHECK(path_half_width > 0 && path_width_frac > 0 && path_width_frac <= 1);
+  STEPOVER_CHECK_GE(neighbourhood, 1);
+  STEPOVER_CHECK_GT(hue_threshold, 0);
+  STEPOVER_CHECK_LE(hue_threshold, 180);
+  STEPOVER_CHECK_GT(saturation_threshold, 0);
+  STEPOVER_CHECK_LE(saturation_threshold, 1);
+  STEPOVER_CHECK_GT(patch_width_frac, 0);
+  STEPOVER_CHECK_LE(patch_width_frac, 1);
+  STEPOVER_CHECK_GT(patch_height_frac, 0);
+  STEPOVER_CHECK_LE(patch_height_frac, 1);
+  STEPOVER_CHECK_GE(patch_bottom_margin, 0);
+  STEPOVER_CHECK_GE(min_saturation_for_hue, 0);
+  STEPOVER_CHECK_LT(min_saturation_for_hue, 1);
+  STEPOVER_CHECK_GT(intensity_threshold, 0);
+  STEPOVER_CHECK_GE(shadow_min_ratio, 0);
+  STEPOVER_CHECK_LT(shadow_min_ratio, shadow_max_ratio);
+  STEPOVER_CHECK_LE(shadow_max_ratio, 1);
+  STEPOVER_CHECK_GE(shadow_chroma_tol, 0);
+  STEPOVER_CHECK_GE(open_kernel, 0);
+  STEPOVER_CHECK_GE(close_kernel, 0);
+  STEPOVER_CHECK_GE(boundary_refine, 0);
+  STEPOVER_CHECK_GE(min_component_area, 1);
+  STEPOVER_CHECK_GT(path_half_width, 0);
+  STEPOVER_CHECK_GT(path_width_frac, 0);
+  STEPOVER_CHECK_LE(path_width_frac, 1);
 }
 
 nlohmann::json HsiSegmentationResult::Figures() const {

@@ -16,7 +16,7 @@ void PaperOptions::Check() const {
   height.Check();
   triangulation.Check();
   extents.Check();
-  STEPOVER_CHECK(std::isfinite(max_disparity));
+  STEPOVER_CHECK_MSG(std::isfinite(max_disparity), "max_disparity = " + std::to_string(max_disparity));
 }
 
 namespace {

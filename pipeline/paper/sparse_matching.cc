@@ -18,13 +18,26 @@
 namespace stepover::pipeline {
 
 void SparseMatchingOptions::Check() const {
-  STEPOVER_CHECK(max_features >= 0 && octave_layers >= 1 && crop_margin >= 0);
-  STEPOVER_CHECK(contrast_threshold > 0 && edge_threshold > 0 && sigma > 0);
-  STEPOVER_CHECK(ratio > 0 && ratio <= 1);
-  STEPOVER_CHECK(row_tolerance >= 0 && max_disparity >= min_disparity);
-  STEPOVER_CHECK(refine_min_mask_fraction >= 0 && refine_min_mask_fraction <= 1);
-  STEPOVER_CHECK(refine_radius >= 0 && refine_search >= 1 && refine_min_zncc > -1 && refine_min_zncc < 1);
-  STEPOVER_CHECK(ransac_threshold > 0 && ransac_confidence > 0 && ransac_confidence < 1 && ransac_max_iters > 0);
+  STEPOVER_CHECK_GE(max_features, 0);
+  STEPOVER_CHECK_GE(octave_layers, 1);
+  STEPOVER_CHECK_GE(crop_margin, 0);
+  STEPOVER_CHECK_GT(contrast_threshold, 0);
+  STEPOVER_CHECK_GT(edge_threshold, 0);
+  STEPOVER_CHECK_GT(sigma, 0);
+  STEPOVER_CHECK_GT(ratio, 0);
+  STEPOVER_CHECK_LE(ratio, 1);
+  STEPOVER_CHECK_GE(row_tolerance, 0);
+  STEPOVER_CHECK_GE(max_disparity, min_disparity);
+  STEPOVER_CHECK_GE(refine_min_mask_fraction, 0);
+  STEPOVER_CHECK_LE(refine_min_mask_fraction, 1);
+  STEPOVER_CHECK_GE(refine_radius, 0);
+  STEPOVER_CHECK_GE(refine_search, 1);
+  STEPOVER_CHECK_GT(refine_min_zncc, -1);
+  STEPOVER_CHECK_LT(refine_min_zncc, 1);
+  STEPOVER_CHECK_GT(ransac_threshold, 0);
+  STEPOVER_CHECK_GT(ransac_confidence, 0);
+  STEPOVER_CHECK_LT(ransac_confidence, 1);
+  STEPOVER_CHECK_GT(ransac_max_iters, 0);
 }
 
 nlohmann::json SparseMatchingResult::Figures() const {

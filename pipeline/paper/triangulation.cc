@@ -9,7 +9,10 @@
 
 namespace stepover::pipeline {
 
-void TriangulationOptions::Check() const { STEPOVER_CHECK(stride >= 1 && min_disparity >= 0); }
+void TriangulationOptions::Check() const {
+  STEPOVER_CHECK_GE(stride, 1);
+  STEPOVER_CHECK_GE(min_disparity, 0);
+}
 
 nlohmann::json TriangulationResult::Figures() const {
   return {{"points", points.size()}, {"mean_residual_px", mean_residual_px}};

@@ -15,13 +15,22 @@
 namespace stepover::pipeline {
 
 void BoxFitOptions::Check() const {
-  STEPOVER_CHECK(height_percentile > 0.5 && height_percentile <= 1.0);
-  STEPOVER_CHECK(loss == "cauchy" || loss == "huber" || loss == "none");
-  STEPOVER_CHECK(loss_scale > 0);
-  STEPOVER_CHECK(free_space_margin >= 0 && free_space_stop >= 0 && free_space_weight >= 0);
-  STEPOVER_CHECK(max_points >= 10 && max_rays >= 0 && max_iterations > 0);
-  STEPOVER_CHECK(correlated_points >= 1 && edge_sigma_px >= 0 && disparity_bias_px >= 0);
-  STEPOVER_CHECK(restart_silhouette_px >= 0 && restart_gain > 0 && restart_gain <= 1);
+  STEPOVER_CHECK_GT(height_percentile, 0.5);
+  STEPOVER_CHECK_LE(height_percentile, 1.0);
+  STEPOVER_CHECK_MSG(loss == "cauchy" || loss == "huber" || loss == "none", "loss = \"" + loss + "\"");
+  STEPOVER_CHECK_GT(loss_scale, 0);
+  STEPOVER_CHECK_GE(free_space_margin, 0);
+  STEPOVER_CHECK_GE(free_space_stop, 0);
+  STEPOVER_CHECK_GE(free_space_weight, 0);
+  STEPOVER_CHECK_GE(max_points, 10);
+  STEPOVER_CHECK_GE(max_rays, 0);
+  STEPOVER_CHECK_GT(max_iterations, 0);
+  STEPOVER_CHECK_GE(correlated_points, 1);
+  STEPOVER_CHECK_GE(edge_sigma_px, 0);
+  STEPOVER_CHECK_GE(disparity_bias_px, 0);
+  STEPOVER_CHECK_GE(restart_silhouette_px, 0);
+  STEPOVER_CHECK_GT(restart_gain, 0);
+  STEPOVER_CHECK_LE(restart_gain, 1);
 }
 
 nlohmann::json BoxFitResult::Figures() const {

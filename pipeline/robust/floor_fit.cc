@@ -20,12 +20,16 @@
 namespace stepover::pipeline {
 
 void FloorFitOptions::Check() const {
-  STEPOVER_CHECK(distance_threshold > 0);
-  STEPOVER_CHECK(max_iterations > 0);
-  STEPOVER_CHECK(max_tilt_deg > 0 && max_tilt_deg <= 90);
-  STEPOVER_CHECK(min_inliers >= 3);
-  STEPOVER_CHECK(refit_rounds >= 0 && refit_sigma > 0);
-  STEPOVER_CHECK(min_minor_spread >= 0 && max_prior_angle_deg >= 0 && max_prior_height >= 0);
+  STEPOVER_CHECK_GT(distance_threshold, 0);
+  STEPOVER_CHECK_GT(max_iterations, 0);
+  STEPOVER_CHECK_GT(max_tilt_deg, 0);
+  STEPOVER_CHECK_LE(max_tilt_deg, 90);
+  STEPOVER_CHECK_GE(min_inliers, 3);
+  STEPOVER_CHECK_GE(refit_rounds, 0);
+  STEPOVER_CHECK_GT(refit_sigma, 0);
+  STEPOVER_CHECK_GE(min_minor_spread, 0);
+  STEPOVER_CHECK_GE(max_prior_angle_deg, 0);
+  STEPOVER_CHECK_GE(max_prior_height, 0);
 }
 
 nlohmann::json FloorFitResult::Figures() const {

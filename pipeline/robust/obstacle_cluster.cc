@@ -16,12 +16,16 @@
 namespace stepover::pipeline {
 
 void ObstacleClusterOptions::Check() const {
-  STEPOVER_CHECK(min_height > 0 && max_height > min_height);
-  STEPOVER_CHECK(cluster_tolerance > 0);
-  STEPOVER_CHECK(min_cluster_points >= 1 && max_cluster_points >= min_cluster_points);
-  STEPOVER_CHECK(path_half_width > 0 && max_distance > 0);
-  STEPOVER_CHECK(merge_distance >= 0);
-  STEPOVER_CHECK(disparity_sigma_px >= 0 && height_sigmas >= 0);
+  STEPOVER_CHECK_GT(min_height, 0);
+  STEPOVER_CHECK_GT(max_height, min_height);
+  STEPOVER_CHECK_GT(cluster_tolerance, 0);
+  STEPOVER_CHECK_GE(min_cluster_points, 1);
+  STEPOVER_CHECK_GE(max_cluster_points, min_cluster_points);
+  STEPOVER_CHECK_GT(path_half_width, 0);
+  STEPOVER_CHECK_GT(max_distance, 0);
+  STEPOVER_CHECK_GE(merge_distance, 0);
+  STEPOVER_CHECK_GE(disparity_sigma_px, 0);
+  STEPOVER_CHECK_GE(height_sigmas, 0);
 }
 
 nlohmann::json ObstacleClusterResult::Figures() const {

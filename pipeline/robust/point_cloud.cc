@@ -13,10 +13,12 @@
 namespace stepover::pipeline {
 
 void PointCloudOptions::Check() const {
-  STEPOVER_CHECK(stride >= 1);
-  STEPOVER_CHECK(min_depth > 0 && max_depth > min_depth);
-  STEPOVER_CHECK(voxel_size >= 0);
-  STEPOVER_CHECK(sor_mean_k >= 2 && sor_stddev > 0);
+  STEPOVER_CHECK_GE(stride, 1);
+  STEPOVER_CHECK_GT(min_depth, 0);
+  STEPOVER_CHECK_GT(max_depth, min_depth);
+  STEPOVER_CHECK_GE(voxel_size, 0);
+  STEPOVER_CHECK_GE(sor_mean_k, 2);
+  STEPOVER_CHECK_GT(sor_stddev, 0);
 }
 
 nlohmann::json PointCloudResult::Figures() const {

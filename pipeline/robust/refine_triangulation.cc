@@ -12,8 +12,8 @@
 namespace stepover::pipeline {
 
 void RefineTriangulationOptions::Check() const {
-  STEPOVER_CHECK(max_iterations > 0);
-  STEPOVER_CHECK(huber_px >= 0);
+  STEPOVER_CHECK_GT(max_iterations, 0);
+  STEPOVER_CHECK_GE(huber_px, 0);
 }
 
 nlohmann::json RefineTriangulationResult::Figures() const {

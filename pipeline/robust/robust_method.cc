@@ -14,20 +14,25 @@ namespace stepover::pipeline {
 
 void RobustOptions::Check() const {
   if (use_segmentation) segmentation.Check();
-  STEPOVER_CHECK(roi_margin_frac >= 0 && roi_margin_px >= 0);
-  STEPOVER_CHECK(unsegmented_min_points >= 1 && unsegmented_min_height >= 0);
-  STEPOVER_CHECK(roi_min_width_frac >= 0 && roi_min_width_frac <= 1);
-  STEPOVER_CHECK(mask_dilate_px >= 0 && ring_inner_px >= 0 && ring_outer_px > ring_inner_px);
-  STEPOVER_CHECK(matcher == "sgbm" || matcher == "region_growing");
+  STEPOVER_CHECK_GE(roi_margin_frac, 0);
+  STEPOVER_CHECK_GE(roi_margin_px, 0);
+  STEPOVER_CHECK_GE(unsegmented_min_points, 1);
+  STEPOVER_CHECK_GE(unsegmented_min_height, 0);
+  STEPOVER_CHECK_GE(roi_min_width_frac, 0);
+  STEPOVER_CHECK_LE(roi_min_width_frac, 1);
+  STEPOVER_CHECK_GE(mask_dilate_px, 0);
+  STEPOVER_CHECK_GE(ring_inner_px, 0);
+  STEPOVER_CHECK_GT(ring_outer_px, ring_inner_px);
+  STEPOVER_CHECK_MSG(matcher == "sgbm" || matcher == "region_growing", "matcher = \"" + matcher + "\"");
   sgbm.Check();
   if (matcher == "region_growing") growing.Check();
-  STEPOVER_CHECK(growing_seed_step >= 1);
+  STEPOVER_CHECK_GE(growing_seed_step, 1);
   refine.Check();
   cloud.Check();
   floor.Check();
   cluster.Check();
   box.Check();
-  STEPOVER_CHECK(decision_sigmas >= 0);
+  STEPOVER_CHECK_GE(decision_sigmas, 0);
 }
 
 namespace {

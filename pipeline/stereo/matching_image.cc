@@ -9,7 +9,11 @@
 
 namespace stepover::pipeline {
 
-void MatchingImageOptions::Check() const { STEPOVER_CHECK(normalise_sigma >= 0 && normalise_floor > 0 && smooth_sigma >= 0); }
+void MatchingImageOptions::Check() const {
+  STEPOVER_CHECK_GE(normalise_sigma, 0);
+  STEPOVER_CHECK_GT(normalise_floor, 0);
+  STEPOVER_CHECK_GE(smooth_sigma, 0);
+}
 
 namespace {
 cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w) {

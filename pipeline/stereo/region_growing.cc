@@ -17,13 +17,19 @@
 namespace stepover::pipeline {
 
 void RegionGrowingOptions::Check() const {
-  STEPOVER_CHECK(window_radius >= 1 && window_radius <= 15);
-  STEPOVER_CHECK(min_zncc > -1 && min_zncc < 1 && min_seed_zncc > -1 && min_seed_zncc < 1);
-  STEPOVER_CHECK(max_disparity_step >= 0);
-  STEPOVER_CHECK(min_texture >= 0);
-  STEPOVER_CHECK(max_disparity >= min_disparity);
-  STEPOVER_CHECK(outlier_radius >= 0 && outlier_threshold > 0);
-  STEPOVER_CHECK(subpixel_steps >= 0 && subpixel_steps <= 64);
+  STEPOVER_CHECK_GE(window_radius, 1);
+  STEPOVER_CHECK_LE(window_radius, 15);
+  STEPOVER_CHECK_GT(min_zncc, -1);
+  STEPOVER_CHECK_LT(min_zncc, 1);
+  STEPOVER_CHECK_GT(min_seed_zncc, -1);
+  STEPOVER_CHECK_LT(min_seed_zncc, 1);
+  STEPOVER_CHECK_GE(max_disparity_step, 0);
+  STEPOVER_CHECK_GE(min_texture, 0);
+  STEPOVER_CHECK_GE(max_disparity, min_disparity);
+  STEPOVER_CHECK_GE(outlier_radius, 0);
+  STEPOVER_CHECK_GT(outlier_threshold, 0);
+  STEPOVER_CHECK_GE(subpixel_steps, 0);
+  STEPOVER_CHECK_LE(subpixel_steps, 64);
 }
 
 nlohmann::json RegionGrowingResult::Figures() const {

@@ -16,18 +16,29 @@
 namespace stepover::pipeline {
 
 void SgbmOptions::Check() const {
-  STEPOVER_CHECK(num_disparities > 0 && num_disparities % 16 == 0);
-  STEPOVER_CHECK(block_size >= 1 && block_size % 2 == 1 && block_size <= 11);
-  STEPOVER_CHECK(p1_factor > 0 && p2_factor > p1_factor);
-  STEPOVER_CHECK(uniqueness_ratio >= 0 && uniqueness_ratio < 100);
-  STEPOVER_CHECK(speckle_window >= 0 && speckle_range >= 0);
-  STEPOVER_CHECK(pre_filter_cap > 0);
-  STEPOVER_CHECK(mode == "sgbm" || mode == "hh" || mode == "3way");
-  STEPOVER_CHECK(lr_tolerance >= 0);
-  STEPOVER_CHECK(edge_erode >= 0 && edge_jump > 0);
-  STEPOVER_CHECK(min_texture >= 0);
-  STEPOVER_CHECK(refine_radius >= 0 && refine_search >= 0 && refine_lk_iterations >= 0);
-  STEPOVER_CHECK(refine_min_zncc > -1 && refine_min_zncc < 1 && refine_min_std >= 0);
+  STEPOVER_CHECK_GT(num_disparities, 0);
+  STEPOVER_CHECK_EQ(num_disparities % 16, 0);
+  STEPOVER_CHECK_GE(block_size, 1);
+  STEPOVER_CHECK_EQ(block_size % 2, 1);
+  STEPOVER_CHECK_LE(block_size, 11);
+  STEPOVER_CHECK_GT(p1_factor, 0);
+  STEPOVER_CHECK_GT(p2_factor, p1_factor);
+  STEPOVER_CHECK_GE(uniqueness_ratio, 0);
+  STEPOVER_CHECK_LT(uniqueness_ratio, 100);
+  STEPOVER_CHECK_GE(speckle_window, 0);
+  STEPOVER_CHECK_GE(speckle_range, 0);
+  STEPOVER_CHECK_GT(pre_filter_cap, 0);
+  STEPOVER_CHECK_MSG(mode == "sgbm" || mode == "hh" || mode == "3way", "mode = \"" + mode + "\"");
+  STEPOVER_CHECK_GE(lr_tolerance, 0);
+  STEPOVER_CHECK_GE(edge_erode, 0);
+  STEPOVER_CHECK_GT(edge_jump, 0);
+  STEPOVER_CHECK_GE(min_texture, 0);
+  STEPOVER_CHECK_GE(refine_radius, 0);
+  STEPOVER_CHECK_GE(refine_search, 0);
+  STEPOVER_CHECK_GE(refine_lk_iterations, 0);
+  STEPOVER_CHECK_GT(refine_min_zncc, -1);
+  STEPOVER_CHECK_LT(refine_min_zncc, 1);
+  STEPOVER_CHECK_GE(refine_min_std, 0);
 }
 
 nlohmann::json SgbmResult::Figures() const {
