@@ -9,3 +9,8 @@ foreach(t hsi_segmentation sparse_matching triangulation paper_method)
   stepover_add_test(pipeline/paper/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/paper/${t}_test.cc
     DEPS stepover_paper stepover_render TIMEOUT 300)
 endforeach()
+# Unit tests on synthetic input (no rendering).
+foreach(t height_from_disparity extents)
+  stepover_add_test(pipeline/paper/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/paper/${t}_test.cc
+    DEPS stepover_paper TIMEOUT 60)
+endforeach()

@@ -8,3 +8,5 @@ stepover_add_test(pipeline/stereo/region_growing SOURCES ${CMAKE_SOURCE_DIR}/tes
   DEPS stepover_paper stepover_render TIMEOUT 300)
 stepover_add_test(pipeline/stereo/kernels SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/stereo/kernels_test.cc
   DEPS stepover_stereo TIMEOUT 60)
+stepover_add_test(pipeline/stereo/sgbm_disparity SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/stereo/sgbm_disparity_test.cc
+  DEPS stepover_stereo TIMEOUT 60)

@@ -1,0 +1,119 @@
+// The SGBM wrapper on a synthetic pair, no rendering: a band-limited random texture
+// and its copy shifted by a known (integer, then half-pixel) disparity. The refined
+// disparities must sit on the shift, only inside the ROI; bad options name their values.
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/stats.h"
+#include "pipeline/stereo/sgbm_disparity.h"
+
+namespace stepover::pipeline {
+namespace {
+
+constexpr int kW = 160, kH = 120;
+
+// A smooth random texture kW + 40 wide (grey levels 30..220).
+cv::Mat Texture(unsigned seed) {
+  cv::Mat t(kH, kW + 40, CV_32F);
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) t.at<float>(y, x) = n(rng);
+  cv::GaussianBlur(t, t, cv::Size(0, 0), 1.2);
+  cv::normalize(t, t, 30, 220, cv::NORM_MINMAX);
+  return t;
+}
+
+// left(x) = T(x), right(x) = T(x + d): a point at left x is at right x - d.
+void ShiftedPair(double d, cv::Mat* left, cv::Mat* right) {
+  const cv::Mat t = Texture(11);
+  cv::Mat mx(kH, kW, CV_32F), my(kH, kW, CV_32F), r;
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) mx.at<float>(y, x) = static_cast<float>(x + d), my.at<float>(y, x) = static_cast<float>(y);
+  cv::remap(t, r, mx, my, cv::INTER_LINEAR);
+  t(cv::Rect(0, 0, kW, kH)).convertTo(*left, CV_8U);
+  r.convertTo(*right, CV_8U);
+}
+
+SgbmOptions SmallRange() {
+  SgbmOptions o;
+  o.num_disparities = 32;
+  return o;
+}
+
+std::vector<double> Finite(const cv::Mat& disp) {
+  std::vector<double> v;
+  for (int y = 0; y < disp.rows; ++y)
+    for (int x = 0; x < disp.cols; ++x)
+      if (std::isfinite(disp.at<float>(y, x))) v.push_back(disp.at<float>(y, x));
+  return v;
+}
+
+TEST(ComputeSgbmDisparity, IntegerShift) {
+  cv::Mat left, right;
+  ShiftedPair(12, &left, &right);
+  const SgbmResult r = ComputeSgbmDisparity(left, right, cv::Mat(), SmallRange());
+  const std::vector<double> d = Finite(r.disparity);
+  // Every column from the search range on (x >= 32) can be matched: most of them are.
+  EXPECT_GT(r.valid, 0.7 * (kW - 32) * kH) << r.valid;
+  EXPECT_EQ(r.valid, static_cast<int>(d.size()));
+  EXPECT_EQ(r.roi, cv::Rect(0, 0, kW, kH));
+  EXPECT_GT(r.refined, 0);
+  int off = 0;
+  for (double v : d) off += std::abs(v - 12) > 0.25;
+  EXPECT_LT(off, 0.02 * d.size()) << off << " of " << d.size();
+  EXPECT_NEAR(UpperMedian(d), 12.0, 0.02);
+}
+
+TEST(ComputeSgbmDisparity, HalfPixelShiftIsRefined) {
+  cv::Mat left, right;
+  ShiftedPair(12.5, &left, &right);
+  const SgbmResult r = ComputeSgbmDisparity(left, right, cv::Mat(), SmallRange());
+  const std::vector<double> d = Finite(r.disparity);
+  ASSERT_GT(d.size(), 5000u);
+  EXPECT_NEAR(UpperMedian(d), 12.5, 0.05);
+  EXPECT_GT(r.mean_refine_shift, 0.0);
+  // Without the refinement SGBM's own 1/16 px estimate is coarser.
+  SgbmOptions raw = SmallRange();
+  raw.refine_radius = 0;
+  const SgbmResult u = ComputeSgbmDisparity(left, right, cv::Mat(), raw);
+  EXPECT_EQ(u.refined, 0);
+  EXPECT_NEAR(UpperMedian(Finite(u.disparity)), 12.5, 0.2);
+}
+
+TEST(ComputeSgbmDisparity, OnlyInsideTheRoi) {
+  cv::Mat left, right;
+  ShiftedPair(12, &left, &right);
+  cv::Mat roi = cv::Mat::zeros(kH, kW, CV_8U);
+  const cv::Rect box(70, 40, 50, 30);
+  roi(box).setTo(255);
+  const SgbmResult r = ComputeSgbmDisparity(left, right, roi, SmallRange());
+  EXPECT_EQ(r.roi, box);
+  EXPECT_EQ(r.roi_pixels, box.area());
+  // Matching runs on the ROI's rows only; the refinement's window (radius 4) must lie
+  // inside them, so the top and bottom 4 rows have none.
+  EXPECT_GT(r.valid, 0.9 * (box.height - 8) * box.width);
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x)
+      if (!box.contains(cv::Point(x, y))) {
+        ASSERT_FALSE(std::isfinite(r.disparity.at<float>(y, x))) << x << "," << y;
+      }
+  EXPECT_NEAR(UpperMedian(Finite(r.disparity)), 12.0, 0.02);
+}
+
+TEST(ComputeSgbmDisparityDeathTest, BadOptionsNameTheirValues) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  SgbmOptions o;
+  o.num_disparities = 20;
+  EXPECT_DEATH(o.Check(), "num_disparities % 16 == 0 \\(4 vs\\. 0\\)");
+  SgbmOptions m;
+  m.mode = "fast";
+  EXPECT_DEATH(m.Check(), "mode = \"fast\"");
+}
+
+}  // namespace
+}  // namespace stepover::pipeline
