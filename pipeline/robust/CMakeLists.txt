@@ -9,7 +9,7 @@ target_link_libraries(stepover_robust_pcl PUBLIC stepover_pipeline stepover_core
 
 add_library(stepover_robust_ceres OBJECT box_fit.cc refine_triangulation.cc)
 target_include_directories(stepover_robust_ceres PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(stepover_robust_ceres PUBLIC stepover_pipeline stepover_core PRIVATE Ceres::ceres)
+target_link_libraries(stepover_robust_ceres PUBLIC stepover_paper stepover_core PRIVATE Ceres::ceres)
 
 stepover_add_library(stepover_robust
   SOURCES robust_method.cc robust_debug.cc

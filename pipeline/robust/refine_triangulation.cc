@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "pipeline/paper/triangulation.h"
 
 namespace stepover::pipeline {
 
@@ -23,25 +24,6 @@ nlohmann::json RefineTriangulationResult::Figures() const {
           {"mean_shift_mm", mean_shift_mm},
           {"max_shift_mm", max_shift_mm},
           {"linear_vs_closed_form_mm", linear_vs_closed_form_mm}};
-}
-
-Eigen::Vector3d TriangulateLinear(const cv::Matx34d& P1, const cv::Matx34d& P2, const Eigen::Vector2d& x1,
-                                  const Eigen::Vector2d& x2) {
-  // (u m_31 - m_11) X + (u m_32 - m_12) Y + (u m_33 - m_13) Z = m_14 - u m_34, and the
-  // same with v and row 2, for each camera (eqs. 9-12).
-  Eigen::Matrix<double, 4, 3> A;
-  Eigen::Vector4d b;
-  const cv::Matx34d* P[2] = {&P1, &P2};
-  const Eigen::Vector2d* x[2] = {&x1, &x2};
-  for (int c = 0; c < 2; ++c) {
-    const cv::Matx34d& M = *P[c];
-    for (int r = 0; r < 2; ++r) {
-      const double w = (*x[c])[r];
-      for (int k = 0; k < 3; ++k) A(2 * c + r, k) = w * M(2, k) - M(r, k);
-      b(2 * c + r) = M(r, 3) - w * M(2, 3);
-    }
-  }
-  return A.colPivHouseholderQr().solve(b);
 }
 
 namespace {
@@ -84,7 +66,8 @@ RefineTriangulationResult RefineTriangulation(RawPoints* points, const StereoCal
     const cv::Vec3f& m = points->uvd[i];
     xl[i] = Eigen::Vector2d(m[0], m[1]);
     xr[i] = Eigen::Vector2d(double(m[0]) - double(m[2]), m[1]);  // in double: float rounding is 1e-7 m
-    X[i] = TriangulateLinear(calib.P1, calib.P2, xl[i], xr[i]);
+    X[i] = TriangulateLinear(calib.P1, calib.P2, cv::Point2d(xl[i].x(), xl[i].y()),  // the paper's eqs. 9-12
+                             cv::Point2d(xr[i].x(), xr[i].y()));
     res.linear_vs_closed_form_mm = std::max(res.linear_vs_closed_form_mm, 1000 * (X[i] - points->xyz[i]).norm());
     ss_lin += Reprojection2(calib.P1, X[i], xl[i]) + Reprojection2(calib.P2, X[i], xr[i]);
   }

@@ -1,6 +1,6 @@
 #pragma once
 // Optional, measured stage (issue 4.6): the linear triangulation of every match
-// (eqs. 9-12, four equations in X, Y, Z solved by least squares) refined by Ceres,
+// (eqs. 9-12, pipeline/paper/triangulation.h TriangulateLinear) refined by Ceres,
 // minimising the reprojection error in both images. Reports what the refinement
 // changes (point shifts, reprojection RMS before/after). Ceres stays in the .cc.
 #include <vector>
@@ -33,9 +33,5 @@ struct RefineTriangulationResult {
 // (u, v) <-> right pixel (u - d, v)) through calib's P1, P2.
 RefineTriangulationResult RefineTriangulation(RawPoints* points, const StereoCalib& calib,
                                               const RefineTriangulationOptions& options);
-
-// Eqs. 9-12: the linear least-squares triangulation of one match.
-Eigen::Vector3d TriangulateLinear(const cv::Matx34d& P1, const cv::Matx34d& P2, const Eigen::Vector2d& x1,
-                                  const Eigen::Vector2d& x2);
 
 }  // namespace stepover::pipeline

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "core/atomic_file.h"
+#include "pipeline/paper/triangulation.h"
 #include "tests/pipeline/robust_test_util.h"
 
 namespace stepover::pipeline {
