@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""Compares two evaluation folders' runs, timings aside: runs.csv byte for byte per cell
+(the ms_* columns dropped) and, where both folders have runs.json, every field of every run
+at full precision (stage_ms, total_ms and render_ms dropped; stage names kept).
+
+    scripts/compare_runs.py BEFORE_DIR AFTER_DIR      (or the two runs.csv files)
+
+Prints the first differences and a count; exit 0 when there are none, 1 otherwise.
+Meant for refactors that must not change what the methods compute.
+"""
+import csv
+import json
+import os
+import sys
+
+TIMING_FIELDS = {"stage_ms", "total_ms", "render_ms"}
+
+
+def load_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    keep = [i for i, name in enumerate(rows[0]) if not name.startswith("ms_")]
+    return [rows[0][i] for i in keep], [[r[i] for i in keep] for r in rows[1:]]
+
+
+def compare_csv(a, b, shown):
+    ha, ra = load_csv(a)
+    hb, rb = load_csv(b)
+    if ha != hb:
+        print(f"runs.csv: columns differ: {sorted(set(ha) ^ set(hb))}")
+        return 1
+    diffs = int(len(ra) != len(rb))
+    if diffs:
+        print(f"runs.csv: {len(ra)} vs {len(rb)} rows")
+    for ka, (x, y) in enumerate(zip(ra, rb)):
+        for name, u, v in zip(ha, x, y):
+            if u != v:
+                diffs += 1
+                if diffs <= shown:
+                    print(f"runs.csv row {ka + 1} ({x[0]}, {x[2]}): {name}: {u!r} vs {v!r}")
+    print(f"runs.csv: {min(len(ra), len(rb))} rows x {len(ha)} columns compared (ms_* dropped), {diffs} differences")
+    return diffs
+
+
+def compare_json(a, b, shown):
+    ra = json.load(open(a))["runs"]
+    rb = json.load(open(b))["runs"]
+    diffs = int(len(ra) != len(rb))
+    fields = 0
+    for x, y in zip(ra, rb):
+        keys = (set(x) | set(y)) - TIMING_FIELDS
+        fields += len(keys)
+        for k in sorted(keys):
+            if x.get(k) != y.get(k):
+                diffs += 1
+                if diffs <= shown:
+                    print(f"runs.json {x.get('scene')} {x.get('method')}: {k}: {x.get(k)!r} vs {y.get(k)!r}")
+        if [s for s, _ in x.get("stage_ms", [])] != [s for s, _ in y.get("stage_ms", [])]:
+            diffs += 1
+            if diffs <= shown:
+                print(f"runs.json {x.get('scene')} {x.get('method')}: the stages differ")
+    print(f"runs.json: {min(len(ra), len(rb))} runs, {fields} fields compared (timings dropped), {diffs} differences")
+    return diffs
+
+
+def main():
+    if len(sys.argv) != 3:
+        print(__doc__.strip(), file=sys.stderr)
+        return 2
+    a, b = sys.argv[1:]
+    if os.path.isdir(a) and os.path.isdir(b):
+        diffs = compare_csv(os.path.join(a, "runs.csv"), os.path.join(b, "runs.csv"), 20)
+        ja, jb = os.path.join(a, "runs.json"), os.path.join(b, "runs.json")
+        if os.path.exists(ja) and os.path.exists(jb):
+            diffs += compare_json(ja, jb, 20)
+    else:
+        diffs = compare_csv(a, b, 20)
+    return 0 if diffs == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
