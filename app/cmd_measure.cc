@@ -10,14 +10,14 @@
 #include "app/command.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/threads.h"
-#include "pipeline/debug_output.h"
 #include "pipeline/measurement.h"
-#include "pipeline/paper_method.h"
-#include "pipeline/robust_debug.h"
-#include "pipeline/robust_method.h"
+#include "pipeline/paper/paper_debug.h"
+#include "pipeline/paper/paper_method.h"
+#include "pipeline/robust/robust_debug.h"
+#include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo_input.h"
-#include "render/scene.h"
 
 namespace stepover::app {
 namespace {
@@ -53,7 +53,7 @@ RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std
 }
 
 // Syntax errors (line, column) and unrepresentable numbers as InputError, as for scenes.
-nlohmann::json ReadJson(const std::string& path) { return render::ParseJsonText(ReadFile(path), path); }
+nlohmann::json ReadJson(const std::string& path) { return ParseJsonText(ReadFile(path), path); }
 
 // --robot FILE, else DIR/robot.json (a rendered pair has one; a real camera's folder may),
 // else the documented defaults (core/decision.h RobotSpec). Never truth.json: no method
@@ -84,8 +84,8 @@ CommandRegistrar reg(
           ->check(CLI::IsMember({"paper", "robust"}));
       sub.add_option("--out", a->out, "Output measurement.json (default: DIR/measurement.json)");
       sub.add_option("--debug", a->debug,
-                     "Folder for debug output: mask overlay, matches before/after RANSAC, disparity colour map, "
-                     "point cloud PLY");
+                     "Folder for debug output, either method: overlay_left.png, disparity_color.png, "
+                     "disparity.pfm, cloud.ply; the paper's adds its segmented images and matches before/after RANSAC");
       sub.add_option("--robot", a->robot,
                      "Robot JSON (max_step_height, max_step_length, foot_length, clearance; top level or under "
                      "\"robot\"); default: DIR/robot.json, else the defaults max_step_height 0.15, max_step_length 0.30, "

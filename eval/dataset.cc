@@ -22,6 +22,7 @@
 #include "core/calib.h"
 #include "core/error.h"
 #include "core/image_io.h"
+#include "core/json.h"
 #include "core/progress.h"
 #include "eval/sha256.h"
 #include "pipeline/stereo_input.h"
@@ -93,7 +94,9 @@ class ManifestLock {
 
 void DatasetOptions::Check() const {
   if (out_dir.empty()) throw InputError("--out", "", "a dataset folder");
-  STEPOVER_CHECK(shard.count >= 1 && shard.index >= 0 && shard.index < shard.count);
+  STEPOVER_CHECK_GE(shard.count, 1);
+  STEPOVER_CHECK_GE(shard.index, 0);
+  STEPOVER_CHECK_LT(shard.index, shard.count);
 }
 
 const std::vector<std::string>& PairFiles() {
@@ -291,7 +294,7 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
   pair.disp0 = ReadPfm((dir / "disp0.pfm").string());
   pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
   const std::string truth = (dir / "truth.json").string();
-  pair.truth = render::ParseJsonText(ReadFile(truth), truth);
+  pair.truth = ParseJsonText(ReadFile(truth), truth);
   // The true rig: calib.yml's unless a `prior` perturbed it (truth.json's calib_truth).
   pair.calib_true = pair.calib;
   if (pair.truth.contains("calib_truth")) {
