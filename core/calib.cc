@@ -1,5 +1,6 @@
 #include "core/calib.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -93,6 +94,17 @@ StereoCalib ReadCalibYml(const std::string& path) {
     c.camera_height = static_cast<double>(n);
   }
   if (!fs["floor_plane"].empty()) c.floor_plane = cv::Vec4d(ReadMat<cv::Matx14d>(fs, path, "floor_plane", 1, 4).val);
+  // The belief's 1-sigma, where calib.yml states it.
+  const std::pair<const char*, std::optional<double>*> sigmas[] = {
+      {"camera_height_sigma", &c.camera_height_sigma}, {"pitch_sigma", &c.pitch_sigma}, {"roll_sigma", &c.roll_sigma},
+      {"focal_sigma_rel", &c.focal_sigma_rel}, {"baseline_sigma_rel", &c.baseline_sigma_rel}};
+  for (const auto& [key, field] : sigmas) {
+    const cv::FileNode n = fs[key];
+    if (n.empty()) continue;
+    const double v = (n.isReal() || n.isInt()) ? static_cast<double>(n) : -1.0;
+    if (!std::isfinite(v) || v < 0) throw InputError(path, key, "a non-negative number (the belief's 1-sigma)");
+    *field = v;
+  }
   return c;
 }
 
@@ -107,6 +119,11 @@ void WriteCalibYml(const std::string& path, const StereoCalib& c) {
     fs << "Q" << cv::Mat(c.Q);
     if (c.camera_height) fs << "camera_height" << *c.camera_height;
     if (c.floor_plane) fs << "floor_plane" << cv::Mat(cv::Matx14d(c.floor_plane->val));
+    if (c.camera_height_sigma) fs << "camera_height_sigma" << *c.camera_height_sigma;
+    if (c.pitch_sigma) fs << "pitch_sigma" << *c.pitch_sigma;
+    if (c.roll_sigma) fs << "roll_sigma" << *c.roll_sigma;
+    if (c.focal_sigma_rel) fs << "focal_sigma_rel" << *c.focal_sigma_rel;
+    if (c.baseline_sigma_rel) fs << "baseline_sigma_rel" << *c.baseline_sigma_rel;
     fs.release();
   });
 }

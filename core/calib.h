@@ -23,6 +23,10 @@ struct StereoCalib {
   std::optional<double> camera_height;  // metres above the floor, of the left camera
   // [nx, ny, nz, d] in the (rectified) left camera frame: n unit, pointing up, n.X + d = 0.
   std::optional<cv::Vec4d> floor_plane;
+  // Where known, the 1-sigma of that belief (a robot's kinematics and calibration are
+  // known to some accuracy): camera_height_sigma (m), pitch_sigma and roll_sigma (deg),
+  // focal_sigma_rel and baseline_sigma_rel (relative).
+  std::optional<double> camera_height_sigma, pitch_sigma, roll_sigma, focal_sigma_rel, baseline_sigma_rel;
 
   // Rectified focal length (P1(0,0)), principal point, baseline (metres, > 0).
   double f() const { return P1(0, 0); }

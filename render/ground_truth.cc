@@ -43,7 +43,13 @@ StereoCalib BelievedCalib(const Scene& scene, const StereoCalib& truth, PriorDra
   PriorDraw draw;
   if (!p.Perturbs()) {
     if (draw_out) *draw_out = draw;
-    return truth;
+    StereoCalib exact = truth;
+    if (scene.has_prior) {  // a stated prior of 0: the robot knows its rig exactly, and says so
+      exact.camera_height_sigma = 0.0;
+      exact.pitch_sigma = 0.0;
+      exact.roll_sigma = 0.0;
+    }
+    return exact;
   }
   // One normal per quantity, always drawn in this order, so one sigma's value never
   // shifts another's draw.
@@ -69,6 +75,11 @@ StereoCalib BelievedCalib(const Scene& scene, const StereoCalib& truth, PriorDra
   b.camera_height = believed.t.z();
   const Plane floor = FloorInCamera(believed);
   b.floor_plane = cv::Vec4d(floor.n.x(), floor.n.y(), floor.n.z(), floor.d);
+  // The robot knows how good its belief is: calib.yml states the prior's sigmas.
+  b.camera_height_sigma = p.camera_height_sigma;
+  b.pitch_sigma = p.pitch_sigma;
+  b.roll_sigma = p.roll_sigma;
+  if (p.PerturbsRig()) b.focal_sigma_rel = p.focal_sigma_rel, b.baseline_sigma_rel = p.baseline_sigma_rel;
   if (draw_out) *draw_out = draw;
   return b;
 }
