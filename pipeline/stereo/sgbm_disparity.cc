@@ -170,17 +170,30 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
   const cv::Rect strip(x0, res.roi.y, x1 - x0, res.roi.height);
   const cv::Mat cl = gl(strip), cr = gr(strip);
 
+  // OpenCV leaves the first min_disparity + num_disparities columns of its output
+  // invalid: where the strip reaches the image's side, pad it by the search range
+  // (edge pixels repeated) so every column of the image is matched. A pixel whose match
+  // would lie in the padding is not seen by the other camera; the left-right check and
+  // the uniqueness test drop it.
+  const int pad_l = x0 == 0 ? dmax : 0, pad_r = x1 == W ? dmax : 0;
+  cv::Mat pl, pr;
+  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+  const cv::Rect inner(pad_l, 0, strip.width, strip.height);
+
   auto sgbm = MakeSgbm(options);
-  cv::Mat d16l;
-  sgbm->compute(cl, cr, d16l);
+  cv::Mat d16l_pad;
+  sgbm->compute(pl, pr, d16l_pad);
+  const cv::Mat d16l = d16l_pad(inner);
   cv::Mat d16r;
   if (options.lr_check) {
     // The right view's disparity: match the mirrored pair with the roles swapped.
-    cv::Mat fl, fr, d16rf;
-    cv::flip(cr, fr, 1);
-    cv::flip(cl, fl, 1);
+    cv::Mat fl, fr, d16rf, d16r_pad;
+    cv::flip(pr, fr, 1);
+    cv::flip(pl, fl, 1);
     sgbm->compute(fr, fl, d16rf);
-    cv::flip(d16rf, d16r, 1);
+    cv::flip(d16rf, d16r_pad, 1);
+    d16r = d16r_pad(inner);
   }
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
 
