@@ -13,3 +13,8 @@ target_compile_definitions(render_bench PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOU
 add_executable(bench_pipeline bench_pipeline.cc)
 target_link_libraries(bench_pipeline PRIVATE stepover_paper stepover_pipeline stepover_render stepover_core)
 target_compile_definitions(bench_pipeline PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The robust method's dense matcher on a rendered dataset: coverage and EPE in the box and
+# on the floor per SGBM variant and condition (issue 12.3; not a test).
+add_executable(matcher_study matcher_study.cc)
+target_link_libraries(matcher_study PRIVATE stepover_eval stepover_stereo stepover_pipeline stepover_core TBB::tbb)

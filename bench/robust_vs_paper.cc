@@ -22,6 +22,7 @@
 #include "core/environment.h"
 #include "core/threads.h"
 #include "pipeline/paper/paper_method.h"
+#include "pipeline/robust/geometry_method.h"
 #include "pipeline/robust/robust_debug.h"
 #include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo/zncc.h"
@@ -102,6 +103,19 @@ int main(int argc, char** argv) {
           pipeline::PaperOptions po;
           po.robot = s.robot;
           m = pipeline::MeasurePaper(in, po);
+        } else if (method == "geometry") {
+          pipeline::GeometryOptions go;
+          go.robot = s.robot;
+          for (const auto& [k, v] : sets) {
+            if (k == "gtdisp") go.precomputed_disparity = pair.disp0.clone();
+            else if (k == "uniq") go.sgbm.uniqueness_ratio = int(v);
+            else if (k == "speckle") go.sgbm.speckle_window = int(v);
+            else if (k == "rr") go.sgbm.refine_radius = int(v);
+            else if (k == "mode") go.sgbm.mode = v == 0 ? "sgbm" : v == 1 ? "hh" : "3way";
+            else if (k == "block") go.sgbm.block_size = int(v);
+            else if (k == "edges") go.box.edge_search_px = v != 0 ? go.box.edge_search_px : std::vector<double>{};
+          }
+          m = pipeline::MeasureGeometry(in, go);
         } else {
           pipeline::RobustOptions ro2;
           ro2.robot = s.robot;

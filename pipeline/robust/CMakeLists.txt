@@ -7,22 +7,22 @@ target_include_directories(stepover_robust_pcl PUBLIC ${CMAKE_SOURCE_DIR} PRIVAT
 target_compile_definitions(stepover_robust_pcl PRIVATE ${PCL_DEFINITIONS})
 target_link_libraries(stepover_robust_pcl PUBLIC stepover_pipeline stepover_core PRIVATE ${PCL_LIBRARIES})
 
-add_library(stepover_robust_ceres OBJECT box_fit.cc refine_triangulation.cc)
+add_library(stepover_robust_ceres OBJECT box_fit.cc refine_triangulation.cc floor_model.cc)
 target_include_directories(stepover_robust_ceres PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(stepover_robust_ceres PUBLIC stepover_paper stepover_core PRIVATE Ceres::ceres)
 
 stepover_add_library(stepover_robust
-  SOURCES robust_method.cc robust_debug.cc
+  SOURCES robust_method.cc robust_debug.cc geometry_method.cc obstacle_mask.cc box_edges.cc
   DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
   PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
 
 # Box dimensions clean/noisy, fitted floor, yawed box, no box + CLI.
-foreach(t robust_box robust_floor robust_yaw robust_nobox)
+foreach(t robust_box robust_floor robust_yaw robust_nobox geometry)
   stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
     DEPS stepover_robust stepover_render TIMEOUT 180)
 endforeach()
 # Unit tests on synthetic input (no rendering).
-foreach(t point_cloud obstacle_cluster box_fit)
+foreach(t point_cloud obstacle_cluster box_fit floor_model obstacle_mask box_edges)
   stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
     DEPS stepover_robust TIMEOUT 60)
 endforeach()

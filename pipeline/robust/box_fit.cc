@@ -15,6 +15,11 @@
 namespace stepover::pipeline {
 
 void BoxFitOptions::Check() const {
+  for (double r : edge_search_px) STEPOVER_CHECK_GT(r, 0.0);
+  STEPOVER_CHECK_GT(edge_loss_sigmas, 0.0);
+  STEPOVER_CHECK_GT(silhouette_sigma_px, 0.0);
+  STEPOVER_CHECK_GE(silhouette_weight_with_edges, 0.0);
+  STEPOVER_CHECK_GE(min_edge_targets, 0);
   STEPOVER_CHECK_GT(height_percentile, 0.5);
   STEPOVER_CHECK_LE(height_percentile, 1.0);
   STEPOVER_CHECK_MSG(loss == "cauchy" || loss == "huber" || loss == "none", "loss = \"" + loss + "\"");
@@ -43,6 +48,8 @@ nlohmann::json BoxFitResult::Figures() const {
                       {"restarts", restarts}, {"restarted", restarted},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
                       {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
+                      {"edge_targets", edge_targets}, {"edge_rounds", edge_rounds}, {"edge_rms_px", edge_rms_px},
+                      {"sigma_height_floor", sigma_height_floor}, {"sigma_scale_rel", sigma_scale_rel},
                       {"covariance_ok", covariance_ok}, {"initial", box_json(initial)}, {"fitted", box_json(box)},
                       {"sigma_cov", {sigma_length_cov, sigma_width_cov, sigma_height_cov}},
                       {"sigma", {sigma_length, sigma_width, sigma_height}}};
@@ -75,8 +82,8 @@ void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l) {
 
 // Distance (as a 3-vector) from a point to the nearest visible face rectangle.
 struct SurfaceCost {
-  SurfaceCost(const Eigen::Vector3d& q, int faces, double excess_weight = 1.0)
-      : q_(q), faces_(faces), w_(excess_weight) {}
+  SurfaceCost(const Eigen::Vector3d& q, int faces, double excess_weight = 1.0, double scale = 1.0)
+      : q_(q), faces_(faces), w_(excess_weight), s_(scale) {}
   template <typename T>
   bool operator()(const T* p, T* r) const {
     T l[3];
@@ -90,7 +97,7 @@ struct SurfaceCost {
       if (first || n2 < best) {
         first = false;
         best = n2;
-        r[0] = a, r[1] = T(w_) * b, r[2] = T(w_) * e;
+        r[0] = T(s_) * a, r[1] = T(s_ * w_) * b, r[2] = T(s_ * w_) * e;
       }
     };
     if (faces_ & kPosX) consider(l[0] - hx, Excess(l[1], hy), ez);
@@ -102,7 +109,7 @@ struct SurfaceCost {
   }
   Eigen::Vector3d q_;
   int faces_;
-  double w_;
+  double w_, s_;
 };
 
 // Length (m) of the segment origin -> end that lies inside the box (slab method).
@@ -209,6 +216,55 @@ struct SilhouetteCost {
   double fx_, fy_, cx_, cy_, scale_;
 };
 
+// Signed distance (px, times `scale`) from an image edge found near a model edge to that
+// model edge's projection (the line through its two projected corners).
+struct EdgeCost {
+  EdgeCost(const EdgeTarget& t, const BoxView& view, double scale)
+      : a_(kBoxEdges[t.edge][0]), b_(kBoxEdges[t.edge][1]), px_(t.px), view_(view), scale_(scale) {}
+  template <typename T>
+  void Corner(const T* p, int k, T* u, T* v) const {
+    using std::cos;
+    using std::sin;
+    const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+    const T c = cos(p[2]), s = sin(p[2]);
+    const T lx = T(sx[k % 4]) * p[3] / T(2), ly = T(sy[k % 4]) * p[4] / T(2);
+    const T xf[3] = {p[0] + c * lx - s * ly, p[1] + s * lx + c * ly, k < 4 ? T(0) : p[5]};
+    T xc[3];
+    for (int i = 0; i < 3; ++i)
+      xc[i] = T(view_.Rt(i, 0)) * xf[0] + T(view_.Rt(i, 1)) * xf[1] + T(view_.Rt(i, 2)) * xf[2] + T(view_.origin[i]);
+    *u = T(view_.fx) * xc[0] / xc[2] + T(view_.cx);
+    *v = T(view_.fy) * xc[1] / xc[2] + T(view_.cy);
+  }
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    T ua, va, ub, vb;
+    Corner(p, a_, &ua, &va);
+    Corner(p, b_, &ub, &vb);
+    const T dx = ub - ua, dy = vb - va;
+    const T len = ceres::sqrt(dx * dx + dy * dy);
+    if (!(len > T(1e-9))) return false;
+    r[0] = T(scale_) * ((T(px_.x()) - ua) * dy - (T(px_.y()) - va) * dx) / len;
+    return true;
+  }
+  int a_, b_;
+  Eigen::Vector2d px_;
+  BoxView view_;
+  double scale_;
+};
+
+// Residual scales once the fit is whitened (edge rounds): each residual divided by its
+// own 1-sigma, so that the covariance is the parameters' own.
+struct Whitening {
+  double point_sigma = 0.002;  // m
+  double edge_sigma = 0.5;     // px
+  double silhouette_sigma = 2.5;  // px
+  double silhouette_weight = 0.25;
+  double correlated_points = 9.0;
+  double loss_sigmas = 2.5;
+  const std::vector<EdgeTarget>* edges = nullptr;
+  const std::array<BoxView, 2>* views = nullptr;
+};
+
 Box BoxFromParams(const double* p) {
   Box b;
   b.cx = p[0], b.cy = p[1], b.yaw_deg = Rad2Deg(p[2]);
@@ -236,8 +292,11 @@ int VisibleFaces(const double* p, const BoxFitContext& ctx) {
 
 // One Ceres solve from one initial box: the problem (kept for the covariance) and what
 // it reached.
+// The parameters live on the heap: the problem refers to them by address, and an Attempt
+// is moved (a better round replaces the last) with its problem.
 struct Attempt {
-  double p[6] = {0, 0, 0, 0, 0, 0};
+  std::unique_ptr<double[]> storage{new double[6]{0, 0, 0, 0, 0, 0}};
+  double* p = storage.get();
   std::unique_ptr<ceres::Problem> problem;
   int faces = 0, rays = 0, silhouette_points = 0, iterations = 0;
   double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0;
@@ -245,42 +304,55 @@ struct Attempt {
 };
 
 void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& floor,
-           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m) {
+           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m, const Whitening* w = nullptr) {
   double* p = a->p;
   a->faces = VisibleFaces(p, ctx);
   a->problem = std::make_unique<ceres::Problem>();
   ceres::Problem& problem = *a->problem;
+  // Unwhitened (no edges): residuals in metres, the loss at loss_scale. Whitened: every
+  // residual in its own sigmas, the loss at loss_sigmas.
   auto make_loss = [&]() -> ceres::LossFunction* {
-    if (options.loss == "cauchy") return new ceres::CauchyLoss(options.loss_scale);
-    if (options.loss == "huber") return new ceres::HuberLoss(options.loss_scale);
+    const double scale = w ? w->loss_sigmas : options.loss_scale;
+    if (options.loss == "cauchy") return new ceres::CauchyLoss(scale);
+    if (options.loss == "huber") return new ceres::HuberLoss(scale);
     return nullptr;
   };
-  for (const auto& q : pts)
+  const double point_scale = w ? 1.0 / (w->point_sigma * std::sqrt(w->correlated_points)) : 1.0;
+  for (const auto& q : pts) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
-                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight)),
+                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight, point_scale)),
                              make_loss(), p);
+  }
 
   // Silhouette: the mask's outline against the projected box's.
-  if (!ctx.silhouette.empty() && options.silhouette_weight > 0) {
+  const double sil_scale = w ? w->silhouette_weight / w->silhouette_sigma : options.silhouette_weight * px_to_m;
+  if (!ctx.silhouette.empty() && sil_scale > 0) {
     const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
     for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
-                                   ctx.silhouette[i], ctx, options.silhouette_weight * px_to_m)),
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(
+                                   new SilhouetteCost(ctx.silhouette[i], ctx, sil_scale)),
                                make_loss(), p);
       ++a->silhouette_points;
     }
     const size_t rstep =
         (ctx.silhouette_right.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
     for (size_t i = 0; i < ctx.silhouette_right.size(); i += std::max<size_t>(1, rstep)) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(new SilhouetteCost(
-                                   ctx.silhouette_right[i], ctx, options.silhouette_weight * px_to_m, true)),
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(
+                                   new SilhouetteCost(ctx.silhouette_right[i], ctx, sil_scale, true)),
                                make_loss(), p);
       ++a->silhouette_points;
     }
   }
 
+  // Image edges: each found edge point onto its model edge's projection.
+  if (w && w->edges)
+    for (const EdgeTarget& t : *w->edges)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<EdgeCost, 1, 6>(
+                                   new EdgeCost(t, (*w->views)[t.view], 1.0 / w->edge_sigma)),
+                               make_loss(), p);
+
   // Free-space rays: floor points whose ray from the left camera passes near the box.
-  if (options.free_space && options.max_rays > 0) {
+  if (!w && options.free_space && options.max_rays > 0) {
     const double m = options.free_space_margin;
     double grown[6] = {p[0], p[1], p[2], p[3] + 2 * m, p[4] + 2 * m, p[5] + m};
     std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> rays;
@@ -323,6 +395,29 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
     }
     a->silhouette_rms_px = n ? std::sqrt(ss / n) : 0;
   }
+}
+
+// Robust scale (1.4826 MAD about 0) of the points' distances to the box's visible faces (m).
+double PointSigma(const std::vector<Eigen::Vector3d>& pts, int faces, const double* p) {
+  std::vector<double> d;
+  d.reserve(pts.size());
+  for (const auto& q : pts) {
+    double r[3];
+    SurfaceCost(q, faces)(p, r);
+    d.push_back(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]));
+  }
+  return std::max(2e-4, 1.4826 * Median(d));
+}
+
+// Robust scale of the edge targets' distances to their model edges (px).
+double EdgeSigma(const std::vector<EdgeTarget>& edges, const std::array<BoxView, 2>& views, const double* p) {
+  std::vector<double> d;
+  d.reserve(edges.size());
+  for (const EdgeTarget& t : edges) {
+    double r;
+    if (EdgeCost(t, views[t.view], 1.0)(p, &r)) d.push_back(std::abs(r));
+  }
+  return d.empty() ? 0.5 : std::max(0.1, 1.4826 * Median(d));
 }
 
 // A second initial box from the silhouette alone, for when the cluster covers only part
@@ -433,6 +528,60 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     return res;
   }
 
+  // Image edges: rounds of "find the image edges near the box's projected visible edges,
+  // then solve with every residual whitened by its own robust scale".
+  Attempt edge_fit;
+  bool whitened = false;
+  std::vector<EdgeTarget> edges;
+  Whitening wt;
+  if (ctx.edge_images[0] || ctx.edge_images[1]) {
+    wt.views = &ctx.views;
+    wt.silhouette_sigma = options.silhouette_sigma_px;
+    wt.silhouette_weight = options.silhouette_weight_with_edges;
+    wt.correlated_points = options.correlated_points;
+    wt.loss_sigmas = options.edge_loss_sigmas;
+    wt.point_sigma = PointSigma(pts, best->faces, p);
+    std::copy(p, p + 6, edge_fit.p);
+    edge_fit.faces = best->faces;
+    for (double search : options.edge_search_px) {
+      BoxParams bp;
+      std::copy(edge_fit.p, edge_fit.p + 6, bp.begin());
+      EdgeSearchOptions eo = ctx.edge_search;
+      eo.search_px = search;
+      EdgeSearchResult found = FindEdgeTargets(bp, ctx.views, ctx.edge_images, eo);
+      if (static_cast<int>(found.targets.size()) < options.min_edge_targets) break;
+      std::vector<EdgeTarget> round_edges = std::move(found.targets);
+      wt.edges = &round_edges;
+      wt.edge_sigma = EdgeSigma(round_edges, ctx.views, edge_fit.p);
+      Attempt trial;
+      std::copy(edge_fit.p, edge_fit.p + 6, trial.p);
+      Solve(&trial, pts, floor, ctx, options, px_to_m, &wt);
+      if (!trial.finite) break;
+      edge_fit = std::move(trial);
+      edges = std::move(round_edges);
+      wt.edges = &edges;
+      wt.point_sigma = PointSigma(pts, edge_fit.faces, edge_fit.p);
+      wt.edge_sigma = EdgeSigma(edges, ctx.views, edge_fit.p);
+      ++res.edge_rounds;
+      whitened = true;
+    }
+    if (whitened) {
+      // One more solve at the final scales: the problem the covariance is taken from.
+      Attempt final_fit;
+      std::copy(edge_fit.p, edge_fit.p + 6, final_fit.p);
+      Solve(&final_fit, pts, floor, ctx, options, px_to_m, &wt);
+      if (final_fit.finite) edge_fit = std::move(final_fit);
+      best = &edge_fit;
+      p = best->p;
+      res.visible_faces = __builtin_popcount(best->faces);
+      res.iterations += best->iterations;
+      res.final_cost = best->final_cost;
+      res.silhouette_rms_px = best->silhouette_rms_px;
+      res.edge_targets = static_cast<int>(edges.size());
+      res.edge_rms_px = EdgeSigma(edges, ctx.views, p);
+    }
+  }
+
   // Robust scale of the surface distances at the solution (MAD of the point distances).
   std::vector<double> dist;
   for (const auto& q : pts) {
@@ -451,16 +600,25 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     std::vector<std::pair<const double*, const double*>> blocks = {{p, p}};
     double C[36];
     if (cov.Compute(blocks, best->problem.get()) && cov.GetCovarianceBlock(p, p, C)) {
-      const double s2 = res.residual_scale * res.residual_scale * options.correlated_points;
+      // Whitened residuals: the covariance is the parameters' own; else the points' scale.
+      const double s2 = whitened ? 1.0 : res.residual_scale * res.residual_scale * options.correlated_points;
       auto sd = [&](int k) { return std::sqrt(std::max(0.0, C[k * 6 + k] * s2)); };
       res.sigma_length_cov = sd(3), res.sigma_width_cov = sd(4), res.sigma_height_cov = sd(5);
       // Systematic terms: each of the two edges of an extent is placed to edge_sigma_px;
       // a height is a depth difference, disparity bias b gives Z^2 b / (f B).
       const double edge = std::sqrt(2.0) * options.edge_sigma_px * res.mean_depth / ctx.focal;
       const double bias = res.mean_depth * res.mean_depth * options.disparity_bias_px / (ctx.focal * ctx.baseline);
-      res.sigma_length = std::hypot(res.sigma_length_cov, edge);
-      res.sigma_width = std::hypot(res.sigma_width_cov, edge);
-      res.sigma_height = std::hypot(res.sigma_height_cov, bias);
+      // The floor under the box moves its height one for one; a baseline or focal error
+      // scales every length.
+      res.sigma_height_floor = ctx.floor_height_sigma;
+      res.sigma_scale_rel = std::hypot(ctx.baseline_sigma_rel, ctx.focal_sigma_rel);
+      auto total = [&](double cov_part, double sys, double size, double floor_part) {
+        return std::sqrt(cov_part * cov_part + sys * sys + floor_part * floor_part +
+                         std::pow(res.sigma_scale_rel * size, 2));
+      };
+      res.sigma_length = total(res.sigma_length_cov, edge, p[3], 0.0);
+      res.sigma_width = total(res.sigma_width_cov, edge, p[4], 0.0);
+      res.sigma_height = total(res.sigma_height_cov, bias, p[5], res.sigma_height_floor);
       res.covariance_ok = std::isfinite(res.sigma_length) && std::isfinite(res.sigma_width) &&
                           std::isfinite(res.sigma_height);
       if (!res.covariance_ok) res.sigma_length = res.sigma_width = res.sigma_height = 0;

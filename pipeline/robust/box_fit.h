@@ -6,6 +6,7 @@
 // faces the cameras see, plus a free-space term: the rays to floor points seen past
 // the box must not pass through it (the only evidence for the hidden faces). The
 // 1-sigma of length, width and height comes from ceres::Covariance. Ceres stays in box_fit.cc.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/geometry.h"
+#include "pipeline/robust/box_edges.h"
 
 namespace stepover::pipeline {
 
@@ -56,6 +58,15 @@ struct BoxFitOptions {
   // the high trigger. 0 = never.
   double restart_silhouette_px = 10.0;
   double restart_gain = 0.5;
+  // Image edges (when the context has edge images): rounds of "find the image edges near
+  // the box's projected visible edges (box_edges.h), then solve", each searching this far
+  // (px); from then on every residual is whitened by its own robust scale (points in m,
+  // edges and silhouette in px), so that the covariance is the parameters' own.
+  std::vector<double> edge_search_px = {5.0, 3.0, 2.0};
+  double edge_loss_sigmas = 2.5;       // Cauchy scale of a whitened residual
+  double silhouette_sigma_px = 2.5;    // the geometric outline's placement noise (px)
+  double silhouette_weight_with_edges = 0.25;  // its weight once edges place the box
+  int min_edge_targets = 12;           // fewer: keep the silhouette's fit
   void Check() const;
 };
 
@@ -73,6 +84,16 @@ struct BoxFitContext {
   Eigen::Matrix3d floor_to_camera_R = Eigen::Matrix3d::Identity();  // FloorFrame::R
   Eigen::Vector3d floor_origin = Eigen::Vector3d::Zero();           // FloorFrame::origin
   double fx = 600, fy = 600, cx = 319.5, cy = 239.5;
+  // Optional image edges: both rectified views (floor frame to pixels) and their gradient
+  // images (box_edges.h); both null: no edge term.
+  std::array<BoxView, 2> views;
+  std::array<const EdgeImage*, 2> edge_images = {nullptr, nullptr};
+  EdgeSearchOptions edge_search;
+  // Error sources the fit cannot see, added in quadrature to its 1-sigma: the floor's
+  // height under the box (m, from the floor fit), and the calibration's relative errors
+  // of baseline and focal length (every length scales with them).
+  double floor_height_sigma = 0;
+  double baseline_sigma_rel = 0, focal_sigma_rel = 0;
 };
 
 struct BoxFitResult {
@@ -89,6 +110,11 @@ struct BoxFitResult {
   bool restarted = false;        // a restart gave the kept fit
   double initial_cost = 0, final_cost = 0;
   double residual_scale = 0;  // robust (MAD) scale of the surface distances (m)
+  int edge_targets = 0, edge_rounds = 0;  // image-edge samples in the final solve, rounds run
+  double edge_rms_px = 0;                 // their robust scale (px) at the solution
+  // The 1-sigma's parts (m): the fit's covariance is sigma_*_cov; then the floor, the
+  // calibration and the systematic edge/disparity terms.
+  double sigma_height_floor = 0, sigma_scale_rel = 0;
   double mean_depth = 0;      // of the obstacle points from the left camera (m)
   double ms = 0;
   nlohmann::json Figures() const;

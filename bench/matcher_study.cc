@@ -1,0 +1,261 @@
+// The robust method's dense matcher, studied on a rendered dataset (issue 12.3): for each
+// variant of the SGBM settings, the disparity's coverage and error in the box and on the
+// floor around it, against the ground truth, per condition (floor type, box texture).
+// Parameters are chosen on the tune half of a split sweep and reported on the test half.
+//   matcher_study --dataset DIR --sweep SWEEP.json [--split tune|test] [--first N]
+//                 [--variants a,b,...] [--by factor,...] [--threads N]
+// Prints a Markdown table per grouping factor.
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <oneapi/tbb/parallel_for.h>
+#include <opencv2/imgproc.hpp>
+
+#include "core/environment.h"
+#include "core/threads.h"
+#include "eval/dataset.h"
+#include "eval/evaluate.h"
+#include "eval/metrics.h"
+#include "eval/sweep.h"
+#include "pipeline/stereo/sgbm_disparity.h"
+#include "pipeline/stereo_input.h"
+
+using namespace stepover;
+
+namespace {
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string x;
+  while (std::getline(ss, x, ','))
+    if (!x.empty()) out.push_back(x);
+  return out;
+}
+
+struct Variant {
+  std::string name;
+  pipeline::SgbmOptions o;
+  double scale = 1.0;  // match at this fraction of the resolution
+};
+
+std::vector<Variant> Variants() {
+  std::vector<Variant> v;
+  auto add = [&](const std::string& name, auto&& f, double scale = 1.0) {
+    Variant x;
+    x.name = name;
+    f(x.o);
+    x.scale = scale;
+    v.push_back(x);
+  };
+  add("current", [](pipeline::SgbmOptions&) {});
+  add("norefine", [](pipeline::SgbmOptions& o) { o.refine_radius = 0; });
+  add("fill", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+  });
+  add("fill_hh", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+    o.mode = "hh";
+  });
+  add("fill_b7", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+    o.block_size = 7;
+  });
+  add("fill_p2x", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+    o.p2_factor = 96;
+  });
+  add("u5", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 5;
+  });
+  add("u5_lr2", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 5;
+    o.lr_tolerance = 2.0;
+  });
+  add("3way_fill", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+    o.mode = "3way";
+  });
+  add("half_fill", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.uniqueness_ratio = 0;
+    o.speckle_window = 0;
+  }, 0.5);
+  return v;
+}
+
+struct Acc {
+  double n = 0, box_cov = 0, box_epe = 0, box_bad1 = 0, floor_cov = 0, floor_epe = 0, floor_bad1 = 0, ms = 0;
+  double box_n = 0, floor_n = 0;
+};
+
+struct Region {
+  double px = 0, covered = 0, abs = 0, bad1 = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string dataset, sweep_path, split, only, by = "floor,box_texture";
+  int first = 0, threads = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--dataset") dataset = next();
+    else if (a == "--sweep") sweep_path = next();
+    else if (a == "--split") split = next();
+    else if (a == "--first") first = std::atoi(next().c_str());
+    else if (a == "--variants") only = next();
+    else if (a == "--by") by = next();
+    else if (a == "--threads") threads = std::atoi(next().c_str());
+    else {
+      std::fprintf(stderr, "usage: matcher_study --dataset DIR --sweep SWEEP [--split tune|test] [--first N] "
+                           "[--variants a,b] [--by factors] [--threads N]\n");
+      return 2;
+    }
+  }
+  if (dataset.empty() || sweep_path.empty()) {
+    std::fprintf(stderr, "matcher_study: --dataset and --sweep are required\n");
+    return 2;
+  }
+  ThreadLimit limit(threads);
+  const eval::Sweep sweep = eval::LoadSweep(sweep_path);
+  std::vector<eval::SweepItem> items;
+  for (int i = 0; i < sweep.NumScenes(); ++i) {
+    eval::SweepItem it = eval::ExpandItem(sweep, i);
+    if (!split.empty() && eval::SplitOf(it.seed, sweep.tune_fraction) != split) continue;
+    items.push_back(std::move(it));
+    if (first > 0 && static_cast<int>(items.size()) >= first) break;
+  }
+  std::vector<Variant> variants;
+  for (const Variant& v : Variants())
+    if (only.empty() || only.find(v.name) != std::string::npos) variants.push_back(v);
+  const std::vector<std::string> groups = Split(by);
+  // results[variant][group "factor=level"] -> accumulators
+  std::vector<std::map<std::string, Acc>> acc(variants.size());
+  std::mutex mu;
+  tbb::parallel_for(0, static_cast<int>(items.size()), 1, [&](int k) {
+    const eval::SweepItem& item = items[k];
+    render::StereoPair pair;
+    try {
+      pair = eval::LoadPairFolder(dataset + "/" + item.name);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "skip %s: %s\n", item.name.c_str(), e.what());
+      return;
+    }
+    const int box = eval::NearestTrueBox(pair.truth);
+    const cv::Mat gt_box = pair.mask_left == (box + 1);
+    const cv::Rect bb = cv::boundingRect(gt_box);
+    cv::Rect near(bb.x - bb.width * 3 / 4, bb.y - bb.height * 3 / 4, bb.width * 5 / 2, bb.height * 5 / 2);
+    near &= cv::Rect(0, 0, gt_box.cols, gt_box.rows);
+    cv::Mat gt_floor = cv::Mat::zeros(gt_box.size(), CV_8U);
+    gt_floor(near).setTo(255);
+    gt_floor &= (pair.mask_left == 0);
+    const cv::Mat left = pipeline::ToBgr8(pair.left), right = pipeline::ToBgr8(pair.right);
+    std::vector<std::string> keys = {"all"};
+    for (const auto& g : groups)
+      for (const auto& [f, v] : item.factors)
+        if (f == g) keys.push_back(g + "=" + eval::LevelLabelOf(v));
+    // The search range: the scene's (Middlebury ndisp); the matcher's quality is studied here,
+    // not how a method bounds its range.
+    const int ndisp = std::max(64, pair.truth.value("ndisp", 128));
+    for (size_t vi = 0; vi < variants.size(); ++vi) {
+      Variant var = variants[vi];
+      var.o.num_disparities = ndisp;
+      cv::Mat disp;
+      double ms = 0;
+      if (var.scale == 1.0) {
+        const pipeline::SgbmResult r = pipeline::ComputeSgbmDisparity(left, right, cv::Mat(), var.o);
+        disp = r.disparity;
+        ms = r.ms;
+      } else {
+        cv::Mat l2, r2;
+        cv::resize(left, l2, cv::Size(), var.scale, var.scale, cv::INTER_AREA);
+        cv::resize(right, r2, cv::Size(), var.scale, var.scale, cv::INTER_AREA);
+        pipeline::SgbmOptions o = var.o;
+        o.num_disparities = std::max(16, (static_cast<int>(o.num_disparities * var.scale) + 15) / 16 * 16);
+        const pipeline::SgbmResult r = pipeline::ComputeSgbmDisparity(l2, r2, cv::Mat(), o);
+        cv::resize(r.disparity, disp, left.size(), 0, 0, cv::INTER_NEAREST);
+        disp /= var.scale;
+        ms = r.ms;
+      }
+      Region rb, rf;
+      for (int y = 0; y < disp.rows; ++y)
+        for (int x = 0; x < disp.cols; ++x) {
+          const bool inb = gt_box.at<uchar>(y, x), inf = gt_floor.at<uchar>(y, x);
+          if (!inb && !inf) continue;
+          const float g = pair.disp0.at<float>(y, x), d = disp.at<float>(y, x);
+          if (!std::isfinite(g)) continue;
+          Region& r = inb ? rb : rf;
+          r.px += 1;
+          if (!std::isfinite(d)) continue;
+          r.covered += 1;
+          r.abs += std::abs(d - g);
+          r.bad1 += std::abs(d - g) > 1.0;
+        }
+      std::lock_guard<std::mutex> lock(mu);
+      for (const auto& key : keys) {
+        Acc& a = acc[vi][key];
+        a.n += 1;
+        a.ms += ms;
+        if (rb.px > 0) {
+          a.box_n += 1;
+          a.box_cov += rb.covered / rb.px;
+          if (rb.covered > 0) a.box_epe += rb.abs / rb.covered, a.box_bad1 += rb.bad1 / rb.covered;
+        }
+        if (rf.px > 0) {
+          a.floor_n += 1;
+          a.floor_cov += rf.covered / rf.px;
+          if (rf.covered > 0) a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered;
+        }
+      }
+    }
+  });
+  std::printf("# Dense matcher study: %s, %s%zu pairs\n\n", sweep.name.c_str(),
+              split.empty() ? "" : (split + " half, ").c_str(), items.size());
+  std::printf("%s\n\n", ToMarkdown(CurrentEnvironment(limit.threads())).c_str());
+  std::printf("Per pair means: coverage = matched / ground-truth pixels; EPE (px) and bad-1 (%%) over the matched ones. "
+              "Box: the true box's pixels; floor: the floor within 0.75 box sizes of its bounding box.\n\n");
+  std::vector<std::string> all_keys = {"all"};
+  {
+    std::map<std::string, int> seen;
+    for (const auto& m : acc)
+      for (const auto& [k, a] : m) seen[k] = 1;
+    for (const auto& [k, one] : seen)
+      if (k != "all") all_keys.push_back(k);
+  }
+  for (const auto& key : all_keys) {
+    std::printf("## %s\n\n| variant | n | box coverage | box EPE | box bad-1 %% | floor coverage | floor EPE | floor bad-1 %% | ms |\n"
+                "|---|---|---|---|---|---|---|---|---|\n",
+                key.c_str());
+    for (size_t vi = 0; vi < variants.size(); ++vi) {
+      auto it = acc[vi].find(key);
+      if (it == acc[vi].end()) continue;
+      const Acc& a = it->second;
+      std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %.0f |\n", variants[vi].name.c_str(), a.n,
+                  a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),
+                  100 * a.box_bad1 / std::max(1.0, a.box_n), a.floor_cov / std::max(1.0, a.floor_n),
+                  a.floor_epe / std::max(1.0, a.floor_n), 100 * a.floor_bad1 / std::max(1.0, a.floor_n),
+                  a.ms / std::max(1.0, a.n));
+    }
+    std::printf("\n");
+  }
+  return 0;
+}
