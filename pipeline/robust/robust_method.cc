@@ -33,6 +33,9 @@ void RobustOptions::Check() const {
   cluster.Check();
   box.Check();
   STEPOVER_CHECK_GE(decision_sigmas, 0);
+  STEPOVER_CHECK_GE(prior_height_sigma, 0.0);
+  STEPOVER_CHECK_GE(prior_tilt_sigma_deg, 0.0);
+  STEPOVER_CHECK_GE(floor_correlated_points, 1.0);
 }
 
 namespace {
@@ -216,6 +219,28 @@ std::string ClusterStage(const StereoCalib& calib, const RawPoints& raw, bool ga
   return "";
 }
 
+// The floor's height uncertainty under the obstacle (m), which moves its height one for
+// one: calib.yml's floor is a belief with the sigmas it states (camera_height_sigma and
+// the tilt sigma times the obstacle's distance; RobustOptions::prior_* where it states
+// none); a fitted floor is known to its inliers' spread over their effective number (the
+// cloud's neighbouring points share matching windows), its tilt to that over its extent.
+double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const RobustDetails& D) {
+  std::vector<double> dist;
+  for (const auto& p : D.cluster.points) dist.push_back(std::hypot(p.x(), p.y()));
+  const double distance = dist.empty() ? 0.0 : Median(dist);
+  if (D.floor_from_calib) {
+    const double h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
+    const double tilt = Deg2Rad(std::max(calib.pitch_sigma.value_or(o.prior_tilt_sigma_deg),
+                                         calib.roll_sigma.value_or(o.prior_tilt_sigma_deg)));
+    return std::hypot(h, distance * tilt);
+  }
+  const FloorFitResult& f = D.floor;
+  const double n_eff = std::max(1.0, f.inliers / o.floor_correlated_points);
+  const double offset = f.rms / std::sqrt(n_eff);
+  const double tilt = f.minor_spread > 0 ? f.rms / (f.minor_spread * std::sqrt(n_eff)) : 0.0;
+  return std::hypot(offset, distance * tilt);
+}
+
 // Stage 6's evidence besides the points: with a segmentation, the mask's outline in
 // both images (silhouette) or the rays through a ring of pixels just outside it, cast
 // to the floor (free space); without one, the rays to the cluster's floor points.
@@ -227,6 +252,9 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOpti
   ctx.right_center = D->frame.FromCamera(Eigen::Vector3d(calib.baseline(), 0, 0));
   ctx.focal = calib.f();
   ctx.baseline = calib.baseline();
+  ctx.floor_height_sigma = FloorHeightSigma(calib, o, *D);
+  ctx.baseline_sigma_rel = calib.baseline_sigma_rel.value_or(0.0);
+  ctx.focal_sigma_rel = calib.focal_sigma_rel.value_or(0.0);
   *ray_ends = D->cluster.floor_points;
   if (gated && o.silhouette) {
     ctx.silhouette = Outline(D->segmentation.mask);

@@ -92,6 +92,12 @@ struct RobustOptions {
   ObstacleClusterOptions cluster;
   BoxFitOptions box;
   RobotSpec robot;
+  // The floor's uncertainty in the height's sigma: calib.yml's floor, where calib.yml
+  // states no sigmas (camera_height_sigma, pitch_sigma, roll_sigma), is believed to
+  // these (m, deg); a fitted floor's cloud counts this many points as one observation.
+  double prior_height_sigma = 0.005;
+  double prior_tilt_sigma_deg = 0.5;
+  double floor_correlated_points = 9.0;
   // The crossing decision plans for the obstacle's upper bound: its height and its
   // extent along the walk plus this many 1-sigma (where the fit gives a sigma), so an
   // underestimate within the method's own uncertainty does not make the step too low.
