@@ -18,7 +18,8 @@ using json = nlohmann::json;
 namespace {
 
 const std::set<std::string> kErrorMetrics = {"abs_error_mm.mean",  "abs_error_mm.p95",  "abs_error_mm.max",
-                                             "rel_error_pct.mean", "rel_error_pct.p95", "rel_error_pct.max"};
+                                             "rel_error_pct.mean", "rel_error_pct.p95", "rel_error_pct.max",
+                                             "sigma_coverage.1",   "sigma_coverage.2",  "sigma_coverage.3"};
 const std::set<std::string> kRateMetrics = {"detection_rate", "decision_accuracy", "unsafe_rate"};
 
 std::string Num(double v) {
@@ -93,11 +94,11 @@ std::vector<Bound> ParseBounds(const json& j, const std::string& file) {
       bound.method = b["method"].get<std::string>();
     }
     if (!b.contains("metric") || !b["metric"].is_string())
-      throw InputError(file, key + ".metric", "one of abs_error_mm.mean|p95|max, rel_error_pct.mean|p95|max, detection_rate, decision_accuracy, unsafe_rate");
+      throw InputError(file, key + ".metric", "one of abs_error_mm.mean|p95|max, rel_error_pct.mean|p95|max, sigma_coverage.1|2|3, detection_rate, decision_accuracy, unsafe_rate");
     bound.metric = b["metric"].get<std::string>();
     const bool error_metric = kErrorMetrics.count(bound.metric) > 0;
     if (!error_metric && !kRateMetrics.count(bound.metric))
-      throw InputError(file, key + ".metric", "one of abs_error_mm.mean|p95|max, rel_error_pct.mean|p95|max, detection_rate, decision_accuracy, unsafe_rate");
+      throw InputError(file, key + ".metric", "one of abs_error_mm.mean|p95|max, rel_error_pct.mean|p95|max, sigma_coverage.1|2|3, detection_rate, decision_accuracy, unsafe_rate");
     if (error_metric) {
       if (!b.contains("axis") || !b["axis"].is_string())
         throw InputError(file, key + ".axis", "length, width, height or all (required for " + bound.metric + ")");

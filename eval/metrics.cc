@@ -185,6 +185,7 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
   if (runs.empty()) return s;
   int correct = 0, unsafe = 0;
   std::vector<double> abs_mm[4], rel[4], sgn[4];
+  int cov_n[4] = {0, 0, 0, 0}, cov_in[4][3] = {};
   double zb = 0, ze = 0, z = 0, epe = 0, iou = 0, ms = 0;
   int nzb = 0, nze = 0, nz = 0, nepe = 0, niou = 0;
   for (const RunRecord* r : runs) {
@@ -206,7 +207,18 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
         rel[k].push_back(std::abs(p));
         sgn[k].push_back(e);
       }
+      const double sigma_mm = r->sigma_dim[a] * 1000.0;
+      if (!(std::isfinite(sigma_mm) && sigma_mm > 0)) continue;
+      for (int k : {a, 3}) {
+        ++cov_n[k];
+        for (int m = 0; m < 3; ++m) cov_in[k][m] += std::abs(e) <= (m + 1) * sigma_mm;
+      }
     }
+  }
+  for (int k = 0; k < 4; ++k) {
+    s.sigma_coverage[k].n = cov_n[k];
+    if (cov_n[k])
+      for (int m = 0; m < 3; ++m) s.sigma_coverage[k].within[m] = double(cov_in[k][m]) / cov_n[k];
   }
   s.detection_rate = double(s.detected) / s.n;
   s.decision_accuracy = double(correct) / s.n;
@@ -255,6 +267,13 @@ json ToJson(const GroupStats& s) {
   }
   j["abs_error_mm"] = abs_mm;
   j["rel_error_pct"] = rel;
+  json cov;
+  for (int k = 0; k < 4; ++k) {
+    const SigmaCoverage& c = s.sigma_coverage[k];
+    cov[names[k]] = {{"n", c.n}, {"within_1_sigma", JsonNumber(c.within[0])},
+                     {"within_2_sigma", JsonNumber(c.within[1])}, {"within_3_sigma", JsonNumber(c.within[2])}};
+  }
+  j["sigma_coverage"] = cov;
   j["sigma_z_budget_mm"] = JsonNumber(s.sigma_z_budget_mm);
   j["sigma_z_from_epe_mm"] = JsonNumber(s.sigma_z_epe_mm);
   j["obstacle_z_m"] = JsonNumber(s.obstacle_z);
@@ -280,6 +299,8 @@ bool MetricValue(const GroupStats& s, const std::string& metric, const std::stri
   if (metric == "rel_error_pct.mean") return value = a.rel_mean, true;
   if (metric == "rel_error_pct.p95") return value = a.rel_p95, true;
   if (metric == "rel_error_pct.max") return value = a.rel_max, true;
+  for (int m = 0; m < 3; ++m)
+    if (metric == "sigma_coverage." + std::to_string(m + 1)) return value = s.sigma_coverage[k].within[m], true;
   return false;
 }
 

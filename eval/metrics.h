@@ -86,8 +86,17 @@ struct AxisStats {
   double rms = NAN;                                      // mm
 };
 
+// How often the method's own 1-sigma covers its error, per axis: over the detected runs
+// that report a finite sigma, the fraction with |error| <= k sigma (k = 1, 2, 3; a
+// calibrated Gaussian sigma gives 0.683, 0.954, 0.997).
+struct SigmaCoverage {
+  int n = 0;
+  double within[3] = {NAN, NAN, NAN};
+};
+
 struct GroupStats {
   int n = 0, detected = 0;
+  SigmaCoverage sigma_coverage[4];  // length, width, height, all
   double detection_rate = NAN, decision_accuracy = NAN, unsafe_rate = NAN;
   AxisStats axis[4];  // length, width, height, all
   double sigma_z_budget_mm = NAN, sigma_z_epe_mm = NAN, obstacle_z = NAN;  // means
@@ -97,7 +106,8 @@ struct GroupStats {
 
 GroupStats ComputeStats(const std::vector<const RunRecord*>& runs);
 nlohmann::json ToJson(const GroupStats& s);
-// A named metric of the bounds file: "abs_error_mm.p95" with axis, "detection_rate", ...
+// A named metric of the bounds file: "abs_error_mm.p95" with axis, "detection_rate",
+// "sigma_coverage.1" / ".2" / ".3" with axis (NaN when no run reports a sigma), ...
 // Returns false when the metric or axis is unknown.
 bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value);
 

@@ -1,5 +1,6 @@
 #include "eval/report.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -108,6 +109,45 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
       md << "\n";
     }
   }
+
+  // The sweep's other factors (random choices, the tune/test split): their levels as the
+  // runs carry them, in order of first appearance.
+  for (const std::string& name : sweep.FactorNames()) {
+    bool in_grid = false;
+    for (const GridFactor& f : sweep.grid) in_grid = in_grid || f.name == name;
+    if (in_grid) continue;
+    std::vector<std::string> labels;
+    for (const auto& r : t.runs) {
+      const nlohmann::json v = r.Lookup(name);
+      if (v.is_null()) continue;
+      const std::string l = LevelLabelOf(v);
+      if (std::find(labels.begin(), labels.end(), l) == labels.end()) labels.push_back(l);
+    }
+    if (labels.empty()) continue;
+    md << "## By `" << name << "`\n\n";
+    for (const auto& m : methods) {
+      const auto runs = SelectRuns(t, m);
+      md << "### `" << name << "`, method `" << m << "` (" << runs.size() << " runs)\n\n" << ErrorHeader(name);
+      for (const auto& l : labels) md << ErrorRow(l, ComputeStats(SelectRuns(t, m, name, l)));
+      md << "\n";
+    }
+  }
+
+  // How well each method's own 1-sigma covers its errors.
+  md << "## Uncertainty: the reported 1-sigma against the errors\n\n"
+        "Over the detected runs that report a finite sigma, the fraction whose |error| is within k sigma; a "
+        "calibrated Gaussian sigma gives 68.3 / 95.4 / 99.7 %. n = runs with a sigma on that axis.\n\n"
+        "| method | axis | n | within 1 sigma | within 2 sigma | within 3 sigma |\n|---|---|---|---|---|---|\n";
+  for (const auto& m : methods) {
+    const GroupStats s = ComputeStats(SelectRuns(t, m));
+    for (int a = 0; a < 4; ++a) {
+      const SigmaCoverage& c = s.sigma_coverage[a];
+      if (c.n == 0) continue;
+      md << "| " << m << " | " << (a < 3 ? kAxes[a] : "all") << " | " << c.n << " | " << Pct(c.within[0]) << " | "
+         << Pct(c.within[1]) << " | " << Pct(c.within[2]) << " |\n";
+    }
+  }
+  md << "\n";
 
   // Table I.
   const PaperTable1& t1 = kPaperTable1;

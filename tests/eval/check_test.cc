@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -99,6 +100,63 @@ TEST(Check, MetricsAndSelectors) {
   EXPECT_FALSE(r[1].ok);
   EXPECT_NEAR(r[2].value, 9.0, 1e-9);
   EXPECT_TRUE(r[2].ok);
+}
+
+// Sigma coverage as a bound: 400 runs whose errors are N(0, sigma) with the sigma each
+// reports: within 1 sigma ~68 %, 2 sigma ~95 %, and the goal's bounds (60-80 %, >= 93 %)
+// hold. The same errors with the reported sigma halved (an over-confident method) break
+// both; doubled (under-confident) break the 1-sigma upper bound.
+TEST(Check, SigmaCoverageBoundsCatchAMiscalibratedSigma) {
+  auto table = [](double sigma_factor) {
+    RunTable t;
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    for (int i = 0; i < 400; ++i) {
+      RunRecord r;
+      r.scene = "s" + std::to_string(i);
+      r.method = "robust";
+      r.detected = true;
+      for (int a = 0; a < 3; ++a) {
+        const double sigma = 0.001 * (1 + i % 4);  // 1..4 mm
+        r.true_dim[a] = 0.1;
+        r.meas_dim[a] = 0.1 + sigma * n01(rng);
+        r.sigma_dim[a] = sigma * sigma_factor;
+      }
+      t.AddRun(r);
+    }
+    return t;
+  };
+  auto bounds = [] {
+    std::vector<Bound> b;
+    for (const char* axis : {"length", "width", "height"}) {
+      Bound lo = B("sigma_coverage.1", axis, 0.80);
+      lo.has_min = true, lo.min = 0.60;
+      Bound two = B("sigma_coverage.2", axis, 1.0);
+      two.has_min = true, two.min = 0.93;
+      b.push_back(lo);
+      b.push_back(two);
+    }
+    return b;
+  };
+  const auto good = CheckBounds(table(1.0), bounds());
+  for (const BoundResult& r : good) {
+    EXPECT_TRUE(r.ok) << r.Line();
+    EXPECT_EQ(r.n, 400);
+  }
+  EXPECT_NEAR(good[0].value, 0.683, 0.06);
+  EXPECT_NEAR(good[1].value, 0.954, 0.03);
+  for (const BoundResult& r : CheckBounds(table(0.5), bounds())) EXPECT_FALSE(r.ok) << r.Line();
+  const auto wide = CheckBounds(table(2.0), bounds());
+  for (size_t i = 0; i < wide.size(); i += 2) EXPECT_FALSE(wide[i].ok) << wide[i].Line();
+  // summary.json's sigma_coverage carries the same fractions.
+  const json j = ToJson(ComputeStats([&] {
+    static const RunTable t = table(1.0);
+    std::vector<const RunRecord*> v;
+    for (const auto& r : t.runs) v.push_back(&r);
+    return v;
+  }()));
+  EXPECT_NEAR(j["sigma_coverage"]["length"]["within_1_sigma"].get<double>(), good[0].value, 1e-12);
+  EXPECT_EQ(j["sigma_coverage"]["all"]["n"].get<int>(), 1200);
 }
 
 TEST(Check, RunsJsonRoundTrip) {
