@@ -13,3 +13,8 @@ target_compile_definitions(render_bench PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOU
 add_executable(bench_pipeline bench_pipeline.cc)
 target_link_libraries(bench_pipeline PRIVATE stepover_pipeline stepover_render stepover_core)
 target_compile_definitions(bench_pipeline PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Soft-shadow noise (issue 10): per-pixel variance over seeds in the sun's penumbra.
+add_executable(penumbra_noise penumbra_noise.cc)
+target_link_libraries(penumbra_noise PRIVATE stepover_render stepover_core)
+target_compile_definitions(penumbra_noise PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -6,20 +6,24 @@
 #include "core/decision.h"
 #include "core/geometry.h"
 #include "render/random.h"
+#include "render/simd.h"
 
 namespace stepover::render {
+
+namespace {
+// One row: d = f B / Z in double for finite Z > 0 (inf and NaN fail both compares), else inf.
+STEPOVER_VECTORISE void DisparityRow(int n, double fb, const float* __restrict z, float* __restrict d) {
+  constexpr float kMax = std::numeric_limits<float>::max();
+  for (int x = 0; x < n; ++x)
+    d[x] = (z[x] > 0) & (z[x] <= kMax) ? static_cast<float>(fb / static_cast<double>(z[x]))
+                                        : std::numeric_limits<float>::infinity();
+}
+}  // namespace
 
 cv::Mat DisparityFromDepth(const cv::Mat& depth, double f, double baseline) {
   CV_Assert(depth.type() == CV_32FC1);
   cv::Mat disp(depth.size(), CV_32FC1);
-  const double fb = f * baseline;
-  for (int y = 0; y < depth.rows; ++y) {
-    const float* z = depth.ptr<float>(y);
-    float* d = disp.ptr<float>(y);
-    for (int x = 0; x < depth.cols; ++x)
-      d[x] = (std::isfinite(z[x]) && z[x] > 0) ? static_cast<float>(fb / static_cast<double>(z[x]))
-                                               : std::numeric_limits<float>::infinity();
-  }
+  for (int y = 0; y < depth.rows; ++y) DisparityRow(depth.cols, f * baseline, depth.ptr<float>(y), disp.ptr<float>(y));
   return disp;
 }
 

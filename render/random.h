@@ -17,6 +17,24 @@ inline uint64_t Mix64(uint64_t z) {
 
 inline uint64_t HashCombine(uint64_t h, uint64_t v) { return Mix64(h ^ Mix64(v)); }
 
+// The 32-bit counterpart for vectorised loops (no 64-bit multiplies): Wellons'
+// "lowbias32", a bijective mix with near-ideal avalanche.
+inline uint32_t Hash32(uint32_t x) {
+  x ^= x >> 16;
+  x *= 0x7feb352du;
+  x ^= x >> 15;
+  x *= 0x846ca68bu;
+  x ^= x >> 16;
+  return x;
+}
+// The d-th random number of the item with key `key` (e.g. a pixel's), a pure function of both.
+inline uint32_t Hash32(uint32_t key, uint32_t d) { return Hash32(key ^ Hash32(d * 0x9e3779b9u + 0x632be5abu)); }
+// Uniform in [0, 1) with 24 random bits; UnitFloatOpen in (0, 1].
+inline float UnitFloat(uint32_t h) { return static_cast<float>(h >> 8) * (1.0f / 16777216.0f); }
+inline float UnitFloatOpen(uint32_t h) { return static_cast<float>((h >> 8) + 1) * (1.0f / 16777216.0f); }
+// A 32-bit key for the hashes above from a 64-bit seed and a domain (once per image, not per pixel).
+inline uint32_t Key32(uint64_t seed, uint64_t domain) { return static_cast<uint32_t>(HashCombine(Mix64(seed), domain) >> 32); }
+
 // A small stream keyed by a tuple: Next() returns successive hashes of (key, counter).
 class RandomStream {
  public:

@@ -12,8 +12,10 @@
 // Both are independent Gaussians, so they are drawn as one normal per channel with
 // the summed variance (the same distribution, half the random draws).
 // So var(noisy - clean) = s / full_well + (read_sigma / (2^b - 1))^2 before
-// clamping, gamma and quantisation (SensorNoiseVariance). Each eye has its own
-// stream keyed by (seed, eye, x, y, channel): byte-identical for any thread count.
+// clamping, gamma and quantisation (SensorNoiseVariance). The normals are a pure
+// function of (seed, eye, y, x, channel) (a 32-bit hash, Box-Muller in float):
+// byte-identical for any thread count. The chain runs row by row as float loops the
+// compiler vectorises (render/simd.h); gamma and quantisation are one table lookup.
 #include <cstdint>
 
 #include <opencv2/core.hpp>

@@ -21,8 +21,8 @@ StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
   if (options.progress) progress = std::make_unique<Progress>("render " + scene.name, 2L * renderer.TileCount(), "tiles");
 
   const Pose left_pose = scene.camera.LeftPose(), right_pose = scene.camera.RightPose();
-  EyeImages left = renderer.RenderEye(left_pose, 0, progress.get());
-  EyeImages right = renderer.RenderEye(right_pose, 1, progress.get());
+  EyeImages left = renderer.RenderEye(left_pose, 0, &right_pose, progress.get());
+  EyeImages right = renderer.RenderEye(right_pose, 1, nullptr, progress.get());
   if (progress) progress->Finish();
 
   StereoPair pair;
@@ -37,7 +37,7 @@ StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
   // Both views share f and the baseline; the right view's disparity is that of its own pixels.
   pair.disp0 = DisparityFromDepth(left.depth, scene.camera.fx, scene.camera.baseline);
   pair.disp1 = DisparityFromDepth(right.depth, scene.camera.fx, scene.camera.baseline);
-  pair.occlusion_left = renderer.OcclusionMask(left.points, right_pose);
+  pair.occlusion_left = left.occlusion;
   pair.calib_true = SceneCalib(scene);
   PriorDraw draw;
   pair.calib = BelievedCalib(scene, pair.calib_true, &draw);
@@ -46,7 +46,8 @@ StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
   pair.truth["ndisp"] = NdispFor(pair.disp0, pair.disp1);
   pair.render_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   pair.truth["render"] = {{"primary_rays", left.primary_rays + right.primary_rays},
-                          {"shadow_rays", left.shadow_rays + right.shadow_rays}};
+                          {"shadow_rays", left.shadow_rays + right.shadow_rays},
+                          {"occlusion_rays", left.occlusion_rays}};
   return pair;
 }
 
