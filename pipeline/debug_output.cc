@@ -1,5 +1,6 @@
 #include "pipeline/debug_output.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -7,26 +8,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
+#include "core/error.h"
 #include "core/image_io.h"
 
 namespace stepover::pipeline {
-namespace {
-
-cv::Mat DrawMatches(const cv::Mat& left, const cv::Mat& right, const std::vector<SparseMatch>& matches,
-                    const cv::Scalar& colour) {
-  cv::Mat canvas;
-  cv::hconcat(left, right, canvas);
-  const float off = static_cast<float>(left.cols);
-  for (const auto& m : matches) {
-    const cv::Point2f a = m.left, b(m.right.x + off, m.right.y);
-    cv::circle(canvas, a, 3, colour, 1, cv::LINE_AA);
-    cv::circle(canvas, b, 3, colour, 1, cv::LINE_AA);
-    cv::line(canvas, a, b, colour, 1, cv::LINE_AA);
-  }
-  return canvas;
-}
-
-}  // namespace
 
 cv::Mat DisparityColorMap(const cv::Mat& disparity) {
   cv::Mat out = cv::Mat::zeros(disparity.size(), CV_8UC3);
@@ -52,49 +37,32 @@ cv::Mat DisparityColorMap(const cv::Mat& disparity) {
   return out;
 }
 
-void WritePaperDebug(const std::string& dir, const StereoInput& in, const PaperDetails& D) {
+void WriteDisparityDebug(const std::string& dir, const cv::Mat& disparity) {
   namespace fs = std::filesystem;
   MakeDirs(dir);
-  auto path = [&](const char* name) { return (fs::path(dir) / name).string(); };
+  WriteImageAtomic((fs::path(dir) / kDebugDisparityColor).string(), DisparityColorMap(disparity));
+  WritePfm((fs::path(dir) / kDebugDisparity).string(), disparity);
+}
 
-  // The mask overlaid on the left image, with its outline and the top-edge points.
-  cv::Mat overlay = in.left.clone();
-  if (!D.seg_left.mask.empty()) {
-    cv::Mat tint(in.left.size(), CV_8UC3, cv::Scalar(0, 0, 255));
-    cv::Mat blend;
-    cv::addWeighted(in.left, 0.5, tint, 0.5, 0, blend);
-    blend.copyTo(overlay, D.seg_left.mask);
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(D.seg_left.mask.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    cv::drawContours(overlay, contours, -1, cv::Scalar(0, 255, 0), 1);
-  }
-  cv::rectangle(overlay, D.seg_left.floor.patch, cv::Scalar(255, 128, 0), 1);
-  for (const auto& p : D.height.edge_pixels) overlay.at<cv::Vec3b>(cv::Point(p)) = cv::Vec3b(0, 255, 255);
-  WriteImageAtomic(path("mask_overlay.png"), overlay);
-  if (!D.seg_left.segmented.empty()) WriteImageAtomic(path("segmented_left.png"), D.seg_left.segmented);
-  if (!D.seg_right.segmented.empty()) WriteImageAtomic(path("segmented_right.png"), D.seg_right.segmented);
-
-  WriteImageAtomic(path("matches_putative.png"), DrawMatches(in.left, in.right, D.sparse.putative, {0, 0, 255}));
-  WriteImageAtomic(path("matches_ransac.png"), DrawMatches(in.left, in.right, D.sparse.inliers, {0, 255, 0}));
-
-  if (!D.dense.disparity.empty()) {
-    WriteImageAtomic(path("disparity_color.png"), DisparityColorMap(D.dense.disparity));
-    WritePfm(path("disparity.pfm"), D.dense.disparity);
-  }
-
-  // ASCII PLY of the triangulated points.
-  std::ostringstream ply;
-  ply << "ply\nformat ascii 1.0\ncomment stepover paper method, left camera frame, metres\n"
-      << "element vertex " << D.cloud.points.size() << "\n"
-      << "property float x\nproperty float y\nproperty float z\n"
-      << "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
-  for (size_t i = 0; i < D.cloud.points.size(); ++i) {
-    const auto& p = D.cloud.points[i];
-    const cv::Vec3b c = in.left.at<cv::Vec3b>(cv::Point(D.cloud.pixels[i]));
-    ply << static_cast<float>(p.x()) << ' ' << static_cast<float>(p.y()) << ' ' << static_cast<float>(p.z()) << ' '
-        << int(c[2]) << ' ' << int(c[1]) << ' ' << int(c[0]) << '\n';
-  }
-  WriteFileAtomic(path("cloud.ply"), ply.str());
+void WritePly(const std::string& path, const std::string& comment, const std::vector<Eigen::Vector3d>& xyz,
+              const std::vector<cv::Vec3b>& bgr, const std::vector<Eigen::Vector3d>& extra_points,
+              const std::vector<std::pair<int, int>>& extra_edges, const cv::Vec3b& extra_bgr) {
+  STEPOVER_CHECK_EQ(xyz.size(), bgr.size());
+  std::ostringstream s;
+  s << "ply\nformat ascii 1.0\ncomment " << comment << "\nelement vertex " << xyz.size() + extra_points.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\n"
+    << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  if (!extra_edges.empty()) s << "element edge " << extra_edges.size() << "\nproperty int vertex1\nproperty int vertex2\n";
+  s << "end_header\n";
+  auto put = [&](const Eigen::Vector3d& p, const cv::Vec3b& c) {
+    s << static_cast<float>(p.x()) << ' ' << static_cast<float>(p.y()) << ' ' << static_cast<float>(p.z()) << ' '
+      << int(c[2]) << ' ' << int(c[1]) << ' ' << int(c[0]) << '\n';
+  };
+  for (size_t i = 0; i < xyz.size(); ++i) put(xyz[i], bgr[i]);
+  for (const auto& p : extra_points) put(p, extra_bgr);
+  const int base = static_cast<int>(xyz.size());
+  for (const auto& [a, b] : extra_edges) s << base + a << ' ' << base + b << '\n';
+  WriteFileAtomic(path, s.str());
 }
 
 }  // namespace stepover::pipeline
