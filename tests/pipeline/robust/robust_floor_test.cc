@@ -104,11 +104,15 @@ TEST(RobustFloor, FitFarFromCalibFloorIsRefused) {
   EXPECT_NEAR(*r8.normal_angle_deg, Rad2Deg(std::acos(n_fit.dot(n_calib))), 0.01);  // 8.7 deg
 }
 
-// small_box_near: the floor around a near box on a weakly textured floor gives SGBM only
-// the box's foot and its shadow edge; RANSAC fits a plane 27 deg off. The fit is refused
-// against calib.yml's floor and the box measured on that floor (it was 13.7 mm short).
+// small_box_near with its floor's texture taken off: the untextured floor around the near
+// box gives SGBM only the box's foot and its shadow edge; RANSAC fits a plane 28 deg off.
+// The fit is refused against calib.yml's floor and the box measured on that floor. (The
+// scene's own weakly textured floor did this with the renderer before issue 10; with its
+// noise realisation the fit is 2 deg off and stands, so the floor is made untextured here.)
 TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
-  const render::StereoPair pair = testing::Render(testing::LoadRepoScene("small_box_near", 2));
+  render::Scene scene = testing::LoadRepoScene("small_box_near", 2);
+  scene.floor.material.texture.contrast = 0.0;
+  const render::StereoPair pair = testing::Render(scene);
   RobustDetails d;
   const Measurement m = MeasureRobust(testing::InputFromPair(pair), RobustOptions{}, &d);
   EXPECT_FALSE(d.floor.ok);
