@@ -18,3 +18,8 @@ target_compile_definitions(bench_pipeline PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_S
 add_executable(penumbra_noise penumbra_noise.cc)
 target_link_libraries(penumbra_noise PRIVATE stepover_render stepover_core)
 target_compile_definitions(penumbra_noise PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Measure vs one full-frame SGBM_3WAY on one thread (issue 10, target 2).
+add_executable(measure_vs_sgbm measure_vs_sgbm.cc)
+target_link_libraries(measure_vs_sgbm PRIVATE stepover_robust stepover_paper stepover_pipeline stepover_render stepover_core)
+target_compile_definitions(measure_vs_sgbm PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
   ThreadLimit limit(threads);
   const Environment env = CurrentEnvironment(limit.threads());
   std::printf("%sVectorised loops: %s.\n\n", ToMarkdown(env).c_str(), simd::VectorIsa());
-  const Config configs[] = {{640, 480, 1}, {640, 480, 4}, {1280, 720, 1}, {1280, 720, 4}};
+  const Config configs[] = {{640, 480, 1}, {640, 480, 4}, {1280, 720, 1}, {1280, 720, 4}, {1920, 1080, 4}};
   for (const Config& c : configs) {
     benchmark::RegisterBenchmark(("render/" + c.Tag()).c_str(), BM_Render, c.width, c.height, c.spp)
         ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->MinTime(2.0);
@@ -188,15 +188,16 @@ int main(int argc, char** argv) {
        "(rtcIntersectNp / rtcOccludedNp, coherent; copying the rays in is all the set-up). ms per stereo pair, "
        "wall and (process CPU, the fairer figure on a shared machine); `in Embree`: thread-ms inside the Embree "
        "calls. Ratios of CPU ms. `sensor`: ApplySensor of both eyes (within `render`).\n\n"
-    << "| image | spp | rays | render ms (cpu) | Embree alone ms (cpu) [in Embree] | render / Embree alone | render / in Embree | sensor ms (cpu) |\n"
-    << "|---|---|---|---|---|---|---|---|\n";
+    << "| image | spp | rays | render ms (cpu) | render cpu ms / Mpx | Embree alone ms (cpu) [in Embree] | render / Embree alone | render / in Embree | sensor ms (cpu) |\n"
+    << "|---|---|---|---|---|---|---|---|---|\n";
   for (const Config& c : configs) {
     const auto& r = reporter.rows["render/" + c.Tag()];
     const auto& e = reporter.rows["embree/" + c.Tag()];
     const auto& s = reporter.rows["sensor/" + Config{c.width, c.height, 1}.Tag()];
     char line[512];
-    std::snprintf(line, sizeof line, "| %dx%d | %d | %.2fM | %.0f (%.0f) | %.0f (%.0f) [%.0f] | %.2f | %.2f | %s |\n",
-                  c.width, c.height, c.spp, e.rays / 1e6, r.ms, r.cpu_ms, e.ms, e.cpu_ms, e.embree_ms,
+    std::snprintf(line, sizeof line, "| %dx%d | %d | %.2fM | %.0f (%.0f) | %.0f | %.0f (%.0f) [%.0f] | %.2f | %.2f | %s |\n",
+                  c.width, c.height, c.spp, e.rays / 1e6, r.ms, r.cpu_ms, r.cpu_ms / (c.width * c.height / 1e6), e.ms,
+                  e.cpu_ms, e.embree_ms,
                   e.cpu_ms > 0 ? r.cpu_ms / e.cpu_ms : 0.0, e.embree_ms > 0 ? r.cpu_ms / e.embree_ms : 0.0,
                   c.spp == 1 ? (std::to_string(static_cast<int>(std::lround(s.ms))) + " (" +
                                 std::to_string(static_cast<int>(std::lround(s.cpu_ms))) + ")").c_str()
