@@ -8,7 +8,8 @@
 # measure wall time per megapixel and peak memory per pair, one process per run), measure
 # (bench/measure_vs_sgbm: robust and paper vs one full-frame SGBM_3WAY, one thread),
 # pipeline (bench/bench_pipeline), eval (`stepover bench-eval`), sweep (`stepover eval` of
-# the default sweep on 2 threads, wall time; runs.csv compared with OUT/runs.csv).
+# the default sweep on 2 threads, wall time; its runs.csv and summary.json compared with
+# STEPOVER_BENCH_BASELINE's, default results/).
 # Each file records the machine, the git revision (refused if the tree is dirty unless
 # STEPOVER_BENCH_DIRTY=1) and the load average (uptime) before and after: the machine may be
 # shared, so compare ratios measured in one run, not absolute times across runs.
@@ -157,10 +158,17 @@ if want sweep; then
     echo "Wall: **$(secs "$t0" "$t1") s** for the sweep (render, both methods, every output). Target (issue 10): <= 60 s."
     echo "Load average before: $l0; after: $(load)."
     echo
-    if [ -f "$out/runs.csv" ] && [ "$out/runs.csv" -ef results/runs.csv ] || [ -f "$out/runs.csv" ]; then
-      echo "runs.csv against the one in $out (scripts/compare_runs.py, timings aside):"; echo; echo '```'
-      python3 scripts/compare_runs.py "$out" "$tmp/sweep" 2>&1 | tail -n 20 || true
+    base=${STEPOVER_BENCH_BASELINE:-results}
+    if [ -f "$base/runs.csv" ]; then
+      echo "runs.csv against $base/runs.csv (the committed evaluation; scripts/compare_runs.py, timings aside):"
+      echo; echo '```'
+      python3 scripts/compare_runs.py "$base" "$tmp/sweep" 2>&1 | tail -n 12 || true
+      echo '```'; echo
+      echo "Accuracy (summary.json, per method: median and p95 of |error| of H, L, W in mm; before -> after):"
+      echo; echo '```'
+      python3 scripts/summary_diff.py "$base/summary.json" "$tmp/sweep/summary.json" 2>&1 || true
       echo '```'
     fi
+    cp "$tmp/sweep/runs.csv" "$out/bench_sweep_runs.csv"
   } | write "$out/bench_sweep.md"
 fi
