@@ -172,3 +172,9 @@ if want sweep; then
     cp "$tmp/sweep/runs.csv" "$out/bench_sweep_runs.csv"
   } | write "$out/bench_sweep.md"
 fi
+
+# The revision named above must be the one that ran (nothing committed meanwhile).
+if [ "$(git rev-parse --short=12 HEAD)" != "${rev%-dirty}" ]; then
+  echo "bench.sh: HEAD moved during the run (started at $rev): the results name the wrong revision" >&2
+  exit 1
+fi
