@@ -18,3 +18,13 @@ target_compile_definitions(bench_pipeline PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_S
 # on the floor per SGBM variant and condition (issue 12.3; not a test).
 add_executable(matcher_study matcher_study.cc)
 target_link_libraries(matcher_study PRIVATE stepover_eval stepover_stereo stepover_pipeline stepover_core TBB::tbb)
+
+# Soft-shadow noise (issue 10): per-pixel variance over seeds in the sun's penumbra.
+add_executable(penumbra_noise penumbra_noise.cc)
+target_link_libraries(penumbra_noise PRIVATE stepover_render stepover_core)
+target_compile_definitions(penumbra_noise PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Measure vs one full-frame SGBM_3WAY on one thread (issue 10, target 2).
+add_executable(measure_vs_sgbm measure_vs_sgbm.cc)
+target_link_libraries(measure_vs_sgbm PRIVATE stepover_robust stepover_paper stepover_pipeline stepover_render stepover_core)
+target_compile_definitions(measure_vs_sgbm PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
