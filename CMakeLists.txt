@@ -13,8 +13,12 @@ endif()
 option(STEPOVER_SANITIZE "Build with AddressSanitizer (+ LeakSanitizer) and UBSan, every error fatal" OFF)
 option(STEPOVER_FUZZ "Also build the libFuzzer targets (clang; with STEPOVER_SANITIZE: one tree for both)" OFF)
 option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
+option(STEPOVER_TESTS "Build the test suite (needs the real stereo data, see STEPOVER_REAL_DATA)" ON)
 
 add_compile_options(-Wall -Wextra)
+# No path of the building machine in the binaries: __FILE__ (OpenCV's CV_Assert, the check
+# macros) and debug info name the sources relative to the project root.
+add_compile_options(-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(STEPOVER_SANITIZE OR STEPOVER_FUZZ)
   # Eigen turns off "malloc is already aligned" under ASan and then frees with its own
   # handmade scheme, which does not match the plain malloc of the prebuilt PCL that
@@ -35,21 +39,22 @@ set(STEPOVER_LIGHT_OPT -O1)
 include(cmake/StepoverDependencies.cmake)
 include(cmake/StepoverHelpers.cmake)
 
-enable_testing()
-# Tests read the real data in place (never copied): $STEPOVER_REAL_DATA at configure time,
-# else ../shared/data/real beside the project root, else the workplace's /work/shared (for
-# a clone checked out elsewhere, /tmp say).
-if(DEFINED ENV{STEPOVER_REAL_DATA} AND NOT "$ENV{STEPOVER_REAL_DATA}" STREQUAL "")
-  set(_real_default "$ENV{STEPOVER_REAL_DATA}")
-elseif(EXISTS "${CMAKE_SOURCE_DIR}/../shared/data/real/SOURCES.md" OR NOT EXISTS "/work/shared/data/real/SOURCES.md")
-  get_filename_component(_real_default "${CMAKE_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
-else()
-  set(_real_default "/work/shared/data/real")
-endif()
-set(STEPOVER_REAL_DATA "${_real_default}" CACHE PATH "Real stereo data with ground truth")
-if(NOT EXISTS "${STEPOVER_REAL_DATA}/SOURCES.md")
-  message(WARNING "Real stereo data not found at ${STEPOVER_REAL_DATA} (set -DSTEPOVER_REAL_DATA=...); "
-                  "the real-data tests will fail.")
+if(STEPOVER_TESTS)
+  enable_testing()
+  # Tests read the real data in place (never copied): $STEPOVER_REAL_DATA at configure
+  # time, else ../shared/data/real beside the project root.
+  if(DEFINED ENV{STEPOVER_REAL_DATA} AND NOT "$ENV{STEPOVER_REAL_DATA}" STREQUAL "")
+    set(_real_default "$ENV{STEPOVER_REAL_DATA}")
+  else()
+    get_filename_component(_real_default "${CMAKE_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
+  endif()
+  set(STEPOVER_REAL_DATA "${_real_default}" CACHE PATH "Real stereo data with ground truth (the tests read it in place)")
+  if(NOT EXISTS "${STEPOVER_REAL_DATA}/SOURCES.md")
+    message(FATAL_ERROR "stepover: the real stereo data the tests read was not found: no SOURCES.md in "
+                        "'${STEPOVER_REAL_DATA}'. Point the environment variable STEPOVER_REAL_DATA (or "
+                        "-DSTEPOVER_REAL_DATA=DIR) at the folder described in shared/data/real/SOURCES.md, "
+                        "or configure with -DSTEPOVER_TESTS=OFF to build without the tests.")
+  endif()
 endif()
 
 add_subdirectory(core)
@@ -63,3 +68,25 @@ endif()
 if(STEPOVER_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Installation: the program and the data it ships, found at run time from the
+# executable's path (core/environment.h DataDir): <prefix>/bin/stepover and
+# <prefix>/share/stepover/{scenes, eval/bounds}.
+include(GNUInstallDirs)
+install(TARGETS stepover RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/scenes)
+install(DIRECTORY eval/bounds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/eval/bounds)
+install(FILES README.md eval/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# `cpack -G DEB` in the build folder: a Debian package, its dependencies from the
+# libraries the binary links (dpkg-shlibdeps).
+set(CPACK_PACKAGE_NAME stepover)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Measure box obstacles from calibrated stereo; render and evaluate stereo datasets")
+set(CPACK_PACKAGE_CONTACT "stepover maintainers <stepover@localhost>")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_STRIP_FILES ON)
+include(CPack)

@@ -1,7 +1,7 @@
 // stepover eval [SWEEP.json] [--out DIR] [--dataset DIR] [--methods paper,robust]:
 // renders (or reuses a dataset of) a sweep, measures each pair with each method and
 // writes runs.csv, runs.json, summary.json, report.md and plots (eval/evaluate.h).
-// With no SWEEP: scenes/sweeps/default.json into results/.
+// With no SWEEP: the data folder's scenes/sweeps/default.json into ./results.
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -35,8 +35,8 @@ CommandRegistrar reg("eval", "Render and measure a sweep with both methods; writ
     bool no_plots = false, quiet = false;
   };
   auto a = std::make_shared<Args>();
-  sub.add_option("SWEEP", a->sweep, "Sweep file (default: scenes/sweeps/default.json)");
-  sub.add_option("--out", a->out, "Results folder (default: results/ with the default sweep, else ./eval_<sweep name>)");
+  sub.add_option("SWEEP", a->sweep, "Sweep file (default: scenes/sweeps/default.json of the installed data, <prefix>/share/stepover)");
+  sub.add_option("--out", a->out, "Results folder (default: ./results with the default sweep, else ./eval_<sweep name>)");
   sub.add_option("--dataset", a->dataset,
                  "Reuse the complete scenes of this dataset folder (stepover dataset); missing ones are rendered and added");
   sub.add_option("--methods", a->methods, "Comma-separated methods: paper, robust")->capture_default_str();

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include "app/command.h"
+#include "core/environment.h"
 #include "core/error.h"
 
 namespace stepover::app {
@@ -35,7 +36,7 @@ int main(int argc, char** argv) {
   using namespace stepover::app;
   CLI::App app{"stepover: measure obstacles from stereo vision, render ground-truth datasets, evaluate accuracy"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", std::string("stepover 0.1.0"));
+  app.set_version_flag("--version", std::string("stepover 0.1.0 (git ") + stepover::BuildRevision() + ")");
   std::map<CLI::App*, Runner> runners;
   for (auto& [name, entry] : Registry()) {
     CLI::App* sub = app.add_subcommand(name, entry.help);

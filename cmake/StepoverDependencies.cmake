@@ -10,13 +10,17 @@ endmacro()
 
 stepover_require(embree libembree-dev 3)
 stepover_require(OpenCV libopencv-dev 4 COMPONENTS core imgproc imgcodecs features2d calib3d)
+# The OpenCV peers of eval-real (contrib: ximgproc's WLS filter, stereo's QuasiDenseStereo).
+stepover_require(OpenCV libopencv-contrib-dev 4 COMPONENTS ximgproc stereo)
 stepover_require(Eigen3 libeigen3-dev 3.3 NO_MODULE)
 stepover_require(OpenEXR libopenexr-dev 3)
 stepover_require(Ceres libceres-dev)
 stepover_require(TBB libtbb-dev)
 stepover_require(nlohmann_json nlohmann-json3-dev 3)
 stepover_require(CLI11 libcli11-dev)
-stepover_require(GTest libgtest-dev)
+if(STEPOVER_TESTS)
+  stepover_require(GTest libgtest-dev)
+endif()
 # PCL last: its config drags in VTK and Boost; only the components we use.
 stepover_require(PCL libpcl-dev 1.10 COMPONENTS common filters sample_consensus segmentation search kdtree io)
 if(STEPOVER_BENCH)

@@ -9,6 +9,9 @@ endfunction()
 # stepover_add_test(module/name SOURCES ... DEPS ...): a GoogleTest binary registered
 # in CTest under its module path, so that `ctest -R render/` selects a module.
 function(stepover_add_test test_name)
+  if(NOT STEPOVER_TESTS)
+    return()
+  endif()
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   string(REPLACE "/" "_" target "test_${test_name}")
   add_executable(${target} ${ARG_SOURCES})

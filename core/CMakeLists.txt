@@ -1,22 +1,28 @@
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
-                OUTPUT_VARIABLE STEPOVER_GIT_REV OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT STEPOVER_GIT_REV)
-  set(STEPOVER_GIT_REV unknown)
-endif()
+# The git revision is stamped at build time (cmake/StepoverRevision.cmake, run on every
+# build; the header changes, and environment.cc recompiles, only when the revision does).
+set(STEPOVER_REVISION_HEADER ${CMAKE_BINARY_DIR}/generated/stepover_revision.h)
+add_custom_target(stepover_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${STEPOVER_REVISION_HEADER}
+          -P ${CMAKE_SOURCE_DIR}/cmake/StepoverRevision.cmake
+  BYPRODUCTS ${STEPOVER_REVISION_HEADER}
+  COMMENT "Stamping the git revision")
 
 stepover_add_library(stepover_core
   SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc
     rectify.cc stereo_calibration.cc threads.cc
   DEPS opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenEXR::OpenEXR)
+add_dependencies(stepover_core stepover_revision)
+target_include_directories(stepover_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
-  "STEPOVER_GIT_REVISION=\"${STEPOVER_GIT_REV}\";STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\";STEPOVER_CERES_VERSION=\"${Ceres_VERSION}\";STEPOVER_PCL_VERSION=\"${PCL_VERSION}\"")
+  "STEPOVER_CERES_VERSION=\"${Ceres_VERSION}\";STEPOVER_PCL_VERSION=\"${PCL_VERSION}\"")
 target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
 
 stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
 stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/json SOURCES ${CMAKE_SOURCE_DIR}/tests/core/json_test.cc DEPS stepover_core TIMEOUT 60)
+stepover_add_test(core/environment SOURCES ${CMAKE_SOURCE_DIR}/tests/core/environment_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/stats SOURCES ${CMAKE_SOURCE_DIR}/tests/core/stats_test.cc DEPS stepover_core TIMEOUT 60)
 # Calibration from chessboards and rectification (they sit beside calib.h; the rectify
 # test measures re-rectified pairs with both methods).

@@ -1,6 +1,8 @@
 #include "core/environment.h"
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -13,9 +15,10 @@
 #include <oneapi/tbb/version.h>
 #include <sys/utsname.h>
 
-#ifndef STEPOVER_GIT_REVISION
-#define STEPOVER_GIT_REVISION "unknown"
-#endif
+#include "core/error.h"
+
+#include "stepover_revision.h"  // generated at build time (cmake/StepoverRevision.cmake)
+
 #ifndef STEPOVER_CERES_VERSION
 #define STEPOVER_CERES_VERSION "unknown"
 #endif
@@ -25,27 +28,6 @@
 
 namespace stepover {
 namespace {
-std::string RunGit() {
-  FILE* p = ::popen("git -C \"" STEPOVER_SOURCE_ROOT "\" rev-parse --short=12 HEAD 2>/dev/null", "r");
-  if (!p) return STEPOVER_GIT_REVISION;
-  char buf[64] = {0};
-  std::string out;
-  if (std::fgets(buf, sizeof buf, p)) out = buf;
-  ::pclose(p);
-  while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
-  if (out.empty()) return STEPOVER_GIT_REVISION;
-  // Dirty = the sources differ from HEAD; the committed reports under results/ (which a
-  // run is rewriting while it asks) do not count.
-  FILE* d = ::popen("git -C \"" STEPOVER_SOURCE_ROOT
-                    "\" status --porcelain --untracked-files=no -- . \":(exclude)results\" 2>/dev/null",
-                    "r");
-  if (d) {
-    if (std::fgets(buf, sizeof buf, d)) out += "-dirty";
-    ::pclose(d);
-  }
-  return out;
-}
-
 std::string CpuModel() {
   std::ifstream in("/proc/cpuinfo");
   std::string line;
@@ -61,7 +43,7 @@ std::string CpuModel() {
 
 Environment CurrentEnvironment(int threads_used) {
   Environment e;
-  e.git_revision = RunGit();
+  e.git_revision = STEPOVER_GIT_REVISION;
   e.cpu = CpuModel();
   e.hardware_threads = static_cast<int>(std::thread::hardware_concurrency());
   e.threads_used = threads_used;
@@ -98,6 +80,50 @@ std::string ToMarkdown(const Environment& e) {
     << "Libraries: OpenCV " << e.opencv << ", Embree " << e.embree << ", Eigen " << e.eigen << ", OpenEXR "
     << e.openexr << ", Ceres " << e.ceres << ", PCL " << e.pcl << ", TBB " << e.tbb << ".\n";
   return o.str();
+}
+
+const char* BuildRevision() { return STEPOVER_GIT_REVISION; }
+
+namespace {
+namespace fs = std::filesystem;
+bool IsDataDir(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p / "scenes/sweeps/default.json", ec);
+}
+// The source tree of the CMake build tree that holds `exe`: the nearest CMakeCache.txt
+// above it names it (CMAKE_HOME_DIRECTORY). Read at run time; nothing is compiled in.
+fs::path SourceTreeOfBuild(const fs::path& exe) {
+  for (fs::path d = exe.parent_path(); !d.empty(); d = d.parent_path()) {
+    std::ifstream cache(d / "CMakeCache.txt");
+    if (cache) {
+      const std::string key = "CMAKE_HOME_DIRECTORY:INTERNAL=";
+      for (std::string line; std::getline(cache, line);)
+        if (line.rfind(key, 0) == 0) return line.substr(key.size());
+      return {};
+    }
+    if (d == d.root_path()) break;
+  }
+  return {};
+}
+}  // namespace
+
+std::string DataDir() {
+  if (const char* env = std::getenv("STEPOVER_DATA_DIR"); env && *env) {
+    if (!IsDataDir(env))
+      throw InputError(env, "STEPOVER_DATA_DIR", "a stepover data folder (holding scenes/sweeps/default.json)");
+    return env;
+  }
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share/stepover";
+    if (IsDataDir(installed)) return installed.string();
+    const fs::path source = SourceTreeOfBuild(exe);
+    if (!source.empty() && IsDataDir(source)) return source.string();
+  }
+  throw InputError(ec ? std::string("/proc/self/exe") : exe.string(), "data folder",
+                   "an installed stepover (<prefix>/bin/stepover beside <prefix>/share/stepover/scenes) or a "
+                   "binary in its CMake build tree; or set STEPOVER_DATA_DIR");
 }
 
 }  // namespace stepover

@@ -22,4 +22,15 @@ nlohmann::json ToJson(const Environment& env);
 // A short Markdown block ("Machine: ..., git ..., libraries ...") for reports.
 std::string ToMarkdown(const Environment& env);
 
+// The git revision the binary was built from (stamped at build time: `git describe`,
+// "-dirty" when tracked sources outside results/ differed from HEAD; "unknown" outside git).
+const char* BuildRevision();
+
+// The folder holding the data the program ships (scenes/, scenes/sweeps/, eval/bounds/),
+// found at run time from the executable's own path (/proc/self/exe): $STEPOVER_DATA_DIR if
+// set; else <prefix>/share/stepover for an installed <prefix>/bin/stepover; else, for a
+// binary in a CMake build tree, that tree's source folder (read from its CMakeCache.txt).
+// Throws InputError when none holds scenes/sweeps/default.json.
+std::string DataDir();
+
 }  // namespace stepover

@@ -77,11 +77,17 @@ void WriteExrDepth(const std::string& path, const cv::Mat& depth) {
   CV_Assert(depth.type() == CV_32FC1 && depth.isContinuous());
   WriteFileAtomicVia(path, [&](const std::string& tmp) {
     Imf::Header header(depth.cols, depth.rows);
+    // "Y" (luminance) is a channel OpenCV's imread knows, so that imread(IMREAD_UNCHANGED)
+    // returns the depth as one float channel; "Z" is the depth channel by name (the
+    // contract's, what compositing tools read). Both hold the same values.
+    header.channels().insert("Y", Imf::Channel(Imf::FLOAT));
     header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
     header.compression() = Imf::ZIP_COMPRESSION;
     Imf::OutputFile file(tmp.c_str(), header);
     Imf::FrameBuffer fb;
-    fb.insert("Z", Imf::Slice(Imf::FLOAT, (char*)depth.ptr<float>(0), sizeof(float), sizeof(float) * depth.cols));
+    char* base = (char*)depth.ptr<float>(0);
+    fb.insert("Y", Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * depth.cols));
+    fb.insert("Z", Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * depth.cols));
     file.setFrameBuffer(fb);
     file.writePixels(depth.rows);
   });
@@ -92,11 +98,14 @@ cv::Mat ReadExrDepth(const std::string& path) {
     Imf::InputFile file(path.c_str());
     const Imath::Box2i dw = file.header().dataWindow();
     const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
-    if (!file.header().channels().findChannel("Z")) throw InputError(path, "Z", "a float channel named Z");
+    // "Z" by name; a file with only "Y" (depth as OpenCV writes it) is read from "Y".
+    const char* channel = file.header().channels().findChannel("Z") ? "Z" : "Y";
+    if (!file.header().channels().findChannel(channel))
+      throw InputError(path, "Z", "a float channel named Z (or Y)");
     cv::Mat depth(h, w, CV_32FC1);
     Imf::FrameBuffer fb;
     char* base = (char*)depth.ptr<float>(0) - (dw.min.x + static_cast<ptrdiff_t>(dw.min.y) * w) * sizeof(float);
-    fb.insert("Z", Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
+    fb.insert(channel, Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
     return depth;

@@ -17,7 +17,9 @@ cv::Mat ReadImage(const std::string& path, int flags = -1 /* cv::IMREAD_UNCHANGE
 void WritePfm(const std::string& path, const cv::Mat& image);
 cv::Mat ReadPfm(const std::string& path);
 
-// OpenEXR single channel "Z", float32, top row first; inf where nothing was hit.
+// OpenEXR float32 depth in two channels with the same values: "Y" (what OpenCV's
+// imread(IMREAD_UNCHANGED) reads) and "Z" (by name); top row first; inf where nothing was hit.
+// The reader takes "Z", else "Y".
 void WriteExrDepth(const std::string& path, const cv::Mat& depth);
 cv::Mat ReadExrDepth(const std::string& path);
 

@@ -1,9 +1,8 @@
 stepover_add_library(stepover_eval
   SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
     eval_benchmark.cc
-  DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core)
-# The evaluation suite (issue 5): the default sweep is found relative to the source tree.
-set_source_files_properties(evaluate.cc PROPERTIES COMPILE_DEFINITIONS "STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\"")
+  DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core
+  PRIVATE_DEPS opencv_ximgproc opencv_stereo)
 
 # Real data (issue 6).
 stepover_add_test(eval/disparity_metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/disparity_metrics_test.cc
@@ -16,6 +15,9 @@ stepover_add_test(eval/sweep SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/sweep_test.c
 stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_test.cc DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
 stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)
+# Every output file read the way its users read it, with OpenCV (issue 11).
+stepover_add_test(eval/user_formats SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/user_formats_test.cc
+  DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/metrics_test.cc DEPS stepover_eval TIMEOUT 60)
 
 # Datasets on a real Slurm cluster (issue 13), label `slurm` (`scripts/test.sh slurm`;
@@ -23,6 +25,7 @@ stepover_add_test(eval/metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/metrics_te
 # fixture, started before the array-job test and stopped after it, even when it fails.
 # The cluster's folder holds Unix sockets (paths under 108 bytes), so it lives in the
 # temporary folder, named for this build folder, rather than under a long build path.
+if(STEPOVER_TESTS)
 string(SHA1 _build_hash "${CMAKE_BINARY_DIR}")
 string(SUBSTRING "${_build_hash}" 0 10 _build_hash)
 set(_tmp "$ENV{TMPDIR}")
@@ -43,3 +46,4 @@ foreach(t eval/slurm_cluster_start eval/slurm_dataset eval/slurm_cluster_stop)
   set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "STEPOVER_SLURM_DIR=${STEPOVER_SLURM_TEST_DIR}"
                                                      "SLURM_CONF=${STEPOVER_SLURM_TEST_DIR}/etc/slurm.conf")
 endforeach()
+endif()

@@ -24,10 +24,6 @@
 #include "pipeline/stereo_input.h"
 #include "render/stereo_pair.h"
 
-#ifndef STEPOVER_SOURCE_ROOT
-#define STEPOVER_SOURCE_ROOT "."
-#endif
-
 namespace stepover::eval {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
@@ -343,13 +339,15 @@ void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOp
 }
 
 std::string DefaultSweepPath() {
-  if (fs::exists("scenes/sweeps/default.json")) return "scenes/sweeps/default.json";
-  return (fs::path(STEPOVER_SOURCE_ROOT) / "scenes/sweeps/default.json").string();
+  const fs::path sweep = fs::path(DataDir()) / "scenes/sweeps/default.json";
+  // Within the working folder (a source checkout run from its root): relative, so that
+  // the reports name `scenes/sweeps/default.json` whatever folder the checkout is in.
+  std::error_code ec;
+  const fs::path rel = fs::relative(sweep, fs::current_path(ec), ec);
+  if (!ec && !rel.empty() && *rel.begin() != "..") return rel.string();
+  return sweep.string();
 }
 
-std::string DefaultResultsDir() {
-  if (fs::exists("scenes/sweeps/default.json")) return "results";
-  return (fs::path(STEPOVER_SOURCE_ROOT) / "results").string();
-}
+std::string DefaultResultsDir() { return "results"; }
 
 }  // namespace stepover::eval

@@ -78,8 +78,10 @@ nlohmann::json Summarize(const Sweep& sweep, const RunTable& table, const EvalTi
 // Writes runs.csv, runs.json, summary.json, report.md and (options.plots) the plots.
 void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOptions& options);
 
-// The default sweep (scenes/sweeps/default.json) and results folder: relative to the
-// working directory when it holds scenes/, else to the source tree.
+// The default sweep: scenes/sweeps/default.json of the data folder (core/environment.h
+// DataDir: the installed share/stepover, or the source tree of the build tree the binary
+// runs from), relative to the working folder when it lies inside it. The default results
+// folder: results/ of the working folder.
 std::string DefaultSweepPath();
 std::string DefaultResultsDir();
 

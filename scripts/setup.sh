@@ -10,6 +10,7 @@ PACKAGES=(
   clang-14 libclang-rt-14-dev         # libFuzzer target and sanitizers
   libembree-dev                       # Embree 3 ray tracing
   libopencv-dev                       # OpenCV 4 (SIFT in features2d, calib3d, SGBM)
+  libopencv-contrib-dev               # OpenCV contrib (ximgproc WLS filter, QuasiDenseStereo: eval-real peers)
   libeigen3-dev                       # Eigen 3
   libopenexr-dev                      # OpenEXR 3 (depth maps)
   libceres-dev                        # Ceres Solver (box fit, covariance)

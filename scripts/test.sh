@@ -6,6 +6,9 @@
 #   scripts/test.sh fuzz       every libFuzzer target for STEPOVER_FUZZ_SECONDS (default 30) each
 #   scripts/test.sh slurm      release build, the tests labelled `slurm`: a one-node Slurm
 #                              cluster runs an array job (root; installs slurm-wlm, munge)
+#   scripts/test.sh package    release build, `cpack -G DEB`, the package installed (dpkg -i as
+#                              root, else unpacked into a temporary prefix), then the installed
+#                              `stepover render` and `measure` run on a shipped scene elsewhere
 # Extra arguments go to ctest (e.g. -R pipeline/). STEPOVER_TEST_RENDER_CACHE (a folder)
 # lets test binaries share their rendered scenes (tests/render_cache.h).
 set -euo pipefail
@@ -19,13 +22,16 @@ if [ "$mode" = slurm ]; then
   labels=(-L slurm)
 else
   scripts/setup.sh
-  dir=$(scripts/build.sh "$mode" | tail -n 1)
+  dir=$(scripts/build.sh "$([ "$mode" = package ] && echo release || echo "$mode")" | tail -n 1)
 fi
 # Sanitizer errors are fatal; leaks are reported for our code (suppressions: third-party
 # runtimes only, see scripts/lsan.supp).
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=0}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/scripts/lsan.supp:print_suppressions=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
+if [ "$mode" = package ]; then
+  exec scripts/package_test.sh "$dir"
+fi
 if [ "$mode" = fuzz ]; then
   seconds=${STEPOVER_FUZZ_SECONDS:-30}
   jobs=${STEPOVER_FUZZ_JOBS:-$(nproc)}
