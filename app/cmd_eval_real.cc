@@ -24,7 +24,7 @@ namespace {
 CommandRegistrar reg("eval-real", "Score the dense matchers and the calibration on real data; writes report.md",
                      [](CLI::App& sub) -> Runner {
   struct Args {
-    std::string data, out = "results/real", datasets = "all", methods = "grow,opencv-sgbm,sgbm";
+    std::string data, out = "results/real", datasets = "all", methods = "grow,sgbm,opencv-sgbm,opencv-sgbm-wls,opencv-qds";
     bool no_calibration = false, quiet = false;
     int threads = 0;
   };
@@ -34,7 +34,7 @@ CommandRegistrar reg("eval-real", "Score the dense matchers and the calibration 
   sub.add_option("--out", a->out, "Output folder: report.md, results.json")->capture_default_str();
   sub.add_option("--datasets", a->datasets, "Comma list of middlebury2014Q, middlebury2003, eth3d, middlebury2005_06, middlebury2001, or all")
       ->capture_default_str();
-  sub.add_option("--methods", a->methods, "Comma list of grow, opencv-sgbm, sgbm (report column order)")
+  sub.add_option("--methods", a->methods, "Comma list of grow, sgbm, opencv-sgbm, opencv-sgbm-wls, opencv-qds (report column order)")
       ->capture_default_str();
   sub.add_flag("--no-calibration", a->no_calibration, "Skip the chessboard calibration section");
   sub.add_flag("--quiet", a->quiet, "No progress on stderr");

@@ -41,7 +41,8 @@ CommandRegistrar reg("stereo", "Dense disparity of a stereo pair over the full f
       ->required();
   sub.add_option("--method", a->method,
                  "grow: the paper's SIFT-seeded region growing; sgbm: the robust method's SGBM (3way, LR check); "
-                 "opencv-sgbm: plain cv::StereoSGBM 3WAY")
+                 "opencv-sgbm: plain cv::StereoSGBM 3WAY; opencv-sgbm-wls: SGBM + ximgproc WLS filter; "
+                 "opencv-qds: contrib QuasiDenseStereo")
       ->capture_default_str();
   sub.add_option("--ndisp", a->ndisp, "Disparity range [0, ndisp) (0: calib.txt's ndisp, else width/4)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);

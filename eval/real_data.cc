@@ -57,6 +57,12 @@ const char* MethodLabel(const std::string& m) {
   if (m == "grow") return "grow (paper: SIFT seeds + region growing)";
   if (m == "opencv-sgbm") return "opencv-sgbm (cv::StereoSGBM 3WAY, block 5)";
   if (m == "sgbm") return "sgbm (robust method's wrapper: 3way, block 5, LR check, edge cleaning)";
+  if (m == "opencv-sgbm-wls")
+    return "opencv-sgbm-wls (cv::StereoSGBM 3WAY left and right, window 3, then cv::ximgproc WLS filter, lambda 8000, "
+           "sigma 1.5: OpenCV's disparity_filtering sample)";
+  if (m == "opencv-qds")
+    return "opencv-qds (cv::stereo::QuasiDenseStereo, OpenCV contrib, default parameters: GFTT + LK seeds, "
+           "best-first ZNCC propagation)";
   return m.c_str();
 }
 
@@ -161,9 +167,11 @@ LoadedRealPair LoadRealPair(const RealPair& p) {
 }
 
 void RealEvalOptions::Check() const {
-  if (methods.empty()) throw InputError("--methods", "", "at least one of grow, opencv-sgbm, sgbm");
+  static const char* kMethods = "grow, opencv-sgbm, sgbm, opencv-sgbm-wls, opencv-qds";
+  if (methods.empty()) throw InputError("--methods", "", std::string("at least one of ") + kMethods);
   for (const std::string& m : methods)
-    if (m != "grow" && m != "opencv-sgbm" && m != "sgbm") throw InputError("--methods", m, "one of grow, opencv-sgbm, sgbm");
+    if (m != "grow" && m != "opencv-sgbm" && m != "sgbm" && m != "opencv-sgbm-wls" && m != "opencv-qds")
+      throw InputError("--methods", m, std::string("one of ") + kMethods);
   STEPOVER_CHECK_GE(block_size, 1);
   STEPOVER_CHECK_EQ(block_size % 2, 1);
   STEPOVER_CHECK_LE(block_size, 11);

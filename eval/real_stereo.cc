@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -9,6 +11,8 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/stereo/quasi_dense_stereo.hpp>
+#include <opencv2/ximgproc/disparity_filter.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -70,6 +74,67 @@ StereoMatcherResult RunOpenCvSgbm(const cv::Mat& left, const cv::Mat& right, con
   return r;
 }
 
+// OpenCV's disparity_filtering sample (ximgproc), its SGBM defaults: a left and a right
+// SGBM_3WAY matcher (window 3, P1 = 24 w^2, P2 = 96 w^2, preFilterCap 63), the WLS filter
+// (lambda 8000, sigma_color 1.5) guided by the left image, with the left-right confidence.
+StereoMatcherResult RunOpenCvSgbmWls(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
+  StereoMatcherResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int w = 3;
+  const int nd = SixteenMultiple(o.ndisp);
+  cv::Ptr<cv::StereoSGBM> left_matcher = cv::StereoSGBM::create(0, nd, w);
+  left_matcher->setP1(24 * w * w);
+  left_matcher->setP2(96 * w * w);
+  left_matcher->setPreFilterCap(63);
+  left_matcher->setMode(cv::StereoSGBM::MODE_SGBM_3WAY);
+  cv::Ptr<cv::ximgproc::DisparityWLSFilter> wls = cv::ximgproc::createDisparityWLSFilter(left_matcher);
+  cv::Ptr<cv::StereoMatcher> right_matcher = cv::ximgproc::createRightMatcher(left_matcher);
+  cv::Mat left_disp, right_disp, filtered;
+  left_matcher->compute(left, right, left_disp);
+  right_matcher->compute(right, left, right_disp);
+  wls->setLambda(8000.0);
+  wls->setSigmaColor(1.5);
+  wls->filter(left_disp, left, filtered, right_disp);  // CV_16S, 4 fractional bits
+  filtered.convertTo(r.disparity, CV_32F, 1.0 / 16.0);
+  r.disparity.setTo(kInf, filtered < 0);
+  r.ms = Ms(t0);
+  r.figures = {{"num_disparities", nd}, {"window", w}, {"lambda", 8000.0}, {"sigma_color", 1.5},
+               {"valid", cv::countNonZero(filtered >= 0)}};
+  return r;
+}
+
+// OpenCV contrib's cv::stereo::QuasiDenseStereo with its default parameters (LK-tracked
+// GFTT seeds, best-first ZNCC propagation): the library's own seed-and-grow peer of the
+// paper's matcher. Its disparity map holds |p_left - p_right| (NaN = no match): the
+// signed horizontal disparity is taken from the dense matches instead, with no
+// constraint added (a match off the row keeps its x difference).
+StereoMatcherResult RunQuasiDense(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
+  StereoMatcherResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat gl = Gray(left), gr = Gray(right);
+  cv::Ptr<cv::stereo::QuasiDenseStereo> qds = cv::stereo::QuasiDenseStereo::create(gl.size());
+  qds->process(gl, gr);
+  std::vector<cv::stereo::MatchQuasiDense> dense, sparse;
+  qds->getDenseMatches(dense);
+  qds->getSparseMatches(sparse);
+  r.disparity = cv::Mat(gl.size(), CV_32F, cv::Scalar(kInf));
+  int valid = 0, off_range = 0;
+  for (const auto& m : dense) {
+    if (m.p0.x < 0 || m.p0.y < 0 || m.p0.x >= gl.cols || m.p0.y >= gl.rows) continue;
+    const float d = static_cast<float>(m.p0.x - m.p1.x);
+    if (d < 0 || d >= o.ndisp) {  // outside the searched range: the other matchers cannot answer it
+      ++off_range;
+      continue;
+    }
+    float& out = r.disparity.at<float>(m.p0.y, m.p0.x);
+    if (!std::isfinite(out)) ++valid;
+    out = d;
+  }
+  r.ms = Ms(t0);
+  r.figures = {{"seeds", sparse.size()}, {"dense_matches", dense.size()}, {"valid", valid}, {"off_range", off_range}};
+  return r;
+}
+
 StereoMatcherResult RunProjectSgbm(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
   pipeline::SgbmOptions so;
   so.num_disparities = SixteenMultiple(o.ndisp);
@@ -84,27 +149,50 @@ StereoMatcherResult RunProjectSgbm(const cv::Mat& left, const cv::Mat& right, co
   return r;
 }
 
+}  // namespace
+
+pipeline::RegionGrowingOptions FullFrameGrowing() {
+  pipeline::RegionGrowingOptions go;
+  go.window_radius = 3;
+  go.min_zncc = 0.6;
+  go.min_texture = 0.5;
+  return go;
+}
+
+namespace {
 StereoMatcherResult RunGrow(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
   StereoMatcherResult r;
   const auto t0 = std::chrono::steady_clock::now();
   const cv::Mat gl = Gray(left), gr = Gray(right);
-  // Seeds: SIFT matches over the whole frame, constrained to the rectified rows and
-  // the disparity range (paper sec. IV.A).
+  // Seeds: SIFT matches over the whole frame, constrained to the rectified rows and the
+  // disparity range (paper sec. IV.A), at SIFT's own contrast threshold (the obstacle
+  // method's 0.002 finds weak blobs on a small box; over a full frame it only costs time),
+  // then ZNCC grid seeds (every 8 px) where SIFT finds nothing: regions the growth cannot
+  // reach from a SIFT seed (a wall, a table top) get their own.
   pipeline::SparseMatchingOptions so;
   so.min_disparity = 0;
   so.max_disparity = o.ndisp;
+  so.contrast_threshold = 0.04;
   const pipeline::SparseMatchingResult sparse = pipeline::MatchSparse(gl, gr, cv::Mat(), cv::Mat(), so);
   std::vector<pipeline::DenseSeed> seeds;
   seeds.reserve(sparse.inliers.size());
   for (const auto& m : sparse.inliers) seeds.push_back({m.left, m.disparity});
-  // Region growing (paper sec. V) over the full frame (empty mask).
-  pipeline::RegionGrowingOptions go;
+  pipeline::GridSeedOptions g;
+  g.step = 8;
+  g.window_radius = 4;
+  g.mask_margin = 0;
+  const std::vector<pipeline::DenseSeed> grid =
+      pipeline::GridSeeds(gl, gr, cv::Mat(), [](int, int) { return 0.0; }, o.ndisp - 1, g);
+  seeds.insert(seeds.end(), grid.begin(), grid.end());
+  // Region growing (paper sec. V) over the full frame (empty mask), with the full-frame
+  // settings (FullFrameGrowing): a 7x7 window, accepting ZNCC >= 0.6, texture >= 0.5.
+  pipeline::RegionGrowingOptions go = FullFrameGrowing();
   go.min_disparity = 0;
   go.max_disparity = o.ndisp;
   const pipeline::RegionGrowingResult dense = pipeline::GrowRegions(gl, gr, cv::Mat(), seeds, go);
   r.ms = Ms(t0);
   r.disparity = dense.disparity;
-  r.figures = {{"sparse", sparse.Figures()}, {"dense", dense.Figures()}};
+  r.figures = {{"sparse", sparse.Figures()}, {"grid_seeds", grid.size()}, {"dense", dense.Figures()}};
   return r;
 }
 }  // namespace
@@ -167,8 +255,9 @@ MiddleburyCalib ReadAnyCalib(const std::string& path) {
 }
 
 void StereoMatcherOptions::Check() const {
-  if (method != "grow" && method != "sgbm" && method != "opencv-sgbm")
-    throw InputError("--method", method, "one of grow, sgbm, opencv-sgbm");
+  if (method != "grow" && method != "sgbm" && method != "opencv-sgbm" && method != "opencv-sgbm-wls" &&
+      method != "opencv-qds")
+    throw InputError("--method", method, "one of grow, sgbm, opencv-sgbm, opencv-sgbm-wls, opencv-qds");
   if (ndisp < 1 || ndisp > 4096) throw InputError("--ndisp", std::to_string(ndisp), "a range in 1..4096 px");
   if (block_size < 1 || block_size % 2 == 0 || block_size > 11)
     throw InputError("--block", std::to_string(block_size), "an odd block size in 1..11");
@@ -181,6 +270,8 @@ StereoMatcherResult RunStereoMatcher(const cv::Mat& left, const cv::Mat& right, 
   if (left.depth() != CV_8U || (left.channels() != 1 && left.channels() != 3))
     throw InputError("", "left/right", "8-bit grey or BGR images");
   if (options.method == "opencv-sgbm") return RunOpenCvSgbm(left, right, options);
+  if (options.method == "opencv-sgbm-wls") return RunOpenCvSgbmWls(left, right, options);
+  if (options.method == "opencv-qds") return RunQuasiDense(left, right, options);
   if (options.method == "sgbm") return RunProjectSgbm(left, right, options);
   return RunGrow(left, right, options);
 }

@@ -1,7 +1,8 @@
 #pragma once
 // Full-frame dense matching for `stepover stereo` and the real-data report: the
 // project's matchers (the paper's SIFT-seeded region growing, the robust method's
-// SGBM wrapper) and plain OpenCV SGBM_3WAY as the reference, over a rectified pair.
+// SGBM wrapper) and OpenCV's as peers (plain SGBM_3WAY, SGBM + ximgproc's WLS filter,
+// contrib's QuasiDenseStereo), over a rectified pair.
 // Also reads Middlebury calib.txt (2014 / ETH3D form) into a StereoCalib.
 #include <string>
 
@@ -9,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/calib.h"
+#include "pipeline/stereo/region_growing.h"
 
 namespace stepover::eval {
 
@@ -28,18 +30,30 @@ MiddleburyCalib ReadAnyCalib(const std::string& path);
 
 struct StereoMatcherOptions {
   // "grow": the paper's matcher over the full frame: SIFT matches (sparse_matching.h)
-  //   seed best-first ZNCC region growing (region_growing.h), sub-pixel.
+  //   and ZNCC grid seeds seed best-first ZNCC region growing (region_growing.h,
+  //   FullFrameGrowing), sub-pixel.
   // "sgbm": the robust method's wrapper (sgbm_disparity.h), mode 3way, block
   //   `block_size`, left-right check and edge cleaning, sub-pixel.
   // "opencv-sgbm": plain cv::StereoSGBM MODE_SGBM_3WAY, block `block_size`, the OpenCV
   //   stereo_match sample's penalties (P1 = 8 cn b^2, P2 = 32 cn b^2), disp12MaxDiff 1,
   //   uniqueness 10, speckle 100/32; the reference of issue 6.
+  // "opencv-sgbm-wls": SGBM_3WAY left and right, then ximgproc's WLS filter, with OpenCV's
+  //   disparity_filtering sample's settings (window 3, lambda 8000, sigma_color 1.5).
+  // "opencv-qds": OpenCV contrib's cv::stereo::QuasiDenseStereo, default parameters
+  //   (seed-and-grow like the paper's matcher); horizontal disparity of its dense matches.
   std::string method = "grow";
   // Disparities searched: [0, ndisp) (rounded up to a multiple of 16 for SGBM).
   int ndisp = 128;
   int block_size = 5;
   void Check() const;  // InputError on an unknown method / bad range
 };
+
+// The region growing of "grow" over a full frame (pipeline/stereo/region_growing.h with
+// a 7x7 window, ZNCC >= 0.6, texture >= 0.5; the rest as the paper's method has it). The
+// paper's method keeps its own settings inside the obstacle's mask. Measured on
+// MiddEval3 trainingQ (docs/real_data.md): 72 % coverage, bad-2 8.8 % of covered pixels,
+// where the obstacle settings (5x5, 0.8, 1.5) cover 50 %.
+pipeline::RegionGrowingOptions FullFrameGrowing();
 
 struct StereoMatcherResult {
   cv::Mat disparity;      // CV_32F, left view, d = x_left - x_right, inf = no match

@@ -1,12 +1,14 @@
 // The paper's region-growing matcher against OpenCV SGBM_3WAY (block 5) on every
 // Middlebury 2014 trainingQ scene present, non-occluded pixels (issue 6): its bad-2
-// over the pixels it covers must be no worse, in the same run.
+// over the pixels it covers must be no worse, in the same run; and it covers at least
+// 70 % at no more than 9.9 % bad-2 (issue 11). OpenCV's peers (issue 11) on three scenes.
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -47,9 +49,40 @@ TEST(RealMatchers, GrowNoWorseThanSgbmOnMiddlebury2014Q) {
               "(coverage %.1f %%)\n",
               grow_bad, 100 * grow_cov, sgbm_bad, sgbm_all, 100 * sgbm_cov);
   EXPECT_LE(grow_bad, sgbm_bad);
+  // Issue 11: the full-frame grower covers the image (was 50 %) at the reference's error.
+  EXPECT_GE(grow_cov, 0.70);
+  EXPECT_LE(grow_bad, 9.9);
   // The reference matches the issue's measurement (9.9 % covered, 23.4 % all) closely.
   EXPECT_NEAR(sgbm_bad, 9.9, 1.5);
   EXPECT_NEAR(sgbm_all, 23.4, 2.0);
+}
+
+// The OpenCV peers of eval-real on three scenes: SGBM + WLS fills what SGBM leaves
+// (more coverage, fewer bad pixels over all); QuasiDenseStereo grows from its seeds over
+// most of the frame, with more errors than our grower (issue 11: 24 % at 80 %).
+TEST(RealMatchers, OpenCvPeersOnThreeScenes) {
+  std::vector<RealPair> pairs;
+  for (const auto& p : ListRealPairs(STEPOVER_REAL_DATA, "middlebury2014Q"))
+    if (p.scene == "Motorcycle" || p.scene == "Teddy" || p.scene == "Recycle") pairs.push_back(p);
+  ASSERT_EQ(pairs.size(), 3u);
+  RealEvalOptions o;
+  o.methods = {"opencv-sgbm", "opencv-sgbm-wls", "opencv-qds"};
+  o.progress = false;
+  for (const auto& r : EvaluateRealPairs(pairs, o)) {
+    const auto& s = r.scores.at("opencv-sgbm").metrics;
+    const auto& w = r.scores.at("opencv-sgbm-wls").metrics;
+    const auto& q = r.scores.at("opencv-qds").metrics;
+    std::printf("%-11s sgbm %5.1f %% all (cov %5.1f)  wls %5.1f %% all (cov %5.1f)  qds %5.1f %% cov, %5.1f %% all "
+                "(cov %5.1f)\n",
+                r.pair.scene.c_str(), s.BadAll(2), 100 * s.coverage, w.BadAll(2), 100 * w.coverage, q.BadValid(2),
+                q.BadAll(2), 100 * q.coverage);
+    EXPECT_GT(w.coverage, s.coverage) << r.pair.scene;
+    EXPECT_GT(w.coverage, 0.85) << r.pair.scene;
+    EXPECT_LT(w.BadAll(2), s.BadAll(2) + 1.0) << r.pair.scene;
+    EXPECT_GT(q.coverage, 0.6) << r.pair.scene;
+    EXPECT_LT(q.BadValid(2), 40.0) << r.pair.scene;
+    EXPECT_GT(r.scores.at("opencv-qds").figures["seeds"].get<int>(), 50) << r.pair.scene;
+  }
 }
 
 using test_util::RunStepover;
