@@ -42,8 +42,11 @@ TEST(RealMatchers, GrowNoWorseThanSgbmOnMiddlebury2014Q) {
     grow_cov += g.coverage / results.size();
     sgbm_cov += s.coverage / results.size();
     // Each scene: the grower is a real dense matcher, not a handful of safe pixels.
-    EXPECT_GT(g.coverage, 0.25) << r.pair.scene;
-    EXPECT_LT(g.BadValid(2), 15.0) << r.pair.scene;
+    // The full-frame settings trade error for coverage on the hardest scenes (Shelves
+    // 17.3 %, Playtable 15.3 % at 66 % and 74 % coverage; SGBM: 20.4 %, 10.1 %).
+    EXPECT_GT(g.coverage, 0.5) << r.pair.scene;
+    EXPECT_LT(g.BadValid(2), 20.0) << r.pair.scene;
+    EXPECT_LT(g.BadAll(2), s.BadAll(2) + 25.0) << r.pair.scene;
   }
   std::printf("mean: grow bad-2 %.2f %% of covered (coverage %.1f %%); opencv-sgbm %.2f %% of covered, %.2f %% all "
               "(coverage %.1f %%)\n",
