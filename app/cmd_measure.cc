@@ -10,6 +10,7 @@
 #include "app/command.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/robot.h"
 #include "core/threads.h"
 #include "pipeline/debug_output.h"
 #include "pipeline/measurement.h"
@@ -32,26 +33,6 @@ struct MeasureArgs {
   bool quiet = false;
 };
 
-// The robot block: {"max_step_height", "max_step_length", "foot_length", "clearance"},
-// either at the top level of `j` or under "robot". Unknown keys are an error.
-RobotSpec ParseRobot(const nlohmann::json& j, const std::string& file, const std::string& prefix) {
-  RobotSpec r;
-  if (!j.is_object()) throw InputError(file, prefix.empty() ? "robot" : prefix, "an object");
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    const std::string key = prefix.empty() ? it.key() : prefix + "." + it.key();
-    double* field = nullptr;
-    if (it.key() == "max_step_height") field = &r.max_step_height;
-    else if (it.key() == "max_step_length") field = &r.max_step_length;
-    else if (it.key() == "foot_length") field = &r.foot_length;
-    else if (it.key() == "clearance") field = &r.clearance;
-    else throw InputError(file, key, "one of max_step_height, max_step_length, foot_length, clearance");
-    if (!it.value().is_number() || it.value().get<double>() < 0)
-      throw InputError(file, key, "a non-negative number (metres)");
-    *field = it.value().get<double>();
-  }
-  return r;
-}
-
 // Syntax errors (line, column) and unrepresentable numbers as InputError, as for scenes.
 nlohmann::json ReadJson(const std::string& path) { return render::ParseJsonText(ReadFile(path), path); }
 
@@ -68,10 +49,8 @@ RobotSpec LoadRobot(const MeasureArgs& a, std::string* source) {
     *source = "defaults";
     return RobotSpec{};
   }
-  const nlohmann::json j = ReadJson(path);
   *source = path;
-  if (j.is_object() && j.contains("robot")) return ParseRobot(j["robot"], path, "robot");
-  return ParseRobot(j, path, "");
+  return ParseRobotFile(ReadJson(path), path);
 }
 
 CommandRegistrar reg(
@@ -94,10 +73,10 @@ CommandRegistrar reg(
       sub.add_flag("--quiet", a->quiet, "No summary on stderr");
       return [a]() -> int {
         ThreadLimit limit(a->threads);
-        if (a->threads > 0) cv::setNumThreads(a->threads);
-        const pipeline::StereoInput input = pipeline::LoadStereoInput(a->dir);
+        // The robot first: a bad robot file is exit 2 before any image is read.
         std::string robot_source;
         const RobotSpec robot = LoadRobot(*a, &robot_source);
+        const pipeline::StereoInput input = pipeline::LoadStereoInput(a->dir);
         pipeline::Measurement m;
         if (a->method == "paper") {
           pipeline::PaperOptions options;

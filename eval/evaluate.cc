@@ -163,18 +163,18 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
       const SweepItem& item = items[start + k];
       Loaded& l = loaded[k];
       const render::Scene scene = BuildScene(sweep, item);
-      if (!options.dataset_dir.empty() &&
-          SceneComplete(options.dataset_dir, item.name, item.index, false)) {
-        l.pair = LoadPairFolder((fs::path(options.dataset_dir) / item.name).string());
-        l.reused = true;
-      } else {
+      auto render_pair = [&] {
         render::RenderOptions ro;
         ro.progress = false;
         const auto ts = Clock::now();
-        l.pair = render::RenderStereoPair(scene, ro);
-        l.pair.render_ms = MsSince(ts);
-        if (!options.dataset_dir.empty()) WriteScene(options.dataset_dir, item, l.pair, kitti_dataset);
-      }
+        render::StereoPair p = render::RenderStereoPair(scene, ro);
+        p.render_ms = MsSince(ts);
+        return p;
+      };
+      if (!options.dataset_dir.empty())
+        l.reused = LoadOrAddScene(options.dataset_dir, item, kitti_dataset, render_pair, &l.pair);
+      else
+        l.pair = render_pair();
       // Keep what the methods and the metrics read.
       l.pair.radiance_left.release(), l.pair.radiance_right.release();
       l.pair.depth_right.release(), l.pair.disp1.release(), l.pair.mask_right.release();
@@ -248,7 +248,8 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
   result.timing.threads = options.threads;
   result.timing.wall_ms = MsSince(t0);
   result.timing.cpu_s = ProcessCpuSeconds() - cpu0;
-  if (!options.dataset_dir.empty()) WriteManifest(options.dataset_dir, sweep, kitti_dataset);
+  // The manifest changes only when scenes were added (a complete dataset may be read-only).
+  if (!options.dataset_dir.empty() && result.timing.reused < n) WriteManifest(options.dataset_dir, sweep, kitti_dataset);
   result.summary = Summarize(sweep, result.table, result.timing, options.threads);
   return result;
 }

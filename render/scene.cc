@@ -1,6 +1,7 @@
 #include "render/scene.h"
 
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <set>
 
@@ -10,6 +11,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/robot.h"
 
 namespace stepover::render {
 namespace fs = std::filesystem;
@@ -333,13 +335,8 @@ Scene ParseScene(const json& j, const std::string& file, const std::string& base
     s.render.tile = r.Integer("tile", s.render.tile, 4, 256);
   }
 
-  if (const json* v = top.Get("robot")) {
-    ObjectReader r(*v, file, "robot");
-    s.robot.max_step_height = r.Number("max_step_height", s.robot.max_step_height, 0.0, 10.0);
-    s.robot.max_step_length = r.Number("max_step_length", s.robot.max_step_length, 0.0, 10.0);
-    s.robot.foot_length = r.Number("foot_length", s.robot.foot_length, 0.0, 10.0);
-    s.robot.clearance = r.Number("clearance", s.robot.clearance, 0.0, 10.0);
-  }
+  // The robot block as `measure --robot` and robot.json are read (core/robot.h).
+  if (const json* v = top.Get("robot")) s.robot = ParseRobot(*v, file, "robot");
 
   if (const json* v = top.Get("prior")) {
     ObjectReader r(*v, file, "prior");
@@ -401,8 +398,7 @@ json SceneToJson(const Scene& s) {
                  {"blur_sigma", t.blur_sigma}, {"gamma", t.gamma}, {"jpeg_quality", t.jpeg_quality},
                  {"right_gain", t.right_gain}};
   j["render"] = {{"spp", s.render.spp}, {"shadow_rays", s.render.shadow_rays}, {"tile", s.render.tile}};
-  j["robot"] = {{"max_step_height", s.robot.max_step_height}, {"max_step_length", s.robot.max_step_length},
-                {"foot_length", s.robot.foot_length}, {"clearance", s.robot.clearance}};
+  j["robot"] = RobotToJson(s.robot);
   if (s.has_prior)
     j["prior"] = {{"camera_height_sigma", s.prior.camera_height_sigma}, {"pitch_sigma", s.prior.pitch_sigma},
                   {"roll_sigma", s.prior.roll_sigma}, {"focal_sigma_rel", s.prior.focal_sigma_rel},
@@ -425,7 +421,8 @@ void SetJsonPath(json& j, const std::string& path, const json& value, const std:
       const std::string idx_s = path.substr(i + 1, close - i - 1);
       if (idx_s.empty() || idx_s.find_first_not_of("0123456789") != std::string::npos)
         throw InputError(file, path, "a non-negative array index inside [ ]");
-      const size_t idx = std::stoul(idx_s);
+      // More than 9 digits is past the end of any scene array (and would overflow stoul).
+      const size_t idx = idx_s.size() > 9 ? SIZE_MAX : std::stoul(idx_s);
       walked += "[" + idx_s + "]";
       if (!cur->is_array() || idx >= cur->size())
         throw InputError(file, path, walked + " to exist in the base scene (index past the end or not an array)");

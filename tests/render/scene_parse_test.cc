@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/robot.h"
 #include "render/scene.h"
 #include "tests/run_stepover.h"
 
@@ -168,6 +169,34 @@ TEST(SceneParse, NumberOverflowIsInputError) {
     EXPECT_NE(std::string(e.what()).find("fit a double"), std::string::npos) << e.what();
     EXPECT_LT(std::string(e.what()).size(), 300u);
   }
+}
+
+// A scene's robot block is read by the parser of robot.json and `measure --robot`
+// (core/robot.h): the same blocks accepted, the same errors.
+TEST(SceneParse, RobotBlockAsMeasureReadsIt) {
+  for (const char* robot : {R"({"clearance": 0.03})", R"({"clearence": 0.02})", R"({"foot_length": -1})",
+                            R"({"max_step_height": "0.2"})", R"({"max_step_length": 10.5})", R"([1, 2])"}) {
+    const json scene = {{"robot", json::parse(robot)}};
+    std::string from_scene, from_file;
+    try {
+      ParseScene(scene, "s.json", TmpDir());
+    } catch (const InputError& e) {
+      from_scene = e.what();
+    }
+    try {
+      ParseRobotFile(scene, "s.json");
+    } catch (const InputError& e) {
+      from_file = e.what();
+    }
+    EXPECT_EQ(from_scene, from_file) << robot;
+  }
+  EXPECT_DOUBLE_EQ(ParseScene({{"robot", {{"clearance", 0.03}}}}, "s.json", TmpDir()).robot.clearance, 0.03);
+}
+
+// A path index too long for any array is past the end (it overflowed std::stoul).
+TEST(SetJsonPath, HugeIndexIsPastTheEnd) {
+  json j = Minimal();
+  EXPECT_THROW(SetJsonPath(j, "boxes[99999999999999999999999].yaw", 1.0, "f.json"), InputError);
 }
 
 TEST(SetJsonPath, NestedAndIndexed) {
