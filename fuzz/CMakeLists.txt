@@ -6,6 +6,7 @@
 # that replays its committed corpus (fuzz/corpus/NAME/) once: a regression test.
 function(stepover_add_fuzzer name source)
   add_executable(fuzz_${name} ${source})
+  target_include_directories(fuzz_${name} PRIVATE ${CMAKE_SOURCE_DIR})
   target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(fuzz_${name} PRIVATE ${ARGN})
@@ -27,4 +28,14 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/render/scene.cc TARGET_DIRECTORY
   PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 add_custom_target(fuzz)
+# One target per reader of user input (issue 14).
 stepover_add_fuzzer(scene scene_parser_fuzz.cc stepover_render)
+stepover_add_fuzzer(sweep sweep_fuzz.cc stepover_eval)
+stepover_add_fuzzer(bounds bounds_fuzz.cc stepover_eval)
+stepover_add_fuzzer(runs_json runs_json_fuzz.cc stepover_eval)
+stepover_add_fuzzer(robot robot_fuzz.cc stepover_render)
+stepover_add_fuzzer(calib_yml calib_yml_fuzz.cc stepover_core)
+stepover_add_fuzzer(calib_txt calib_txt_fuzz.cc stepover_eval)
+stepover_add_fuzzer(pfm pfm_fuzz.cc stepover_eval)
+stepover_add_fuzzer(gt_image gt_image_fuzz.cc stepover_eval)
+stepover_add_fuzzer(exr exr_fuzz.cc stepover_core)
