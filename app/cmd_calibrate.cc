@@ -57,7 +57,6 @@ CommandRegistrar reg("calibrate", "Stereo calibration from chessboard image pair
   AddThreadsOption(sub, a->threads);
   return [a]() {
     ThreadLimit limit(a->threads);
-    cv::setNumThreads(a->threads);
     pipeline::StereoCalibrationOptions o;
     o.board = ParseBoard(a->board);
     o.square = a->square;

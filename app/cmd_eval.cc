@@ -8,6 +8,7 @@
 #include <string>
 
 #include "app/command.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/threads.h"
@@ -81,6 +82,7 @@ CommandRegistrar reg("eval", "Render and measure a sweep with both methods; writ
       if (o.only.empty()) throw InputError(path, "split", "at least one scene in the " + a->split + " half");
     }
     const std::vector<eval::Method> methods = eval::MakeMethods(SplitComma(a->methods));
+    CheckWritableDir(o.out_dir);  // a read-only --out fails now, not after the sweep
     const eval::EvalResult r = eval::Evaluate(sweep, methods, o);
     eval::WriteEvalOutputs(sweep, r, o);
     std::fprintf(stderr, "eval %s: %d pairs, %d runs in %.1f s (render %.1f s, measure %.1f s) -> %s\n",

@@ -41,7 +41,6 @@ CommandRegistrar reg("eval-real", "Score the dense matchers and the calibration 
   AddThreadsOption(sub, a->threads);
   return [a]() {
     ThreadLimit limit(a->threads);
-    cv::setNumThreads(a->threads);
     std::string data = a->data;
     if (data.empty()) {
       const char* env = std::getenv("STEPOVER_REAL_DATA");

@@ -35,7 +35,6 @@ CommandRegistrar reg("rectify", "Rectify a calibrated stereo pair (undistort + r
   return [a]() {
     namespace fs = std::filesystem;
     ThreadLimit limit(a->threads);
-    cv::setNumThreads(a->threads);
     if (!fs::is_directory(a->dir)) throw InputError(a->dir, "", "a folder with a stereo pair and calib.yml");
     const std::string lp = (fs::path(a->dir) / a->left).string(), rp = (fs::path(a->dir) / a->right).string();
     const std::string cp = a->calib.empty() ? (fs::path(a->dir) / "calib.yml").string() : a->calib;

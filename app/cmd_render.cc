@@ -4,6 +4,7 @@
 #include <string>
 
 #include "app/command.h"
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/threads.h"
 #include "render/scene.h"
@@ -32,6 +33,7 @@ CommandRegistrar reg(
       sub.add_flag("--quiet", args->quiet, "No progress on stderr");
       return [args]() -> int {
         const render::Scene scene = render::LoadScene(args->scene);
+        CheckWritableDir(args->out);  // a read-only --out fails now, not after the render
         ThreadLimit limit(args->threads);
         render::RenderOptions options;
         options.progress = !args->quiet;

@@ -50,7 +50,6 @@ CommandRegistrar reg("stereo", "Dense disparity of a stereo pair over the full f
   AddThreadsOption(sub, a->threads);
   return [a]() {
     ThreadLimit limit(a->threads);
-    cv::setNumThreads(a->threads);
     const eval::MiddleburyCalib mc = eval::ReadAnyCalib(a->calib);
     cv::Mat left = ReadImage(a->left), right = ReadImage(a->right);
     if (left.size() != right.size() || left.type() != right.type())

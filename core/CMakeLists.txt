@@ -5,7 +5,7 @@ if(NOT STEPOVER_GIT_REV)
 endif()
 
 stepover_add_library(stepover_core
-  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc progress.cc threads.cc
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc progress.cc robot.cc threads.cc
   DEPS opencv_core opencv_imgcodecs opencv_imgproc Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenEXR::OpenEXR)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
@@ -14,3 +14,5 @@ target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
 
 stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
+stepover_add_test(core/threads SOURCES ${CMAKE_SOURCE_DIR}/tests/core/threads_test.cc DEPS stepover_core TIMEOUT 60)
+stepover_add_test(core/robot SOURCES ${CMAKE_SOURCE_DIR}/tests/core/robot_test.cc DEPS stepover_core TIMEOUT 60)

@@ -28,11 +28,28 @@ std::string TempPathFor(const std::string& path) {
   return (p.parent_path() / name).string();
 }
 
-void FsyncPath(const std::string& path) {
-  int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
+// "cannot write PATH: REASON", one line (a library's message may hold newlines).
+[[noreturn]] void WriteFailed(const std::string& path, std::string reason) {
+  for (char& c : reason)
+    if (c == '\n' || c == '\r') c = ' ';
+  throw std::runtime_error("cannot write " + path + ": " + reason);
+}
+
+// Flushes `tmp` to the disk: a full disk or a failing device shows here at the latest.
+int SyncFile(const std::string& tmp) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return errno;
+  int err = ::fsync(fd) == 0 ? 0 : errno;
+  if (::close(fd) != 0 && !err) err = errno;
+  return err;
+}
+
+// Renames `tmp` onto `path`, or removes it and fails naming `path`.
+void Commit(const std::string& tmp, const std::string& path) {
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    WriteFailed(path, std::strerror(err));
   }
 }
 }  // namespace
@@ -41,28 +58,42 @@ void WriteFileAtomicVia(const std::string& path, const std::function<void(const 
   const std::string tmp = TempPathFor(path);
   try {
     write(tmp);
+  } catch (const InputError&) {
+    ::unlink(tmp.c_str());
+    throw;
+  } catch (const std::exception& e) {
+    ::unlink(tmp.c_str());
+    WriteFailed(path, e.what());
   } catch (...) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
+    ::unlink(tmp.c_str());
     throw;
   }
-  FsyncPath(tmp);
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + path + ": " + ec.message());
+  if (const int err = SyncFile(tmp)) {
+    ::unlink(tmp.c_str());
+    WriteFailed(path, std::strerror(err));
   }
+  Commit(tmp, path);
 }
 
 void WriteFileAtomic(const std::string& path, const std::string& bytes) {
-  WriteFileAtomicVia(path, [&](const std::string& tmp) {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot open " + tmp + " for writing: " + std::strerror(errno));
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-  });
+  const std::string tmp = TempPathFor(path);
+  // POSIX calls, so that every failure has its errno: a read-only folder fails the open
+  // (EROFS, EACCES), a full disk the write, fsync or close (ENOSPC, EDQUOT).
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) WriteFailed(path, std::strerror(errno));
+  int err = 0;
+  for (size_t done = 0; done < bytes.size() && !err;) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n >= 0) done += static_cast<size_t>(n);
+    else if (errno != EINTR) err = errno;
+  }
+  if (!err && ::fsync(fd) != 0) err = errno;
+  if (::close(fd) != 0 && !err) err = errno;
+  if (err) {
+    ::unlink(tmp.c_str());
+    WriteFailed(path, std::strerror(err));
+  }
+  Commit(tmp, path);
 }
 
 void WriteFileAtomic(const std::string& path, const std::vector<unsigned char>& bytes) {
@@ -81,6 +112,15 @@ void MakeDirs(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec && !fs::is_directory(dir)) throw std::runtime_error("cannot create directory " + dir + ": " + ec.message());
+}
+
+void CheckWritableDir(const std::string& dir) {
+  MakeDirs(dir);
+  const std::string probe = (fs::path(dir) / (".probe.tmp" + std::to_string(::getpid()))).string();
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw std::runtime_error("cannot write to " + dir + ": " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 }  // namespace stepover

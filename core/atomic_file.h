@@ -7,7 +7,9 @@
 
 namespace stepover {
 
-// Writes `bytes` to `path` atomically. Throws std::runtime_error on I/O failure.
+// Writes `bytes` to `path` atomically (temporary file, fsync, rename). On any failure
+// (read-only folder, full disk, ...) the temporary is removed, `path` is left as it was
+// and std::runtime_error says "cannot write PATH: REASON" on one line.
 void WriteFileAtomic(const std::string& path, const std::string& bytes);
 void WriteFileAtomic(const std::string& path, const std::vector<unsigned char>& bytes);
 
@@ -21,5 +23,10 @@ std::string ReadFile(const std::string& path);
 
 // Creates a directory and its parents (no error if it exists).
 void MakeDirs(const std::string& dir);
+
+// Creates `dir` and checks that a file can be created in it (std::runtime_error "cannot
+// write to DIR: REASON" otherwise): commands call it before long work whose outputs go
+// there, so that a read-only folder fails at once, not at the end.
+void CheckWritableDir(const std::string& dir);
 
 }  // namespace stepover

@@ -1,5 +1,6 @@
 #include "core/calib.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -32,34 +33,80 @@ StereoCalib MakeParallelRig(int width, int height, double fx, double fy, double 
 }
 
 namespace {
+std::string Num(double v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << v;
+  return o.str();
+}
+
+std::string Shape(int rows, int cols) { return "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix"; }
+
+// An !!opencv-matrix node whose declared rows x cols is at most `max_elements`, checked
+// before OpenCV reads it: it allocates what the header declares (a fuzzed calib.yml
+// asked for 80 GB).
+void CheckDeclaredSize(const cv::FileNode& n, const std::string& path, const char* key, long max_elements,
+                       const std::string& want) {
+  const cv::FileNode rows = n["rows"], cols = n["cols"];
+  if (!n.isMap() || !rows.isInt() || !cols.isInt())
+    throw InputError(path, key, want + " (an !!opencv-matrix with rows, cols, dt, data)");
+  const long r = static_cast<int>(rows), c = static_cast<int>(cols);
+  if (r < 0 || c < 0 || r * c > max_elements)
+    throw InputError(path, key, want + ", got " + std::to_string(r) + "x" + std::to_string(c));
+}
+
+// A matrix node: OpenCV's !!opencv-matrix of rows x cols finite numbers.
 template <typename M>
 M ReadMat(const cv::FileStorage& fs, const std::string& path, const char* key, int rows, int cols) {
-  cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(path, key, "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw InputError(path, key, Shape(rows, cols) + " (required)");
+  CheckDeclaredSize(n, path, key, rows * cols, Shape(rows, cols));
   cv::Mat m;
   n >> m;
-  if (m.empty() || m.total() != static_cast<size_t>(rows * cols))
-    throw InputError(path, key, "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
+  if (m.empty() || m.channels() != 1 || m.total() != static_cast<size_t>(rows * cols))
+    throw InputError(path, key, Shape(rows, cols) + " of numbers");
   m.convertTo(m, CV_64F);
+  if (!cv::checkRange(m)) throw InputError(path, key, Shape(rows, cols) + " of finite numbers (no .nan or .inf)");
   return M(m.reshape(1, rows));
 }
 
 cv::Mat ReadDist(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(path, key, "a distortion vector (1xN, N in 4,5,8,12,14)");
+  const std::string want = "a distortion vector (1xN, N in 4,5,8,12,14)";
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw InputError(path, key, want + " (required)");
+  CheckDeclaredSize(n, path, key, 14, want);
   cv::Mat m;
   n >> m;
   const size_t k = m.total();
-  if (!(k == 0 || k == 4 || k == 5 || k == 8 || k == 12 || k == 14))
-    throw InputError(path, key, "a distortion vector (1xN, N in 4,5,8,12,14)");
+  if (m.channels() != 1 || !(k == 0 || k == 4 || k == 5 || k == 8 || k == 12 || k == 14))
+    throw InputError(path, key, want);
+  if (k == 0) return cv::Mat::zeros(1, 5, CV_64F);
   m.convertTo(m, CV_64F);
-  return k == 0 ? cv::Mat::zeros(1, 5, CV_64F) : m.reshape(1, 1).clone();
+  if (!cv::checkRange(m)) throw InputError(path, key, want + " of finite numbers (no .nan or .inf)");
+  return m.reshape(1, 1).clone();
 }
 
 int ReadInt(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  cv::FileNode n = fs[key];
+  const cv::FileNode n = fs[key];
   if (n.empty() || !n.isInt() || static_cast<int>(n) <= 0) throw InputError(path, key, "a positive integer");
   return static_cast<int>(n);
+}
+
+// A camera matrix [fx 0 cx; 0 fy cy; 0 0 1] (or the left 3x3 of a projection matrix).
+void CheckIntrinsics(const std::string& path, const char* key, double fx, double fy, const double* last_row) {
+  if (!(fx > 0) || !(fy > 0))
+    throw InputError(path, key, "positive focal lengths fx and fy, got " + Num(fx) + " and " + Num(fy));
+  if (last_row[0] != 0 || last_row[1] != 0 || last_row[2] != 1)
+    throw InputError(path, key, "a last row [0, 0, 1], got [" + Num(last_row[0]) + ", " + Num(last_row[1]) + ", " +
+                                    Num(last_row[2]) + "]");
+}
+
+// A rotation: orthonormal with determinant +1 (to 1e-4: hand-written files round).
+void CheckRotation(const std::string& path, const char* key, const cv::Matx33d& r) {
+  const double off = cv::norm(r.t() * r - cv::Matx33d::eye(), cv::NORM_INF);
+  if (!(off <= 1e-4) || !(cv::determinant(r) > 0))
+    throw InputError(path, key, "a rotation matrix (orthonormal to 1e-4, determinant +1), got |R^T R - I| = " +
+                                    Num(off) + ", det " + Num(cv::determinant(r)));
 }
 }  // namespace
 
@@ -68,54 +115,97 @@ StereoCalib ReadCalibYml(const std::string& path) {
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");
+  } catch (const InputError&) {
+    throw;
   } catch (const cv::Exception& e) {
     throw InputError(path, "", "an OpenCV FileStorage YAML file (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    throw InputError(path, "", std::string("an OpenCV FileStorage YAML file (") + e.what() + ")");
   }
   StereoCalib c;
-  c.image_width = ReadInt(fs, path, "image_width");
-  c.image_height = ReadInt(fs, path, "image_height");
-  c.K1 = ReadMat<cv::Matx33d>(fs, path, "K1", 3, 3);
-  c.K2 = ReadMat<cv::Matx33d>(fs, path, "K2", 3, 3);
-  c.D1 = ReadDist(fs, path, "D1");
-  c.D2 = ReadDist(fs, path, "D2");
-  c.R = ReadMat<cv::Matx33d>(fs, path, "R", 3, 3);
-  c.T = cv::Vec3d(ReadMat<cv::Matx31d>(fs, path, "T", 3, 1).val);
-  c.R1 = ReadMat<cv::Matx33d>(fs, path, "R1", 3, 3);
-  c.R2 = ReadMat<cv::Matx33d>(fs, path, "R2", 3, 3);
-  c.P1 = ReadMat<cv::Matx34d>(fs, path, "P1", 3, 4);
-  c.P2 = ReadMat<cv::Matx34d>(fs, path, "P2", 3, 4);
-  c.Q = ReadMat<cv::Matx44d>(fs, path, "Q", 4, 4);
-  if (c.P1(0, 0) <= 0) throw InputError(path, "P1", "a positive focal length P1(0,0)");
-  if (c.baseline() <= 0) throw InputError(path, "P2", "P2(0,3) = -f * baseline with baseline > 0 (right camera on +x)");
-  if (!fs["camera_height"].empty()) {
-    const cv::FileNode n = fs["camera_height"];
-    if (!n.isReal() && !n.isInt()) throw InputError(path, "camera_height", "a number (metres)");
-    c.camera_height = static_cast<double>(n);
+  const char* key = "";  // the key being read, for OpenCV's own errors
+  auto at = [&key](const char* k) { return key = k; };
+  try {
+    c.image_width = ReadInt(fs, path, at("image_width"));
+    c.image_height = ReadInt(fs, path, at("image_height"));
+    c.K1 = ReadMat<cv::Matx33d>(fs, path, at("K1"), 3, 3);
+    c.K2 = ReadMat<cv::Matx33d>(fs, path, at("K2"), 3, 3);
+    c.D1 = ReadDist(fs, path, at("D1"));
+    c.D2 = ReadDist(fs, path, at("D2"));
+    c.R = ReadMat<cv::Matx33d>(fs, path, at("R"), 3, 3);
+    c.T = cv::Vec3d(ReadMat<cv::Matx31d>(fs, path, at("T"), 3, 1).val);
+    c.R1 = ReadMat<cv::Matx33d>(fs, path, at("R1"), 3, 3);
+    c.R2 = ReadMat<cv::Matx33d>(fs, path, at("R2"), 3, 3);
+    c.P1 = ReadMat<cv::Matx34d>(fs, path, at("P1"), 3, 4);
+    c.P2 = ReadMat<cv::Matx34d>(fs, path, at("P2"), 3, 4);
+    c.Q = ReadMat<cv::Matx44d>(fs, path, at("Q"), 4, 4);
+    if (const cv::FileNode n = fs[at("camera_height")]; !n.empty()) {
+      if (!n.isReal() && !n.isInt()) throw InputError(path, key, "a number (metres)");
+      c.camera_height = static_cast<double>(n);
+    }
+    if (!fs[at("floor_plane")].empty()) c.floor_plane = cv::Vec4d(ReadMat<cv::Matx14d>(fs, path, key, 1, 4).val);
+  } catch (const InputError&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, key, "a value OpenCV can read (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    // OpenCV's reader lets the standard library's errors through (std::length_error).
+    throw InputError(path, key, std::string("a value OpenCV can read (") + e.what() + ")");
   }
-  if (!fs["floor_plane"].empty()) c.floor_plane = cv::Vec4d(ReadMat<cv::Matx14d>(fs, path, "floor_plane", 1, 4).val);
+  // Values no rig can have.
+  CheckIntrinsics(path, "K1", c.K1(0, 0), c.K1(1, 1), &c.K1(2, 0));
+  CheckIntrinsics(path, "K2", c.K2(0, 0), c.K2(1, 1), &c.K2(2, 0));
+  CheckRotation(path, "R", c.R);
+  CheckRotation(path, "R1", c.R1);
+  CheckRotation(path, "R2", c.R2);
+  if (!(cv::norm(c.T) > 0)) throw InputError(path, "T", "a non-zero translation (the baseline, metres)");
+  if (!(c.P1(0, 0) > 0) || !(c.P1(1, 1) > 0))
+    throw InputError(path, "P1", "positive focal lengths P1(0,0) and P1(1,1), got " + Num(c.P1(0, 0)) + " and " +
+                                     Num(c.P1(1, 1)));
+  if (!(c.P2(0, 0) > 0) || !(c.P2(1, 1) > 0))
+    throw InputError(path, "P2", "positive focal lengths P2(0,0) and P2(1,1), got " + Num(c.P2(0, 0)) + " and " +
+                                     Num(c.P2(1, 1)));
+  if (!(c.baseline() > 0))
+    throw InputError(path, "P2", "P2(0,3) = -f * baseline with baseline > 0 (right camera on +x), got baseline " +
+                                     Num(c.baseline()));
+  if (c.camera_height && !(std::isfinite(*c.camera_height) && *c.camera_height > 0))
+    throw InputError(path, "camera_height", "a positive height above the floor (metres), got " + Num(*c.camera_height));
+  if (c.floor_plane) {
+    const cv::Vec4d& p = *c.floor_plane;
+    const double norm = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    if (!(std::abs(norm - 1) <= 1e-3))
+      throw InputError(path, "floor_plane", "[nx, ny, nz, d] with a unit normal (|n| = 1 to 1e-3), got |n| = " + Num(norm));
+    if (!(p[3] > 0))
+      throw InputError(path, "floor_plane", "d > 0 (the camera above the floor, n pointing up), got d = " + Num(p[3]));
+  }
   return c;
 }
 
 void WriteCalibYml(const std::string& path, const StereoCalib& c) {
-  WriteFileAtomicVia(path, [&](const std::string& tmp) {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
-    if (!fs.isOpened()) throw std::runtime_error("cannot write " + tmp);
-    fs << "image_width" << c.image_width << "image_height" << c.image_height;
-    fs << "K1" << cv::Mat(c.K1) << "D1" << c.D1 << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
-    fs << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
-    fs << "R1" << cv::Mat(c.R1) << "R2" << cv::Mat(c.R2) << "P1" << cv::Mat(c.P1) << "P2" << cv::Mat(c.P2);
-    fs << "Q" << cv::Mat(c.Q);
-    if (c.camera_height) fs << "camera_height" << *c.camera_height;
-    if (c.floor_plane) fs << "floor_plane" << cv::Mat(cv::Matx14d(c.floor_plane->val));
-    fs.release();
-  });
+  // Encoded in memory: FileStorage does not report a failed write to a file (a full
+  // disk would leave a truncated calib.yml), WriteFileAtomic does.
+  cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+  fs << "image_width" << c.image_width << "image_height" << c.image_height;
+  fs << "K1" << cv::Mat(c.K1) << "D1" << c.D1 << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
+  fs << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
+  fs << "R1" << cv::Mat(c.R1) << "R2" << cv::Mat(c.R2) << "P1" << cv::Mat(c.P1) << "P2" << cv::Mat(c.P2);
+  fs << "Q" << cv::Mat(c.Q);
+  if (c.camera_height) fs << "camera_height" << *c.camera_height;
+  if (c.floor_plane) fs << "floor_plane" << cv::Mat(cv::Matx14d(c.floor_plane->val));
+  WriteFileAtomic(path, fs.releaseAndGetString());
 }
 
 void WriteCalibTxt(const std::string& path, const StereoCalib& c, int ndisp) {
-  auto k = [](const cv::Matx34d& P) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "[%.6f 0 %.6f; 0 %.6f %.6f; 0 0 1]", P(0, 0), P(0, 2), P(1, 1), P(1, 2));
+  // Six decimals (Middlebury's style) where they keep seven significant digits; smaller
+  // magnitudes in full, so that the file reads back (a focal length of 1e-7 px printed
+  // as 0.000000 did not).
+  auto num = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, v == 0 || std::abs(v) >= 1 ? "%.6f" : "%.17g", v);
     return std::string(buf);
+  };
+  auto k = [&](const cv::Matx34d& P) {
+    return "[" + num(P(0, 0)) + " 0 " + num(P(0, 2)) + "; 0 " + num(P(1, 1)) + " " + num(P(1, 2)) + "; 0 0 1]";
   };
   std::ostringstream o;
   o.precision(10);

@@ -1,6 +1,9 @@
 #include "core/image_io.h"
 
+#include <cctype>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <sstream>
 #include <vector>
@@ -10,6 +13,7 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfStdIO.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/atomic_file.h"
@@ -26,7 +30,13 @@ void WriteImageAtomic(const std::string& path, const cv::Mat& image) {
 }
 
 cv::Mat ReadImage(const std::string& path, int flags) {
-  cv::Mat img = cv::imread(path, flags);
+  cv::Mat img;
+  try {
+    img = cv::imread(path, flags);
+  } catch (const cv::Exception& e) {
+    // A header OpenCV refuses by throwing (a size past OPENCV_IO_MAX_IMAGE_PIXELS, ...).
+    throw InputError(path, "", "a readable image (PNG, JPEG, PPM, ...): " + e.err);
+  }
   if (img.empty()) throw InputError(path, "", "a readable image (PNG, JPEG, PPM, ...)");
   return img;
 }
@@ -48,22 +58,28 @@ cv::Mat ReadPfm(const std::string& path) {
   const std::string bytes = ReadFile(path);
   std::istringstream in(bytes);
   std::string magic;
-  int w = 0, h = 0;
+  long w = 0, h = 0;
   double scale = 0;
   in >> magic >> w >> h >> scale;
-  if (!in || (magic != "Pf" && magic != "PF") || w <= 0 || h <= 0)
-    throw InputError(path, "header", "a PFM header 'Pf W H SCALE'");
-  in.get();  // the single whitespace after the scale
+  if (!in || (magic != "Pf" && magic != "PF") || w <= 0 || h <= 0 || w > INT_MAX || h > INT_MAX)
+    throw InputError(path, "header", "a PFM header 'Pf W H SCALE' (W, H positive integers)");
+  // The single whitespace after the scale, then the data.
+  if (!std::isspace(static_cast<unsigned char>(in.get())) || in.tellg() < 0)
+    throw InputError(path, "header", "a PFM header 'Pf W H SCALE' followed by a newline and the float data");
   const size_t offset = static_cast<size_t>(in.tellg());
-  const int channels = magic == "PF" ? 3 : 1;
-  const size_t need = static_cast<size_t>(w) * h * channels * sizeof(float);
-  if (bytes.size() < offset + need) throw InputError(path, "data", std::to_string(need) + " bytes of float data");
+  const size_t channels = magic == "PF" ? 3 : 1;
+  // W * H * channels * 4 bytes, compared without overflow: a huge header must not wrap.
+  const size_t row_bytes = static_cast<size_t>(w) * channels * sizeof(float);
+  const size_t have = bytes.size() - offset;
+  if (static_cast<size_t>(h) > have / row_bytes)
+    throw InputError(path, "data", std::to_string(w) + " x " + std::to_string(h) + " x " + std::to_string(channels) +
+                                       " floats after the header, got " + std::to_string(have) + " bytes");
   const bool big_endian = scale > 0;
-  cv::Mat img(h, w, CV_32FC1);
-  for (int y = 0; y < h; ++y) {
-    const char* row = bytes.data() + offset + static_cast<size_t>(h - 1 - y) * w * channels * sizeof(float);
+  cv::Mat img(static_cast<int>(h), static_cast<int>(w), CV_32FC1);
+  for (int y = 0; y < img.rows; ++y) {
+    const char* row = bytes.data() + offset + static_cast<size_t>(img.rows - 1 - y) * row_bytes;
     float* dst = img.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
+    for (int x = 0; x < img.cols; ++x) {
       uint32_t u;
       std::memcpy(&u, row + static_cast<size_t>(x) * channels * sizeof(float), 4);
       if (big_endian) u = __builtin_bswap32(u);
@@ -75,28 +91,38 @@ cv::Mat ReadPfm(const std::string& path) {
 
 void WriteExrDepth(const std::string& path, const cv::Mat& depth) {
   CV_Assert(depth.type() == CV_32FC1 && depth.isContinuous());
-  WriteFileAtomicVia(path, [&](const std::string& tmp) {
+  // Encoded in memory, then written atomically (WriteFileAtomic reports every failure).
+  Imf::StdOSStream stream;
+  {
     Imf::Header header(depth.cols, depth.rows);
     header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
     header.compression() = Imf::ZIP_COMPRESSION;
-    Imf::OutputFile file(tmp.c_str(), header);
+    Imf::OutputFile file(stream, header);
     Imf::FrameBuffer fb;
     fb.insert("Z", Imf::Slice(Imf::FLOAT, (char*)depth.ptr<float>(0), sizeof(float), sizeof(float) * depth.cols));
     file.setFrameBuffer(fb);
     file.writePixels(depth.rows);
-  });
+  }  // the file is complete when OutputFile is destroyed (it writes the offset table)
+  WriteFileAtomic(path, stream.str());
 }
 
 cv::Mat ReadExrDepth(const std::string& path) {
   try {
     Imf::InputFile file(path.c_str());
     const Imath::Box2i dw = file.header().dataWindow();
-    const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    // In 64 bits: the corners are any ints. At most 2^28 pixels (a 1 GiB float map).
+    const int64_t w = int64_t{dw.max.x} - dw.min.x + 1, h = int64_t{dw.max.y} - dw.min.y + 1;
+    if (w < 1 || h < 1 || w > 65536 || h > 65536 || w * h > (int64_t{1} << 28))
+      throw InputError(path, "dataWindow",
+                       "a data window of 1..65536 x 1..65536 pixels, at most 2^28 in all, got " + std::to_string(w) +
+                           " x " + std::to_string(h));
     if (!file.header().channels().findChannel("Z")) throw InputError(path, "Z", "a float channel named Z");
-    cv::Mat depth(h, w, CV_32FC1);
+    // Every chunk in the file (the offset table says so) before the map is allocated.
+    if (!file.isComplete()) throw InputError(path, "", "a complete OpenEXR file (chunks are missing: truncated?)");
+    cv::Mat depth(static_cast<int>(h), static_cast<int>(w), CV_32FC1);
     Imf::FrameBuffer fb;
-    char* base = (char*)depth.ptr<float>(0) - (dw.min.x + static_cast<ptrdiff_t>(dw.min.y) * w) * sizeof(float);
-    fb.insert("Z", Imf::Slice(Imf::FLOAT, base, sizeof(float), sizeof(float) * w));
+    // Slice::Make offsets the buffer by the data window's origin itself.
+    fb.insert("Z", Imf::Slice::Make(Imf::FLOAT, depth.ptr<float>(0), dw, sizeof(float), sizeof(float) * w));
     file.setFrameBuffer(fb);
     file.readPixels(dw.min.y, dw.max.y);
     return depth;

@@ -16,6 +16,21 @@ stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_te
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
 stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)
 stepover_add_test(eval/metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/metrics_test.cc DEPS stepover_eval TIMEOUT 60)
+# Regressions of the readers' fuzzing (issue 14, fuzz/).
+stepover_add_test(eval/readers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/readers_test.cc DEPS stepover_eval TIMEOUT 60)
+# Injected faults (issue 14): full disk, read-only folder, vanishing files, two processes
+# on one dataset folder; mounts tmpfs (root). One binary, a CTest test per fault (GTest
+# filter), so that each stays seconds long and they run in parallel.
+stepover_add_test(eval/faults_disk_full SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/faults_test.cc DEPS stepover_eval
+  TIMEOUT 240)
+set_property(TEST eval/faults_disk_full APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=DiskFull.*")
+foreach(fault disk_full_eval:DiskFullEval read_only:ReadOnly vanish:Vanish two_processes:TwoProcesses)
+  string(REPLACE ":" ";" fault "${fault}")
+  list(GET fault 0 name)
+  list(GET fault 1 suite)
+  add_test(NAME eval/faults_${name} COMMAND test_eval_faults_disk_full --gtest_filter=${suite}.*)
+  set_tests_properties(eval/faults_${name} PROPERTIES TIMEOUT 240 ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
+endforeach()
 
 # Datasets on a real Slurm cluster (issue 13), label `slurm` (`scripts/test.sh slurm`;
 # needs root, slurm-wlm and munge): a one-node cluster (scripts/slurm-local.sh) is a CTest

@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -56,15 +58,47 @@ bool ReadChecksums(const std::string& path, std::vector<std::pair<std::string, s
   return !out.empty();
 }
 
-// Removes the temporaries an interrupted writer may have left (".<stem>.tmp<pid>_<n><ext>").
-void RemoveStaleTemporaries(const fs::path& dir) {
+// Removes the temporaries an interrupted writer may have left (".<stem>.tmp<pid>_<n><ext>"),
+// of files whose name starts with `stem` (every file when empty). Called under the
+// scene's lock, so that no live writer's temporary goes.
+void RemoveStaleTemporaries(const fs::path& dir, const std::string& stem = "") {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
-    if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos) fs::remove(e.path(), ec);
+    if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos && n.compare(1, stem.size(), stem) == 0)
+      fs::remove(e.path(), ec);
   }
 }
+
+// An exclusive flock on `path` (created), held until destruction. Where the file cannot
+// be created because the folder is read-only (nobody can write there either) or the file
+// system has no locks, it holds none.
+class FileLock {
+ public:
+  explicit FileLock(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      if (errno == EROFS || errno == EACCES || errno == EPERM) return;
+      throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+    }
+    while (::flock(fd_, LOCK_EX) != 0) {
+      if (errno == EINTR) continue;
+      if (errno == ENOLCK || errno == EOPNOTSUPP || errno == EINVAL) break;
+      const int err = errno;
+      ::close(fd_);
+      throw std::runtime_error("cannot lock " + path + ": " + std::strerror(err));
+    }
+  }
+  ~FileLock() {
+    if (fd_ >= 0) ::close(fd_);  // closing releases the lock
+  }
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 
 // Serialises the manifest writers of a dataset folder across processes (the shards of
 // an array job, on any node that shares the folder): each scans the scene folders and
@@ -74,22 +108,27 @@ void RemoveStaleTemporaries(const fs::path& dir) {
 // no locks (flock fails), the manifest is written unlocked, as a rerun would fix it.
 class ManifestLock {
  public:
-  explicit ManifestLock(const fs::path& dataset_dir) {
-    const std::string path = (dataset_dir / ".manifest.lock").string();
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
-    while (::flock(fd_, LOCK_EX) != 0 && errno == EINTR) {
-    }
-  }
-  ~ManifestLock() { ::close(fd_); }  // closing releases the lock
-  ManifestLock(const ManifestLock&) = delete;
-  ManifestLock& operator=(const ManifestLock&) = delete;
+  explicit ManifestLock(const fs::path& dataset_dir) : lock_((dataset_dir / ".manifest.lock").string()) {}
 
  private:
-  int fd_ = -1;
+  FileLock lock_;
 };
 
 }  // namespace
+
+struct SceneLock::Impl {
+  explicit Impl(const std::string& path) : lock(path) {}
+  FileLock lock;
+};
+
+SceneLock::SceneLock(const std::string& dataset_dir, const std::string& name) {
+  const fs::path dir = fs::path(dataset_dir) / ".locks";
+  std::error_code ec;
+  fs::create_directories(dir, ec);  // a read-only dataset: FileLock holds none
+  impl_ = std::make_unique<Impl>((dir / (name + ".lock")).string());
+}
+
+SceneLock::~SceneLock() = default;
 
 void DatasetOptions::Check() const {
   if (out_dir.empty()) throw InputError("--out", "", "a dataset folder");
@@ -163,6 +202,9 @@ void WriteScene(const std::string& dataset_dir, const SweepItem& item, const ren
   std::error_code ec;
   fs::remove(dir / kChecksumFile, ec);  // no longer complete until the new list is written
   RemoveStaleTemporaries(dir);
+  if (kitti)
+    for (const char* sub : {"image_2", "image_3", "disp_occ_0", "disp_noc_0"})
+      RemoveStaleTemporaries(fs::path(dataset_dir) / "kitti" / sub, fs::path(KittiName(item.index)).stem().string());
   render::WriteStereoPair(dir.string(), pair);  // truth.json last
   std::vector<std::string> files = PairFiles();
   if (kitti) {
@@ -183,7 +225,7 @@ void WriteScene(const std::string& dataset_dir, const SweepItem& item, const ren
   WriteFileAtomic((dir / kChecksumFile).string(), sums.str());
 }
 
-void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitti) {
+std::vector<std::string> WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitti) {
   MakeDirs(dataset_dir);
   const ManifestLock lock(dataset_dir);
   json m;
@@ -201,7 +243,11 @@ void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitt
     std::vector<std::pair<std::string, std::string>> sums;
     const fs::path dir = fs::path(dataset_dir) / item.name;
     std::error_code ec;
-    if (!fs::exists(dir / "truth.json", ec) || !ReadChecksums((dir / kChecksumFile).string(), sums)) {
+    // Complete: a checksum list, and every file it lists still there (a scene whose file
+    // vanished since it was written is missing, not listed with a hash of nothing).
+    bool complete = fs::exists(dir / "truth.json", ec) && ReadChecksums((dir / kChecksumFile).string(), sums);
+    for (size_t f = 0; complete && f < sums.size(); ++f) complete = fs::is_regular_file(dir / sums[f].first, ec);
+    if (!complete) {
       missing.push_back(item.name);
       continue;
     }
@@ -227,6 +273,7 @@ void WriteManifest(const std::string& dataset_dir, const Sweep& sweep, bool kitt
   m["missing"] = missing;
   WriteFileAtomic((fs::path(dataset_dir) / "manifest.json").string(), m.dump(1) + "\n");
   if (kitti) WriteFileAtomic((fs::path(dataset_dir) / "kitti" / "index.txt").string(), kitti_index.str());
+  return missing.get<std::vector<std::string>>();
 }
 
 DatasetResult GenerateDataset(const Sweep& sweep, const DatasetOptions& options) {
@@ -236,7 +283,7 @@ DatasetResult GenerateDataset(const Sweep& sweep, const DatasetOptions& options)
   result.scenes_total = sweep.NumScenes();
   const std::vector<int> indices = ShardIndices(sweep.NumScenes(), options.shard.index, options.shard.count);
   result.scenes_shard = static_cast<int>(indices.size());
-  MakeDirs(options.out_dir);
+  CheckWritableDir(options.out_dir);  // a read-only folder fails now, not after the first render
 
   // Validate every scene of the shard before any work: a bad override is exit 2 now.
   std::vector<SweepItem> items;
@@ -253,6 +300,9 @@ DatasetResult GenerateDataset(const Sweep& sweep, const DatasetOptions& options)
   tbb::parallel_for(size_t(0), items.size(), size_t(1), [&](size_t k) {
     const SweepItem& item = items[k];
     const fs::path dir = fs::path(options.out_dir) / item.name;
+    // Another process on this folder (a second run, a shard given the same index, eval
+    // --dataset) renders this scene now: wait for it, then find the scene complete.
+    const SceneLock lock(options.out_dir, item.name);
     std::error_code ec;
     const bool existed = fs::exists(dir, ec);
     if (existed && SceneComplete(options.out_dir, item.name, item.index, options.kitti)) {
@@ -276,9 +326,32 @@ DatasetResult GenerateDataset(const Sweep& sweep, const DatasetOptions& options)
   });
   progress.Finish();
   std::sort(result.rendered_names.begin(), result.rendered_names.end());
-  WriteManifest(options.out_dir, sweep, options.kitti);
+  const std::vector<std::string> missing = WriteManifest(options.out_dir, sweep, options.kitti);
+  // A scene of this shard that is not complete now lost a file during the run (deleted,
+  // or its folder replaced): an error, and the next run renders it again.
+  for (const SweepItem& item : items)
+    if (std::find(missing.begin(), missing.end(), item.name) != missing.end())
+      throw std::runtime_error((fs::path(options.out_dir) / item.name).string() +
+                               ": incomplete at the end of the run (a file vanished during it); run again to render it");
   result.wall_ms = MsSince(t0);
   return result;
+}
+
+bool LoadOrAddScene(const std::string& dataset_dir, const SweepItem& item, bool kitti,
+                    const std::function<render::StereoPair()>& render, render::StereoPair* pair) {
+  const SceneLock lock(dataset_dir, item.name);
+  if (SceneComplete(dataset_dir, item.name, item.index, false)) {
+    const std::string dir = (fs::path(dataset_dir) / item.name).string();
+    try {
+      *pair = LoadPairFolder(dir);
+      return true;
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "stepover: %s: rendered again (read back failed: %s)\n", dir.c_str(), e.what());
+    }
+  }
+  *pair = render();
+  WriteScene(dataset_dir, item, *pair, kitti);
+  return false;
 }
 
 render::StereoPair LoadPairFolder(const std::string& dir_str) {

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
 #include <opencv2/imgcodecs.hpp>
@@ -160,6 +162,20 @@ double InferGroundTruthScale(const std::string& path) {
   return 0;
 }
 
+namespace {
+// PNG or PNM (PGM/PPM) by the first bytes: behind a .png name, OpenCV would decode any
+// format it knows (TIFF, JPEG 2000, ...), and those are not ground-truth formats.
+void CheckPngOrPnm(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "a readable file");
+  char b[8] = {};
+  in.read(b, sizeof b);
+  const bool png = in.gcount() == 8 && std::memcmp(b, "\x89PNG\r\n\x1a\n", 8) == 0;
+  const bool pnm = in.gcount() >= 2 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6';
+  if (!png && !pnm) throw InputError(path, "", "a PNG or PGM/PPM file (by its first bytes)");
+}
+}  // namespace
+
 cv::Mat LoadGroundTruthDisparity(const std::string& path, double scale) {
   const std::string ext = Lower(std::filesystem::path(path).extension().string());
   if (ext == ".pfm") {
@@ -176,6 +192,7 @@ cv::Mat LoadGroundTruthDisparity(const std::string& path, double scale) {
     throw InputError(path, "scale",
                      "a scale factor for integer disparity (--scale: 16 tsukuba, 8 Middlebury 2001, 4 2003, "
                      "3 2005/06 third size, 256 KITTI)");
+  CheckPngOrPnm(path);
   cv::Mat raw = ReadImage(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
   if (raw.empty() || raw.channels() != 1 || (raw.depth() != CV_8U && raw.depth() != CV_16U))
     throw InputError(path, "", "an 8- or 16-bit integer disparity image");
@@ -186,6 +203,7 @@ cv::Mat LoadGroundTruthDisparity(const std::string& path, double scale) {
 }
 
 cv::Mat LoadEvalMask(const std::string& path) {
+  CheckPngOrPnm(path);
   cv::Mat m = ReadImage(path, cv::IMREAD_GRAYSCALE);
   if (m.empty() || m.type() != CV_8UC1) throw InputError(path, "", "an 8-bit mask image (255 = evaluate)");
   return m;

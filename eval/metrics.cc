@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -415,6 +416,17 @@ RunTable RunsFromJson(const json& j, const std::string& file) {
     need("detected", &json::is_boolean);
     need("true", &json::is_array);
     need("measured", &json::is_array);
+    // Optional keys: absent, or of the type runs.json writes (json::value() would throw
+    // a type_error, and an out-of-range index would not fit an int).
+    auto optional = [&](const char* k, bool (json::*is)() const noexcept, const char* what) {
+      if (o.contains(k) && !(o[k].*is)()) throw InputError(file, key + "." + k, what);
+    };
+    optional("scene", &json::is_string, "a string");
+    optional("reason", &json::is_string, "a string");
+    for (const char* k : {"gt_crossable", "crossable"}) optional(k, &json::is_boolean, "true or false");
+    if (o.contains("index") && !(o["index"].is_number_integer() && o["index"].get<int64_t>() >= 0 &&
+                                 o["index"].get<int64_t>() <= INT32_MAX))
+      throw InputError(file, key + ".index", "a scene index (an integer in [0, 2^31))");
     RunRecord r;
     r.scene = o.value("scene", "");
     r.index = o.value("index", 0);

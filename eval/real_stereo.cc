@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -32,16 +33,29 @@ cv::Matx33d ParseK(const std::string& path, const std::string& key, std::string 
   cv::Matx33d K;
   for (int i = 0; i < 9; ++i)
     if (!(in >> K.val[i])) throw InputError(path, key, "a 3x3 matrix '[f 0 cx; 0 f cy; 0 0 1]'");
+  if (!cv::checkRange(K)) throw InputError(path, key, "a 3x3 matrix of finite numbers");
   if (K(0, 0) <= 0 || K(1, 1) <= 0) throw InputError(path, key, "a positive focal length");
   return K;
 }
 
+// A finite number, the whole value (std::stod alone takes "12abc" as 12, "nan" as NaN).
 double ParseNumber(const std::string& path, const std::string& key, const std::string& v) {
+  size_t used = 0;
+  double d = NAN;
   try {
-    return std::stod(v);
+    d = std::stod(v, &used);
   } catch (const std::exception&) {
-    throw InputError(path, key, "a number");
   }
+  if (used != v.size() || !std::isfinite(d)) throw InputError(path, key, "a finite number, got \"" + v + "\"");
+  return d;
+}
+
+// An integer in [lo, hi] (calib.txt writes sizes and ranges as integers).
+int ParseInt(const std::string& path, const std::string& key, const std::string& v, int lo, int hi) {
+  const double d = ParseNumber(path, key, v);
+  if (d != std::floor(d) || d < lo || d > hi)
+    throw InputError(path, key, "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + v);
+  return static_cast<int>(d);
 }
 
 int SixteenMultiple(int n) { return std::max(16, (n + 15) / 16 * 16); }
@@ -132,13 +146,11 @@ MiddleburyCalib ReadMiddleburyCalibTxt(const std::string& path) {
   const cv::Matx33d K0 = ParseK(path, "cam0", need("cam0"));
   const cv::Matx33d K1 = ParseK(path, "cam1", need("cam1"));
   const double baseline_mm = ParseNumber(path, "baseline", need("baseline"));
-  const double w = ParseNumber(path, "width", need("width")), h = ParseNumber(path, "height", need("height"));
   if (baseline_mm <= 0) throw InputError(path, "baseline", "a positive baseline (mm)");
-  if (w < 1 || h < 1) throw InputError(path, "width/height", "positive image dimensions");
   MiddleburyCalib mc;
   StereoCalib& c = mc.calib;
-  c.image_width = static_cast<int>(w);
-  c.image_height = static_cast<int>(h);
+  c.image_width = ParseInt(path, "width", need("width"), 1, 1 << 20);
+  c.image_height = ParseInt(path, "height", need("height"), 1, 1 << 20);
   c.K1 = K0;
   c.K2 = K1;
   const double f = K0(0, 0), B = baseline_mm / 1000.0;
@@ -149,7 +161,7 @@ MiddleburyCalib ReadMiddleburyCalibTxt(const std::string& path) {
   // cv::stereoRectify's Q with Tx = -B and cx' = cam1's cx (doffs = cx' - cx).
   c.Q = cv::Matx44d(1, 0, 0, -K0(0, 2), 0, 1, 0, -K0(1, 2), 0, 0, 0, f, 0, 0, 1.0 / B,
                     (K0(0, 2) - K1(0, 2)) / -B);
-  if (kv.count("ndisp")) mc.ndisp = static_cast<int>(ParseNumber(path, "ndisp", kv["ndisp"]));
+  if (kv.count("ndisp")) mc.ndisp = ParseInt(path, "ndisp", kv["ndisp"], 0, 1 << 20);
   if (kv.count("vmin")) mc.vmin = ParseNumber(path, "vmin", kv["vmin"]);
   if (kv.count("vmax")) mc.vmax = ParseNumber(path, "vmax", kv["vmax"]);
   return mc;

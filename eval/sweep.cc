@@ -52,6 +52,8 @@ bool SplitPath(const std::string& path, std::vector<PathToken>& out) {
     if (path[i] == '[') {
       const size_t close = path.find(']', i);
       if (close == std::string::npos || close == i + 1) return false;
+      // At most 9 digits: an index that fits an int (no scene array is longer).
+      if (close - i - 1 > 9) return false;
       for (size_t k = i + 1; k < close; ++k)
         if (!std::isdigit(static_cast<unsigned char>(path[k]))) return false;
       out.push_back({"", std::atoi(path.substr(i + 1, close - i - 1).c_str())});
@@ -154,7 +156,9 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
     fs::path base = doc["base"].get<std::string>();
     if (base.is_relative()) base = fs::path(base_dir.empty() ? "." : base_dir) / base;
     s.base_file = base.lexically_normal().string();
-    if (!fs::exists(s.base_file)) throw InputError(file, "base", "an existing scene file (" + s.base_file + " not found)");
+    std::error_code ec;
+    if (!fs::is_regular_file(s.base_file, ec))
+      throw InputError(file, "base", "an existing scene file (" + s.base_file + " not found or not a file)");
     s.base = render::ParseJsonText(ReadFile(s.base_file), s.base_file);
     if (!s.base.is_object()) throw InputError(s.base_file, "", "a JSON object (a scene)");
   }
@@ -221,9 +225,10 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
         f.levels.push_back(std::move(level));
       }
       s.grid.push_back(std::move(f));
+      // Checked per factor, so that the product of the level counts never overflows.
+      if (s.NumCells() > 10000000) throw InputError(file, "grid", "at most 10 million cells");
     }
   }
-  if (s.NumCells() > 10000000) throw InputError(file, "grid", "at most 10 million cells");
 
   // Paths a grid factor sets (a random draw must not set them too).
   std::set<std::string> grid_paths;
@@ -244,6 +249,10 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
       range.lo = v[0].get<double>();
       range.hi = v[1].get<double>();
       range.integer = v[0].is_number_integer() && v[1].is_number_integer();
+      // Integer draws count hi - lo + 1 values in a long: bounds exact in a double.
+      if (range.integer && (std::abs(range.lo) > 1e15 || std::abs(range.hi) > 1e15))
+        throw InputError(file, key, "integer bounds within +-1e15");
+      if (!std::isfinite(range.hi - range.lo)) throw InputError(file, key, "[lo, hi] with a finite hi - lo");
       check_path(range.path, range.lo, key);
       if (grid_paths.count(range.path)) throw InputError(file, key, "a path that no grid factor also sets");
       out.push_back(range);

@@ -1,6 +1,7 @@
 #include "render/stereo_pair.h"
 
 #include <chrono>
+#include <filesystem>
 #include <memory>
 
 #include "core/atomic_file.h"
@@ -53,6 +54,10 @@ StereoPair RenderStereoPair(const Scene& scene, const RenderOptions& options) {
 void WriteStereoPair(const std::string& dir, const StereoPair& pair) {
   MakeDirs(dir);
   const std::string d = dir + "/";
+  // A folder rendered before is incomplete until the new truth.json: a write that fails
+  // half-way (a full disk) must not leave the old one beside a mix of old and new files.
+  std::error_code ec;
+  std::filesystem::remove(d + "truth.json", ec);
   WriteImageAtomic(d + "left.png", pair.left);
   WriteImageAtomic(d + "right.png", pair.right);
   WriteCalibYml(d + "calib.yml", pair.calib);

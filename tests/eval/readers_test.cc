@@ -1,0 +1,131 @@
+// Regressions of the readers' fuzzing (issue 14, fuzz/): each input once crashed, read
+// out of bounds, hit undefined behaviour or broke a round trip, and is now an
+// InputError naming the file and the key (or reads back). The inputs are also in the
+// fuzz targets' corpora (fuzz/corpus/), replayed by ctest fuzz/ under the sanitizers.
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/atomic_file.h"
+#include "core/calib.h"
+#include "core/error.h"
+#include "eval/disparity_metrics.h"
+#include "eval/metrics.h"
+#include "eval/real_stereo.h"
+#include "eval/sweep.h"
+
+namespace stepover::eval {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string Tmp(const std::string& name) {
+  const char* t = std::getenv("STEPOVER_TEST_TMP");
+  const fs::path p = fs::path(t ? t : "/tmp") / "readers_test";
+  fs::create_directories(p);
+  return (p / name).string();
+}
+
+// The key of the InputError that `read` throws ("" when it throws none).
+template <typename F>
+std::string ErrorKey(F read) {
+  try {
+    read();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+    return e.key().empty() ? "(none)" : e.key();
+  }
+  return "";
+}
+
+TEST(CalibTxt, ValuesMustBeWholeFiniteNumbers) {
+  const std::string good = "cam0=[1000 0 320; 0 1000 240; 0 0 1]\ncam1=[1000 0 330; 0 1000 240; 0 0 1]\n"
+                           "doffs=10\nbaseline=175\nwidth=640\nheight=480\nndisp=80\n";
+  WriteFileAtomic(Tmp("good.txt"), good);
+  EXPECT_EQ(ReadMiddleburyCalibTxt(Tmp("good.txt")).ndisp, 80);
+  auto key_of = [&](const std::string& from, const std::string& to) {
+    std::string text = good;
+    text.replace(text.find(from), from.size(), to);
+    WriteFileAtomic(Tmp("bad.txt"), text);
+    return ErrorKey([&] { ReadMiddleburyCalibTxt(Tmp("bad.txt")); });
+  };
+  EXPECT_EQ(key_of("width=640", "width=1e300"), "width");  // was cast to int: undefined
+  EXPECT_EQ(key_of("height=480", "height=nan"), "height");
+  EXPECT_EQ(key_of("ndisp=80", "ndisp=80.5"), "ndisp");
+  EXPECT_EQ(key_of("baseline=175", "baseline=175mm"), "baseline");  // std::stod stopped at "mm"
+  EXPECT_EQ(key_of("baseline=175", "baseline=nan"), "baseline");
+}
+
+// WriteCalibTxt printed every number with six decimals: a focal length of 1e-7 px
+// became 0.000000 and the file did not read back.
+TEST(CalibTxt, WrittenFileReadsBack) {
+  StereoCalib c = MakeParallelRig(640, 480, 1e-7, 1e-7, 319.5, 239.5, 0.06);
+  WriteCalibTxt(Tmp("tiny_f.txt"), c, 64);
+  const MiddleburyCalib back = ReadMiddleburyCalibTxt(Tmp("tiny_f.txt"));
+  EXPECT_DOUBLE_EQ(back.calib.f(), 1e-7);
+  // Ordinary values keep Middlebury's six decimals.
+  c = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
+  WriteCalibTxt(Tmp("normal.txt"), c, 64);
+  EXPECT_EQ(ReadFile(Tmp("normal.txt")).rfind("cam0=[600.000000 0 319.500000; 0 600.000000 239.500000; 0 0 1]\n", 0), 0u);
+}
+
+TEST(GroundTruth, OnlyPngOrPnmAndHeadersOpenCvRefuses) {
+  // A PGM header claiming 12147483 x 6047 px: OpenCV threw from inside imread (terminate).
+  WriteFileAtomic(Tmp("huge.pgm"), std::string("P5\n12147483 6047\n255\n") + std::string(16, '\x7f'));
+  EXPECT_EQ(ErrorKey([&] { LoadGroundTruthDisparity(Tmp("huge.pgm"), 8); }), "(none)");
+  // A TIFF (or any format but PNG/PNM) behind a .png name is not decoded.
+  WriteFileAtomic(Tmp("tiff.png"), std::string("II*\0\x08\0\0\0", 8) + std::string(64, '\0'));
+  EXPECT_EQ(ErrorKey([&] { LoadGroundTruthDisparity(Tmp("tiff.png"), 256); }), "(none)");
+  EXPECT_EQ(ErrorKey([&] { LoadEvalMask(Tmp("tiff.png")); }), "(none)");
+}
+
+TEST(RunsJson, OptionalKeysOfTheWrongTypeAreInputErrors) {
+  const json run = json::parse(R"({"method": "paper", "detected": false, "true": [0.1, 0.05, 0.12],
+                                   "measured": [null, null, null]})");
+  EXPECT_EQ(RunsFromJson({{"runs", json::array({run})}}, "runs.json").runs.size(), 1u);
+  auto key_of = [&](const char* k, const json& v) {
+    json r = run;
+    r[k] = v;
+    return ErrorKey([&] { RunsFromJson({{"runs", json::array({r})}}, "runs.json"); });
+  };
+  EXPECT_EQ(key_of("index", 1e300), "runs[0].index");  // json::value<int> cast it: undefined
+  EXPECT_EQ(key_of("index", -1), "runs[0].index");
+  EXPECT_EQ(key_of("scene", 3), "runs[0].scene");  // json::value threw type_error
+  EXPECT_EQ(key_of("crossable", "yes"), "runs[0].crossable");
+  EXPECT_EQ(key_of("reason", json::array()), "runs[0].reason");
+}
+
+std::string SweepKey(const std::string& text) {
+  WriteFileAtomic(Tmp("base.json"), R"({"name": "b", "boxes": [{"size": [0.1, 0.05, 0.12], "position": [0.45, 0]}]})");
+  WriteFileAtomic(Tmp("sweep.json"), text);
+  return ErrorKey([] { LoadSweep(Tmp("sweep.json")); });
+}
+
+TEST(SweepFile, SizesAndIndicesThatOverflow) {
+  EXPECT_EQ(SweepKey(R"({"name": "s", "base": "base.json"})"), "");
+  // Ten factors of 100 levels: the cell count (10^20) overflowed a long before the check.
+  json grid = json::object();
+  for (int f = 0; f < 10; ++f) {
+    json levels = json::array();
+    for (int v = 0; v < 100; ++v) levels.push_back(v);
+    grid["lights.sun.azimuth_" + std::to_string(f)] = levels;
+  }
+  EXPECT_EQ(SweepKey(json{{"name", "s"}, {"base", "base.json"}, {"grid", grid}}.dump()), "grid");
+  // An index of 11 digits (std::atoi: undefined; std::stoul past 20 digits: out_of_range).
+  EXPECT_EQ(SweepKey(R"({"name": "s", "base": "base.json", "grid": {"boxes[99999999999].yaw": [1]}})"),
+            "grid.boxes[99999999999].yaw");
+  EXPECT_EQ(SweepKey(R"({"name": "s", "base": "base.json", "set": {"boxes[99999999999999999999999].yaw": 1}})"),
+            "set.boxes[99999999999999999999999].yaw");
+  // Integer bounds whose hi - lo + 1 does not fit a long.
+  EXPECT_EQ(SweepKey(R"({"name": "s", "base": "base.json",
+                         "random": {"count": 2, "ranges": {"seed": [-9223372036854775807, 9223372036854775807]}}})"),
+            "random.ranges.seed");
+  // A base that is not a regular file (a device would be read forever).
+  EXPECT_EQ(SweepKey(R"({"name": "s", "base": "/dev/zero"})"), "base");
+}
+
+}  // namespace
+}  // namespace stepover::eval
