@@ -55,14 +55,27 @@ void CheckDeclaredSize(const cv::FileNode& n, const std::string& path, const cha
     throw InputError(path, key, want + ", got " + std::to_string(r) + "x" + std::to_string(c));
 }
 
+// OpenCV's reading of a matrix node; its errors (and the standard library's it lets
+// through, std::length_error) as InputError naming the key.
+cv::Mat ReadNode(const cv::FileNode& n, const std::string& path, const char* key) {
+  cv::Mat m;
+  try {
+    n >> m;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, key, "a value OpenCV can read (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    throw InputError(path, key, std::string("a value OpenCV can read (") + e.what() + ")");
+  }
+  return m;
+}
+
 // A matrix node: OpenCV's !!opencv-matrix of rows x cols finite numbers.
 template <typename M>
 M ReadMat(const cv::FileStorage& fs, const std::string& path, const char* key, int rows, int cols) {
   const cv::FileNode n = fs[key];
   if (n.empty()) throw InputError(path, key, Shape(rows, cols) + " (required)");
   CheckDeclaredSize(n, path, key, rows * cols, Shape(rows, cols));
-  cv::Mat m;
-  n >> m;
+  cv::Mat m = ReadNode(n, path, key);
   if (m.empty() || m.channels() != 1 || m.total() != static_cast<size_t>(rows * cols))
     throw InputError(path, key, Shape(rows, cols) + " of numbers");
   m.convertTo(m, CV_64F);
@@ -75,8 +88,7 @@ cv::Mat ReadDist(const cv::FileStorage& fs, const std::string& path, const char*
   const cv::FileNode n = fs[key];
   if (n.empty()) throw InputError(path, key, want + " (required)");
   CheckDeclaredSize(n, path, key, 14, want);
-  cv::Mat m;
-  n >> m;
+  cv::Mat m = ReadNode(n, path, key);
   const size_t k = m.total();
   if (m.channels() != 1 || !(k == 0 || k == 4 || k == 5 || k == 8 || k == 12 || k == 14))
     throw InputError(path, key, want);
@@ -108,51 +120,9 @@ void CheckRotation(const std::string& path, const char* key, const cv::Matx33d& 
     throw InputError(path, key, "a rotation matrix (orthonormal to 1e-4, determinant +1), got |R^T R - I| = " +
                                     Num(off) + ", det " + Num(cv::determinant(r)));
 }
-}  // namespace
 
-StereoCalib ReadCalibYml(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw InputError(path, "", "a calibration file (calib.yml)");
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");
-  } catch (const InputError&) {
-    throw;
-  } catch (const cv::Exception& e) {
-    throw InputError(path, "", "an OpenCV FileStorage YAML file (" + e.msg + ")");
-  } catch (const std::exception& e) {
-    throw InputError(path, "", std::string("an OpenCV FileStorage YAML file (") + e.what() + ")");
-  }
-  StereoCalib c;
-  const char* key = "";  // the key being read, for OpenCV's own errors
-  auto at = [&key](const char* k) { return key = k; };
-  try {
-    c.image_width = ReadInt(fs, path, at("image_width"));
-    c.image_height = ReadInt(fs, path, at("image_height"));
-    c.K1 = ReadMat<cv::Matx33d>(fs, path, at("K1"), 3, 3);
-    c.K2 = ReadMat<cv::Matx33d>(fs, path, at("K2"), 3, 3);
-    c.D1 = ReadDist(fs, path, at("D1"));
-    c.D2 = ReadDist(fs, path, at("D2"));
-    c.R = ReadMat<cv::Matx33d>(fs, path, at("R"), 3, 3);
-    c.T = cv::Vec3d(ReadMat<cv::Matx31d>(fs, path, at("T"), 3, 1).val);
-    c.R1 = ReadMat<cv::Matx33d>(fs, path, at("R1"), 3, 3);
-    c.R2 = ReadMat<cv::Matx33d>(fs, path, at("R2"), 3, 3);
-    c.P1 = ReadMat<cv::Matx34d>(fs, path, at("P1"), 3, 4);
-    c.P2 = ReadMat<cv::Matx34d>(fs, path, at("P2"), 3, 4);
-    c.Q = ReadMat<cv::Matx44d>(fs, path, at("Q"), 4, 4);
-    if (const cv::FileNode n = fs[at("camera_height")]; !n.empty()) {
-      if (!n.isReal() && !n.isInt()) throw InputError(path, key, "a number (metres)");
-      c.camera_height = static_cast<double>(n);
-    }
-    if (!fs[at("floor_plane")].empty()) c.floor_plane = cv::Vec4d(ReadMat<cv::Matx14d>(fs, path, key, 1, 4).val);
-  } catch (const InputError&) {
-    throw;
-  } catch (const cv::Exception& e) {
-    throw InputError(path, key, "a value OpenCV can read (" + e.msg + ")");
-  } catch (const std::exception& e) {
-    // OpenCV's reader lets the standard library's errors through (std::length_error).
-    throw InputError(path, key, std::string("a value OpenCV can read (") + e.what() + ")");
-  }
-  // Values no rig can have.
+// Values no rig can have (issue 14: measure accepted camera_height -0.4 and .nan).
+void CheckPossible(const std::string& path, const StereoCalib& c) {
   CheckIntrinsics(path, "K1", c.K1(0, 0), c.K1(1, 1), &c.K1(2, 0));
   CheckIntrinsics(path, "K2", c.K2(0, 0), c.K2(1, 1), &c.K2(2, 0));
   CheckRotation(path, "R", c.R);
@@ -178,21 +148,60 @@ StereoCalib ReadCalibYml(const std::string& path) {
     if (!(p[3] > 0))
       throw InputError(path, "floor_plane", "d > 0 (the camera above the floor, n pointing up), got d = " + Num(p[3]));
   }
+}
+}  // namespace
+
+StereoCalib ReadCalibYml(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError(path, "", "a calibration file (calib.yml)");
+  cv::FileStorage fs;
+  try {
+    if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");
+  } catch (const InputError&) {
+    throw;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, "", "an OpenCV FileStorage YAML file (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    throw InputError(path, "", std::string("an OpenCV FileStorage YAML file (") + e.what() + ")");
+  }
+  StereoCalib c;
+  c.image_width = ReadInt(fs, path, "image_width");
+  c.image_height = ReadInt(fs, path, "image_height");
+  c.K1 = ReadMat<cv::Matx33d>(fs, path, "K1", 3, 3);
+  c.K2 = ReadMat<cv::Matx33d>(fs, path, "K2", 3, 3);
+  c.D1 = ReadDist(fs, path, "D1");
+  c.D2 = ReadDist(fs, path, "D2");
+  c.R = ReadMat<cv::Matx33d>(fs, path, "R", 3, 3);
+  c.T = cv::Vec3d(ReadMat<cv::Matx31d>(fs, path, "T", 3, 1).val);
+  c.R1 = ReadMat<cv::Matx33d>(fs, path, "R1", 3, 3);
+  c.R2 = ReadMat<cv::Matx33d>(fs, path, "R2", 3, 3);
+  c.P1 = ReadMat<cv::Matx34d>(fs, path, "P1", 3, 4);
+  c.P2 = ReadMat<cv::Matx34d>(fs, path, "P2", 3, 4);
+  c.Q = ReadMat<cv::Matx44d>(fs, path, "Q", 4, 4);
+  if (!fs["camera_height"].empty()) {
+    const cv::FileNode n = fs["camera_height"];
+    if (!n.isReal() && !n.isInt()) throw InputError(path, "camera_height", "a number (metres)");
+    c.camera_height = static_cast<double>(n);
+  }
+  if (!fs["floor_plane"].empty()) c.floor_plane = cv::Vec4d(ReadMat<cv::Matx14d>(fs, path, "floor_plane", 1, 4).val);
+  CheckPossible(path, c);
   return c;
 }
 
 void WriteCalibYml(const std::string& path, const StereoCalib& c) {
-  // Encoded in memory: FileStorage does not report a failed write to a file (a full
-  // disk would leave a truncated calib.yml), WriteFileAtomic does.
-  cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
-  fs << "image_width" << c.image_width << "image_height" << c.image_height;
-  fs << "K1" << cv::Mat(c.K1) << "D1" << c.D1 << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
-  fs << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
-  fs << "R1" << cv::Mat(c.R1) << "R2" << cv::Mat(c.R2) << "P1" << cv::Mat(c.P1) << "P2" << cv::Mat(c.P2);
-  fs << "Q" << cv::Mat(c.Q);
-  if (c.camera_height) fs << "camera_height" << *c.camera_height;
-  if (c.floor_plane) fs << "floor_plane" << cv::Mat(cv::Matx14d(c.floor_plane->val));
-  WriteFileAtomic(path, fs.releaseAndGetString());
+  WriteFileAtomicVia(path, [&](const std::string& tmp) {
+    // Encoded in memory, written by WriteFileAtomic: FileStorage does not report a failed
+    // write to a file (a full disk left a truncated calib.yml).
+    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+    if (!fs.isOpened()) throw std::runtime_error("cannot write " + tmp);
+    fs << "image_width" << c.image_width << "image_height" << c.image_height;
+    fs << "K1" << cv::Mat(c.K1) << "D1" << c.D1 << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
+    fs << "R" << cv::Mat(c.R) << "T" << cv::Mat(c.T);
+    fs << "R1" << cv::Mat(c.R1) << "R2" << cv::Mat(c.R2) << "P1" << cv::Mat(c.P1) << "P2" << cv::Mat(c.P2);
+    fs << "Q" << cv::Mat(c.Q);
+    if (c.camera_height) fs << "camera_height" << *c.camera_height;
+    if (c.floor_plane) fs << "floor_plane" << cv::Mat(cv::Matx14d(c.floor_plane->val));
+    WriteFileAtomic(tmp, fs.releaseAndGetString());
+  });
 }
 
 void WriteCalibTxt(const std::string& path, const StereoCalib& c, int ndisp) {

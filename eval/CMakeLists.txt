@@ -1,6 +1,7 @@
 stepover_add_library(stepover_eval
-  SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
-  DEPS stepover_pipeline stepover_render stepover_core)
+  SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc eval_journal.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
+    eval_benchmark.cc
+  DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core)
 # The evaluation suite (issue 5): the default sweep is found relative to the source tree.
 set_source_files_properties(evaluate.cc PROPERTIES COMPILE_DEFINITIONS "STEPOVER_SOURCE_ROOT=\"${CMAKE_SOURCE_DIR}\"")
 
@@ -57,3 +58,5 @@ foreach(t eval/slurm_cluster_start eval/slurm_dataset eval/slurm_cluster_stop)
   set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "STEPOVER_SLURM_DIR=${STEPOVER_SLURM_TEST_DIR}"
                                                      "SLURM_CONF=${STEPOVER_SLURM_TEST_DIR}/etc/slurm.conf")
 endforeach()
+# Resumable eval (issue 14): SIGKILLs at random points, then the same results.
+stepover_add_test(eval/resume SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/resume_test.cc DEPS stepover_eval TIMEOUT 600)

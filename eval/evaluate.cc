@@ -3,7 +3,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include <sys/resource.h>
@@ -14,12 +17,14 @@
 #include "core/atomic_file.h"
 #include "core/environment.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/progress.h"
 #include "eval/dataset.h"
+#include "eval/eval_journal.h"
 #include "eval/plots.h"
 #include "eval/report.h"
-#include "pipeline/paper_method.h"
-#include "pipeline/robust_method.h"
+#include "pipeline/paper/paper_method.h"
+#include "pipeline/robust/robust_method.h"
 #include "pipeline/stereo_input.h"
 #include "render/stereo_pair.h"
 
@@ -90,15 +95,40 @@ json EvalTiming::ToJson() const {
           {"render_wall_s", render_wall_ms / 1000.0},
           {"measure_wall_s", measure_wall_ms / 1000.0},
           {"render_ms_per_pair", pairs > reused ? render_ms_sum / (pairs - reused) : 0.0},
-          {"measure_ms_per_run", runs ? measure_ms_sum / runs : 0.0},
+          {"measure_ms_per_run", runs > resumed ? measure_ms_sum / (runs - resumed) : 0.0},
           {"pairs_per_s", wall_ms > 0 ? pairs / (wall_ms / 1000.0) : 0.0},
           {"reused_from_dataset", reused},
+          {"resumed_runs", resumed},
           {"cpu_s", cpu_s},
           {"render_cpu_s", render_cpu_s},
           {"measure_cpu_s", measure_cpu_s}};
 }
 
 std::string LevelLabelOf(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+
+bool IsBoxFactor(const GridFactor& f) {
+  for (const auto& l : f.levels)
+    for (const auto& kv : l.set)
+      if (kv.first.rfind("boxes", 0) == 0) return true;
+  return false;
+}
+
+std::vector<const RunRecord*> SelectPaperBoxRuns(const RunTable& t, const Sweep& sweep, const std::string& method,
+                                                 bool reference_only) {
+  std::vector<const RunRecord*> out;
+  for (const RunRecord* r : SelectRuns(t, method)) {
+    bool paper_box = true;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(r->true_dim[a] - kPaperTable1.real_cm[a] / 100) > 5e-4) paper_box = false;
+    if (!paper_box) continue;
+    bool reference = true;
+    if (reference_only)
+      for (const auto& f : sweep.grid)
+        if (!IsBoxFactor(f) && LevelLabelOf(r->Lookup(f.name)) != f.levels.front().label) reference = false;
+    if (reference) out.push_back(r);
+  }
+  return out;
+}
 
 std::vector<const RunRecord*> SelectRuns(const RunTable& t, const std::string& method, const std::string& factor,
                                          const std::string& label) {
@@ -126,11 +156,14 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     if (i < 0 || i >= sweep.NumScenes()) throw InputError(sweep.file, "", "a scene index below " + std::to_string(sweep.NumScenes()));
     items.push_back(ExpandItem(sweep, i));
     BuildScene(sweep, items.back());  // every scene valid before any work (exit 2 now)
+    // A batch expands its scenes again: the scene JSON of every pair of a long sweep
+    // would be most of the memory that grows with its size.
+    items.back().scene_json = json();
   }
   {
     std::vector<std::pair<std::string, json>> flat;
     json base = sweep.base;
-    for (const auto& [k, v] : sweep.fixed) render::SetJsonPath(base, k, v, sweep.file);
+    for (const auto& [k, v] : sweep.fixed) SetJsonPath(base, k, v, sweep.file);
     FlattenJson(render::SceneToJson(render::ParseScene(base, sweep.base_file,
                                                        fs::path(sweep.base_file).parent_path().string())),
                 "", flat);
@@ -152,15 +185,47 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
   const bool kitti_dataset = !options.dataset_dir.empty() && fs::exists(fs::path(options.dataset_dir) / "kitti");
 
   const int m = static_cast<int>(methods.size());
-  Progress progress("eval " + sweep.name, static_cast<long>(n) * m, "runs");
-  for (int start = 0; start < n; start += options.batch) {
-    const int count = std::min(options.batch, n - start);
+  // The runs an interrupted eval into the same folder journaled (eval/eval_journal.h).
+  std::unique_ptr<EvalJournal> journal;
+  if (!options.out_dir.empty())
+    journal = std::make_unique<EvalJournal>(options.out_dir,
+                                            EvalJournalKey(items, result.table.base_keys, methods, options));
+  std::vector<std::string> method_names;
+  for (const Method& meth : methods) method_names.push_back(meth.name);
+  // A pair is done when the journal holds every method's run and, for a contact-sheet
+  // pair, its sample: it is neither rendered nor measured again.
+  std::map<int, ContactSample> samples;  // by position in `items`
+  std::vector<int> todo;                 // positions in `items` still to render and measure
+  for (int i = 0; i < n; ++i) {
+    bool done = journal != nullptr;
+    for (int j = 0; j < m && done; ++j) done = journal->Find(items[i].index, methods[j].name) != nullptr;
+    const bool sampled = std::find(sample_items.begin(), sample_items.end(), i) != sample_items.end();
+    if (done && sampled) {
+      std::optional<ContactSample> s = journal->LoadSample(items[i].index, method_names);
+      if (s) samples[i] = std::move(*s);
+      else done = false;
+    }
+    if (!done) todo.push_back(i);
+  }
+  const int resumed_pairs = n - static_cast<int>(todo.size());
+  if (journal && resumed_pairs > 0 && options.progress)
+    std::fprintf(stderr, "eval %s: resuming, %d of %d pairs measured by an interrupted eval (%s)\n", sweep.name.c_str(),
+                 resumed_pairs, n, EvalJournal::JournalPath(options.out_dir).c_str());
+  result.timing.resumed = resumed_pairs * m;
+  Progress progress("eval " + sweep.name, static_cast<long>(todo.size()) * m, "runs");
+  const int left = static_cast<int>(todo.size());
+  // Results by position in `items`, then method: the order of an uninterrupted run.
+  std::vector<std::vector<RunRecord>> by_item(n);
+  for (int start = 0; start < left; start += options.batch) {
+    const int count = std::min(options.batch, left - start);
     // Render (or read back) the batch.
     std::vector<Loaded> loaded(count);
+    std::vector<SweepItem> batch_items(count);
     const auto tr = Clock::now();
     const double cr = ProcessCpuSeconds();
     tbb::parallel_for(0, count, 1, [&](int k) {
-      const SweepItem& item = items[start + k];
+      batch_items[k] = ExpandItem(sweep, items[todo[start + k]].index);
+      const SweepItem& item = batch_items[k];
       Loaded& l = loaded[k];
       const render::Scene scene = BuildScene(sweep, item);
       auto render_pair = [&] {
@@ -197,7 +262,7 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     const double cm = ProcessCpuSeconds();
     tbb::parallel_for(0, count * m, 1, [&](int t) {
       const int k = t / m, j = t % m;
-      const SweepItem& item = items[start + k];
+      const SweepItem& item = batch_items[k];
       const Loaded& l = loaded[k];
       pipeline::Measurement meas;
       const auto ts = Clock::now();
@@ -223,33 +288,48 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
     });
     result.timing.measure_wall_ms += MsSince(tm);
     result.timing.measure_cpu_s += ProcessCpuSeconds() - cm;
-    for (auto& r : runs) {
-      result.timing.measure_ms_sum += r.total_ms;
-      result.table.AddRun(std::move(r));
-    }
+    for (const auto& r : runs) result.timing.measure_ms_sum += r.total_ms;
 
     // Contact-sheet samples of this batch.
     for (int k = 0; k < count; ++k) {
-      const int idx = start + k;
+      const int idx = todo[start + k];
       if (std::find(sample_items.begin(), sample_items.end(), idx) == sample_items.end()) continue;
-      const SweepItem& item = items[idx];
+      const SweepItem& item = batch_items[k];
       ContactSample s;
       s.label = item.name;
       for (const auto& [f, v] : item.factors) s.label += " " + LevelLabelOf(v);
       s.left = loaded[k].input.left.clone();
       s.truth_mask = loaded[k].pair.mask_left == (NearestTrueBox(loaded[k].pair.truth) + 1);
       for (int j = 0; j < m; ++j) s.method_masks.emplace_back(methods[j].name, masks[static_cast<size_t>(k) * m + j]);
-      result.samples.push_back(std::move(s));
+      if (journal) journal->SaveSample(item.index, s);
+      samples[idx] = std::move(s);
     }
+    // The batch's runs are journaled (after its samples): a kill from here on loses none.
+    if (journal) journal->Append(runs);
+    for (int k = 0; k < count; ++k)
+      for (int j = 0; j < m; ++j) by_item[todo[start + k]].push_back(std::move(runs[static_cast<size_t>(k) * m + j]));
   }
   progress.Finish();
+  for (int i = 0; i < n; ++i) {
+    if (by_item[i].empty()) {
+      for (int j = 0; j < m; ++j) {
+        RunRecord r = *journal->Find(items[i].index, methods[j].name);
+        r.factors = items[i].factors;  // in the sweep's order (runs.json's objects sort keys)
+        r.keys = items[i].keys;
+        by_item[i].push_back(std::move(r));
+      }
+    }
+    for (RunRecord& r : by_item[i]) result.table.AddRun(std::move(r));
+    std::vector<RunRecord>().swap(by_item[i]);
+  }
+  for (auto& [idx, s] : samples) result.samples.push_back(std::move(s));
   result.timing.pairs = n;
   result.timing.runs = n * m;
   result.timing.threads = options.threads;
   result.timing.wall_ms = MsSince(t0);
   result.timing.cpu_s = ProcessCpuSeconds() - cpu0;
   // The manifest changes only when scenes were added (a complete dataset may be read-only).
-  if (!options.dataset_dir.empty() && result.timing.reused < n) WriteManifest(options.dataset_dir, sweep, kitti_dataset);
+  if (!options.dataset_dir.empty() && result.timing.reused < left) WriteManifest(options.dataset_dir, sweep, kitti_dataset);
   result.summary = Summarize(sweep, result.table, result.timing, options.threads);
   return result;
 }
@@ -294,31 +374,15 @@ json Summarize(const Sweep& sweep, const RunTable& table, const EvalTiming& timi
   s["factors"] = factors;
   // The paper's Table I scene: the runs whose true box is paper_box's.
   json pb = json::object();
-  for (const auto& m : methods) {
-    std::vector<const RunRecord*> all, ref;
-    for (const RunRecord* r : SelectRuns(table, m)) {
-      if (std::abs(r->true_dim[0] - 0.0985) > 5e-4 || std::abs(r->true_dim[1] - 0.0475) > 5e-4 ||
-          std::abs(r->true_dim[2] - 0.1198) > 5e-4)
-        continue;
-      all.push_back(r);
-      bool reference = true;  // every other factor at its first (reference) level
-      for (const auto& f : sweep.grid) {
-        const std::string lab = LevelLabelOf(r->Lookup(f.name));
-        bool box_factor = false;
-        for (const auto& l : f.levels)
-          for (const auto& kv : l.set)
-            if (kv.first.rfind("boxes", 0) == 0) box_factor = true;
-        if (!box_factor && lab != f.levels.front().label) reference = false;
-      }
-      if (reference) ref.push_back(r);
-    }
-    pb[m] = {{"all_conditions", ToJson(ComputeStats(all))}, {"reference_conditions", ToJson(ComputeStats(ref))}};
-  }
+  for (const auto& m : methods)
+    pb[m] = {{"all_conditions", ToJson(ComputeStats(SelectPaperBoxRuns(table, sweep, m, false)))},
+             {"reference_conditions", ToJson(ComputeStats(SelectPaperBoxRuns(table, sweep, m, true)))}};
   s["paper_box"] = pb;
-  s["paper_table1"] = {{"real_cm", {9.85, 4.75, 11.98}},
-                       {"measured_cm", {9.93, 4.93, 12.23}},
-                       {"error_mm", {0.8, 1.8, 2.5}},
-                       {"error_pct", {0.8, 3.8, 2.1}}};
+  const PaperTable1& t1 = kPaperTable1;
+  s["paper_table1"] = {{"real_cm", t1.real_cm},
+                       {"measured_cm", t1.measured_cm},
+                       {"error_mm", t1.error_mm},
+                       {"error_pct", t1.error_pct}};
   return s;
 }
 
@@ -332,6 +396,7 @@ void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOp
   std::vector<std::string> plots;
   if (options.plots) plots = WritePlots(sweep, result, options.out_dir);
   WriteFileAtomic((out / "report.md").string(), MakeReport(sweep, result, plots));
+  EvalJournal::Remove(options.out_dir);  // every output is written: nothing to resume
 }
 
 std::string DefaultSweepPath() {

@@ -5,6 +5,7 @@
 // Work goes in batches: a batch of pairs is rendered in parallel (TBB, one pair per
 // task), then every (pair, method) of the batch is measured in parallel, so memory
 // stays bounded and the wall time splits cleanly into render and measure.
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -56,6 +57,7 @@ struct EvalTiming {
   double render_wall_ms = 0, measure_wall_ms = 0;  // wall time of the render / measure phases
   double render_ms_sum = 0, measure_ms_sum = 0;    // summed per pair / per run
   int reused = 0;                                  // pairs read back from the dataset
+  int resumed = 0;                                 // runs read back from an interrupted eval's journal
   // Process CPU time (all threads) of each phase: robust to a shared machine's load,
   // cpu / threads is the wall time an idle machine would need at perfect scaling.
   double cpu_s = 0, render_cpu_s = 0, measure_cpu_s = 0;
@@ -74,7 +76,8 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
 // summary.json: per method, overall and per factor level, with the environment.
 nlohmann::json Summarize(const Sweep& sweep, const RunTable& table, const EvalTiming& timing, int threads);
 
-// Writes runs.csv, runs.json, summary.json, report.md and (options.plots) the plots.
+// Writes runs.csv, runs.json, summary.json, report.md and (options.plots) the plots,
+// then removes the resume journal of options.out_dir (eval/eval_journal.h).
 void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOptions& options);
 
 // The default sweep (scenes/sweeps/default.json) and results folder: relative to the
@@ -86,5 +89,22 @@ std::string DefaultResultsDir();
 std::vector<const RunRecord*> SelectRuns(const RunTable& t, const std::string& method, const std::string& factor = "",
                                          const std::string& label = "");
 std::string LevelLabelOf(const nlohmann::json& v);
+
+// The paper's Table I (method.md), as it prints it: length, width, height.
+struct PaperTable1 {
+  std::array<double, 3> real_cm;
+  std::array<double, 3> measured_cm;
+  std::array<double, 3> error_mm;
+  std::array<double, 3> error_pct;
+};
+inline constexpr PaperTable1 kPaperTable1 = {{9.85, 4.75, 11.98}, {9.93, 4.93, 12.23}, {0.8, 1.8, 2.5}, {0.8, 3.8, 2.1}};
+
+// True for a grid factor that sets box keys (the box, not a condition).
+bool IsBoxFactor(const GridFactor& f);
+// Runs of `method` whose true box has the paper's dimensions (within 0.5 mm); with
+// `reference_only`, only those at the reference conditions: every factor that is not a
+// box factor at its first level.
+std::vector<const RunRecord*> SelectPaperBoxRuns(const RunTable& t, const Sweep& sweep, const std::string& method,
+                                                 bool reference_only);
 
 }  // namespace stepover::eval

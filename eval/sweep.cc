@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/geometry.h"
+#include "core/json.h"
 
 namespace stepover::eval {
 namespace fs = std::filesystem;
@@ -132,7 +133,7 @@ void FlattenJson(const json& j, const std::string& prefix, std::vector<std::pair
 
 Sweep LoadSweep(const std::string& path) {
   const std::string text = ReadFile(path);
-  render::ParseJsonText(text, path);  // syntax errors with line and column
+  ParseJsonText(text, path);  // syntax errors with line and column
   // Ordered: the file's factor order fixes the cell order (the last varies fastest).
   return ParseSweep(ojson::parse(text), path, fs::path(path).parent_path().string());
 }
@@ -159,7 +160,7 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
     std::error_code ec;
     if (!fs::is_regular_file(s.base_file, ec))
       throw InputError(file, "base", "an existing scene file (" + s.base_file + " not found or not a file)");
-    s.base = render::ParseJsonText(ReadFile(s.base_file), s.base_file);
+    s.base = ParseJsonText(ReadFile(s.base_file), s.base_file);
     if (!s.base.is_object()) throw InputError(s.base_file, "", "a JSON object (a scene)");
   }
 
@@ -168,7 +169,7 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
     if (!SplitPath(path, tokens)) throw InputError(file, key, "a scene path such as lights.sun.irradiance or boxes[0].yaw");
     if (tokens[0].key == "name") throw InputError(file, key, "a scene path other than name (scene names derive from the sweep)");
     json probe = s.base;
-    render::SetJsonPath(probe, path, value, file + " (" + key + ")");
+    SetJsonPath(probe, path, value, file + " (" + key + ")");
   };
 
   // Extension: `set` applies the same overrides to every scene (e.g. render.spp).
@@ -454,7 +455,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
   base.scene_json["name"] = base.name;
   base.scene_json["seed"] = SceneSeed(sweep.name, base.cell, base.draw);
   // Cell -> level per factor, the last factor fastest (row-major).
-  for (const auto& kv : sweep.fixed) render::SetJsonPath(base.scene_json, kv.first, kv.second, sweep.file);
+  for (const auto& kv : sweep.fixed) SetJsonPath(base.scene_json, kv.first, kv.second, sweep.file);
   int rest = base.cell;
   std::vector<int> level(sweep.grid.size());
   for (int f = static_cast<int>(sweep.grid.size()) - 1; f >= 0; --f) {
@@ -467,7 +468,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
     const GridLevel& l = sweep.grid[f].levels[level[f]];
     base.factors.emplace_back(sweep.grid[f].name, l.value);
     for (const auto& kv : l.set) {
-      render::SetJsonPath(base.scene_json, kv.first, kv.second, where);
+      SetJsonPath(base.scene_json, kv.first, kv.second, where);
       base.keys.push_back(kv);
     }
   }
@@ -480,7 +481,7 @@ SweepItem ExpandItem(const Sweep& sweep, int index) {
     const std::string key = sweep.name + "|random|" + std::to_string(item.cell) + "|" + std::to_string(item.draw) +
                             (attempt > 0 ? "|a" + std::to_string(attempt) : std::string()) + "|";
     auto apply = [&](const std::string& path, const json& value) {
-      render::SetJsonPath(item.scene_json, path, value, where);
+      SetJsonPath(item.scene_json, path, value, where);
       item.keys.emplace_back(path, value);
     };
     std::vector<const ChoiceLevel*> picked;

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json.h"
 #include "eval/check.h"
 #include "fuzz/fuzz_util.h"
 #include "render/scene.h"
@@ -33,7 +34,7 @@ const stepover::eval::RunTable& Runs() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace stepover;
   try {
-    const nlohmann::json j = render::ParseJsonText(fuzz::AsString(data, size), "bounds.json");
+    const nlohmann::json j = ParseJsonText(fuzz::AsString(data, size), "bounds.json");
     const std::vector<eval::Bound> bounds = eval::ParseBounds(j, "bounds.json");
     for (const eval::BoundResult& r : eval::CheckBounds(Runs(), bounds)) r.Line();
   } catch (const InputError&) {

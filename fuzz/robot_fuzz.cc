@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json.h"
 #include "core/robot.h"
 #include "fuzz/fuzz_util.h"
 #include "render/scene.h"
@@ -17,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace stepover;
   nlohmann::json j;
   try {
-    j = render::ParseJsonText(fuzz::AsString(data, size), "robot.json");
+    j = ParseJsonText(fuzz::AsString(data, size), "robot.json");
   } catch (const InputError&) {
     return 0;
   }

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json.h"
 #include "eval/check.h"
 #include "eval/metrics.h"
 #include "fuzz/fuzz_util.h"
@@ -17,14 +18,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace stepover;
   eval::RunTable t;
   try {
-    t = eval::RunsFromJson(render::ParseJsonText(fuzz::AsString(data, size), "runs.json"), "runs.json");
+    t = eval::RunsFromJson(ParseJsonText(fuzz::AsString(data, size), "runs.json"), "runs.json");
   } catch (const InputError&) {
     return 0;
   }
   eval::RunsCsv(t);
   const std::string again = eval::RunsJson(t).dump(1);
   try {
-    const eval::RunTable back = eval::RunsFromJson(render::ParseJsonText(again, "again.json"), "again.json");
+    const eval::RunTable back = eval::RunsFromJson(ParseJsonText(again, "again.json"), "again.json");
     STEPOVER_FUZZ_EXPECT(back.runs.size() == t.runs.size());
   } catch (const InputError& e) {
     std::fprintf(stderr, "runs.json written from a table read does not read back: %s\n", e.what());

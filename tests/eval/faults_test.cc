@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -245,6 +246,16 @@ TEST(DiskFullEval, EvalDatasetAndResultsFailCleanlyAndTheNextRunCompletes) {
   // as many lines as the undisturbed run's.
   for (const auto& [rel, bytes] : Files(out)) {
     EXPECT_EQ(rel.find(".tmp"), std::string::npos) << "temporary left: " << rel;
+    if (rel.rfind(".eval_journal", 0) == 0) {
+      // The resume journal (eval/eval_journal.h): whole lines only, each one JSON.
+      if (rel == ".eval_journal.jsonl") {
+        EXPECT_TRUE(bytes.empty() || bytes.back() == '\n') << "torn journal line";
+        std::istringstream lines(bytes);
+        for (std::string line; std::getline(lines, line);)
+          EXPECT_FALSE(nlohmann::json::parse(line, nullptr, false).is_discarded()) << "journal line: " << line;
+      }
+      continue;
+    }
     const std::string want = ReadFile(dir + "/eval/" + rel);
     if (fs::path(rel).extension() == ".json") {
       EXPECT_FALSE(nlohmann::json::parse(bytes, nullptr, false).is_discarded()) << rel << " is partial";
