@@ -60,3 +60,5 @@ foreach(t eval/slurm_cluster_start eval/slurm_dataset eval/slurm_cluster_stop)
 endforeach()
 # Resumable eval (issue 14): SIGKILLs at random points, then the same results.
 stepover_add_test(eval/resume SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/resume_test.cc DEPS stepover_eval TIMEOUT 600)
+# Memory flat over a long sweep (issue 14): peak RSS at 200 and 2000 tiny pairs.
+stepover_add_test(eval/memory SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/memory_test.cc DEPS stepover_core TIMEOUT 300)

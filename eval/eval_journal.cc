@@ -154,7 +154,8 @@ void EvalJournal::Append(const std::vector<RunRecord>& runs) {
     if (before >= 0 && ::ftruncate(fd_, before) == 0) ::lseek(fd_, 0, SEEK_END);
     throw;
   }
-  for (const RunRecord& r : runs) runs_[{r.index, r.method}] = r;
+  // Not kept in runs_: Find serves the runs of the earlier eval, and a long sweep's runs
+  // would grow the memory.
 }
 
 void EvalJournal::SaveSample(int index, const ContactSample& s) {

@@ -391,7 +391,7 @@ void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOp
   MakeDirs(options.out_dir);
   const fs::path out(options.out_dir);
   WriteFileAtomic((out / "runs.csv").string(), RunsCsv(result.table));
-  WriteFileAtomic((out / "runs.json").string(), RunsJson(result.table).dump(1) + "\n");
+  WriteFileAtomic((out / "runs.json").string(), RunsJsonText(result.table));
   WriteFileAtomic((out / "summary.json").string(), result.summary.dump(2) + "\n");
   std::vector<std::string> plots;
   if (options.plots) plots = WritePlots(sweep, result, options.out_dir);

@@ -339,12 +339,10 @@ std::string RunsCsv(const RunTable& t) {
   return out.str();
 }
 
-json RunsJson(const RunTable& t) {
-  json j;
-  j["factor_names"] = t.factor_names;
-  j["base_keys"] = t.base_keys.is_null() ? json::object() : t.base_keys;
-  json runs = json::array();
-  for (const auto& r : t.runs) {
+namespace {
+// One run as runs.json holds it.
+json RunJson(const RunRecord& r) {
+  {
     json o;
     o["scene"] = r.scene;
     o["index"] = r.index;
@@ -383,10 +381,46 @@ json RunsJson(const RunTable& t) {
     o["stage_ms"] = st;
     o["total_ms"] = r.total_ms;
     o["render_ms"] = r.render_ms;
-    runs.push_back(o);
+    return o;
   }
+}
+
+// `text` (a dump with indent 1) moved `depth` levels in.
+std::string Indented(const std::string& text, int depth) {
+  std::string out;
+  out.reserve(text.size());
+  for (char c : text) {
+    out += c;
+    if (c == '\n') out.append(static_cast<size_t>(depth), ' ');
+  }
+  return out;
+}
+}  // namespace
+
+json RunsJson(const RunTable& t) {
+  json j;
+  j["factor_names"] = t.factor_names;
+  j["base_keys"] = t.base_keys.is_null() ? json::object() : t.base_keys;
+  json runs = json::array();
+  for (const auto& r : t.runs) runs.push_back(RunJson(r));
   j["runs"] = runs;
   return j;
+}
+
+std::string RunsJsonText(const RunTable& t) {
+  // The keys in the order json's objects keep them (sorted), each run dumped alone: a
+  // long sweep's runs never exist as one document in memory.
+  std::string out = "{\n \"base_keys\": ";
+  out += Indented((t.base_keys.is_null() ? json::object() : t.base_keys).dump(1), 1);
+  out += ",\n \"factor_names\": " + Indented(json(t.factor_names).dump(1), 1) + ",\n \"runs\": ";
+  if (t.runs.empty()) {
+    out += "[]";
+  } else {
+    out += "[";
+    for (size_t i = 0; i < t.runs.size(); ++i) out += (i ? ",\n  " : "\n  ") + Indented(RunJson(t.runs[i]).dump(1), 2);
+    out += "\n ]";
+  }
+  return out + "\n}\n";
 }
 
 RunTable RunsFromJson(const json& j, const std::string& file) {

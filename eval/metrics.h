@@ -113,6 +113,9 @@ struct RunTable {
 
 std::string RunsCsv(const RunTable& table);
 nlohmann::json RunsJson(const RunTable& table);
+// RunsJson(table).dump(1) + "\n", byte for byte, built one run at a time (what
+// runs.json holds: a long sweep's document is never in memory whole).
+std::string RunsJsonText(const RunTable& table);
 // Reads runs.json back (InputError naming `file` when malformed).
 RunTable RunsFromJson(const nlohmann::json& j, const std::string& file);
 

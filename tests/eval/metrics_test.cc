@@ -112,5 +112,31 @@ TEST(Metrics, CsvHasOneRowPerRunAndFactorColumns) {
   EXPECT_NE(csv.find("a,0,paper,dim,read2,0.1,0.05,0.1"), std::string::npos);
 }
 
+// runs.json is written one run at a time (memory flat over a long sweep, issue 14): the
+// same bytes as the whole document's dump.
+TEST(Metrics, RunsJsonTextIsTheDocumentsDump) {
+  RunTable t;
+  EXPECT_EQ(RunsJsonText(t), RunsJson(t).dump(1) + "\n");
+  t.base_keys = {{"camera.fx", 450.0}, {"name", "paper_box"}, {"boxes", {{"yaw", 10}}}};
+  t.factor_names = {"lighting", "noise"};
+  for (int i = 0; i < 3; ++i) {
+    RunRecord r;
+    r.scene = "s\n\"" + std::to_string(i);
+    r.index = i;
+    r.method = i % 2 ? "robust" : "paper";
+    r.factors = {{"lighting", "dim"}, {"noise", 0.5 * i}};
+    r.keys = {{"boxes[0].yaw", 10.0 * i}};
+    r.true_dim[0] = 0.0985, r.true_dim[1] = 0.0475, r.true_dim[2] = 0.1198;
+    r.detected = i != 1;
+    r.meas_dim[0] = 0.1 + 1e-17 * i, r.meas_dim[1] = 0.05, r.meas_dim[2] = 0.12;
+    r.reason = i == 1 ? "no obstacle" : "";
+    r.stage_ms = {{"roi", 1.5}, {"disparity", 20.25}};
+    r.total_ms = 33.3;
+    t.AddRun(r);
+  }
+  EXPECT_EQ(RunsJsonText(t), RunsJson(t).dump(1) + "\n");
+  EXPECT_EQ(RunsFromJson(nlohmann::json::parse(RunsJsonText(t)), "runs.json").runs.size(), 3u);
+}
+
 }  // namespace
 }  // namespace stepover::eval
