@@ -47,8 +47,10 @@ std::string Shape(int rows, int cols) { return "a " + std::to_string(rows) + "x"
 // asked for 80 GB).
 void CheckDeclaredSize(const cv::FileNode& n, const std::string& path, const char* key, long max_elements,
                        const std::string& want) {
+  // FileNode::operator[] asserts (throws) on a node that is not a map.
+  if (!n.isMap()) throw InputError(path, key, want + " (an !!opencv-matrix with rows, cols, dt, data)");
   const cv::FileNode rows = n["rows"], cols = n["cols"];
-  if (!n.isMap() || !rows.isInt() || !cols.isInt())
+  if (!rows.isInt() || !cols.isInt())
     throw InputError(path, key, want + " (an !!opencv-matrix with rows, cols, dt, data)");
   const long r = static_cast<int>(rows), c = static_cast<int>(cols);
   if (r < 0 || c < 0 || r * c > max_elements)
@@ -163,6 +165,8 @@ StereoCalib ReadCalibYml(const std::string& path) {
   } catch (const std::exception& e) {
     throw InputError(path, "", std::string("an OpenCV FileStorage YAML file (") + e.what() + ")");
   }
+  // FileStorage::operator[] asserts (throws) when the top level is not a map.
+  if (!fs.root().isMap()) throw InputError(path, "", "a YAML map of calibration keys (image_width, K1, ...)");
   StereoCalib c;
   c.image_width = ReadInt(fs, path, "image_width");
   c.image_height = ReadInt(fs, path, "image_height");
