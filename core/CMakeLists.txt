@@ -8,7 +8,7 @@ add_custom_target(stepover_revision
   COMMENT "Stamping the git revision")
 
 stepover_add_library(stepover_core
-  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc robot.cc
     rectify.cc stereo_calibration.cc threads.cc
   DEPS opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenEXR::OpenEXR)
@@ -30,3 +30,5 @@ stepover_add_test(core/stereo_calibration SOURCES ${CMAKE_SOURCE_DIR}/tests/core
   DEPS stepover_core TIMEOUT 120)
 stepover_add_test(core/rectify SOURCES ${CMAKE_SOURCE_DIR}/tests/core/rectify_test.cc
   DEPS stepover_paper stepover_robust stepover_render opencv_video TIMEOUT 120)
+stepover_add_test(core/threads SOURCES ${CMAKE_SOURCE_DIR}/tests/core/threads_test.cc DEPS stepover_core TIMEOUT 60)
+stepover_add_test(core/robot SOURCES ${CMAKE_SOURCE_DIR}/tests/core/robot_test.cc DEPS stepover_core TIMEOUT 60)

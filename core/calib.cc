@@ -33,34 +33,123 @@ StereoCalib MakeParallelRig(int width, int height, double fx, double fy, double 
 }
 
 namespace {
+std::string Num(double v) {
+  std::ostringstream o;
+  o.precision(6);
+  o << v;
+  return o.str();
+}
+
+std::string Shape(int rows, int cols) { return "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix"; }
+
+// An !!opencv-matrix node whose declared rows x cols is at most `max_elements`, checked
+// before OpenCV reads it: it allocates what the header declares (a fuzzed calib.yml
+// asked for 80 GB).
+void CheckDeclaredSize(const cv::FileNode& n, const std::string& path, const char* key, long max_elements,
+                       const std::string& want) {
+  // FileNode::operator[] asserts (throws) on a node that is not a map.
+  if (!n.isMap()) throw InputError(path, key, want + " (an !!opencv-matrix with rows, cols, dt, data)");
+  const cv::FileNode rows = n["rows"], cols = n["cols"];
+  if (!rows.isInt() || !cols.isInt())
+    throw InputError(path, key, want + " (an !!opencv-matrix with rows, cols, dt, data)");
+  const long r = static_cast<int>(rows), c = static_cast<int>(cols);
+  if (r < 0 || c < 0 || r * c > max_elements)
+    throw InputError(path, key, want + ", got " + std::to_string(r) + "x" + std::to_string(c));
+}
+
+// OpenCV's reading of a matrix node; its errors (and the standard library's it lets
+// through, std::length_error) as InputError naming the key.
+cv::Mat ReadNode(const cv::FileNode& n, const std::string& path, const char* key) {
+  cv::Mat m;
+  try {
+    n >> m;
+  } catch (const cv::Exception& e) {
+    throw InputError(path, key, "a value OpenCV can read (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    throw InputError(path, key, std::string("a value OpenCV can read (") + e.what() + ")");
+  }
+  return m;
+}
+
+// A matrix node: OpenCV's !!opencv-matrix of rows x cols finite numbers.
 template <typename M>
 M ReadMat(const cv::FileStorage& fs, const std::string& path, const char* key, int rows, int cols) {
-  cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(path, key, "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
-  cv::Mat m;
-  n >> m;
-  if (m.empty() || m.total() != static_cast<size_t>(rows * cols))
-    throw InputError(path, key, "a " + std::to_string(rows) + "x" + std::to_string(cols) + " matrix");
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw InputError(path, key, Shape(rows, cols) + " (required)");
+  CheckDeclaredSize(n, path, key, rows * cols, Shape(rows, cols));
+  cv::Mat m = ReadNode(n, path, key);
+  if (m.empty() || m.channels() != 1 || m.total() != static_cast<size_t>(rows * cols))
+    throw InputError(path, key, Shape(rows, cols) + " of numbers");
   m.convertTo(m, CV_64F);
+  if (!cv::checkRange(m)) throw InputError(path, key, Shape(rows, cols) + " of finite numbers (no .nan or .inf)");
   return M(m.reshape(1, rows));
 }
 
 cv::Mat ReadDist(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(path, key, "a distortion vector (1xN, N in 4,5,8,12,14)");
-  cv::Mat m;
-  n >> m;
+  const std::string want = "a distortion vector (1xN, N in 4,5,8,12,14)";
+  const cv::FileNode n = fs[key];
+  if (n.empty()) throw InputError(path, key, want + " (required)");
+  CheckDeclaredSize(n, path, key, 14, want);
+  cv::Mat m = ReadNode(n, path, key);
   const size_t k = m.total();
-  if (!(k == 0 || k == 4 || k == 5 || k == 8 || k == 12 || k == 14))
-    throw InputError(path, key, "a distortion vector (1xN, N in 4,5,8,12,14)");
+  if (m.channels() != 1 || !(k == 0 || k == 4 || k == 5 || k == 8 || k == 12 || k == 14))
+    throw InputError(path, key, want);
+  if (k == 0) return cv::Mat::zeros(1, 5, CV_64F);
   m.convertTo(m, CV_64F);
-  return k == 0 ? cv::Mat::zeros(1, 5, CV_64F) : m.reshape(1, 1).clone();
+  if (!cv::checkRange(m)) throw InputError(path, key, want + " of finite numbers (no .nan or .inf)");
+  return m.reshape(1, 1).clone();
 }
 
 int ReadInt(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  cv::FileNode n = fs[key];
+  const cv::FileNode n = fs[key];
   if (n.empty() || !n.isInt() || static_cast<int>(n) <= 0) throw InputError(path, key, "a positive integer");
   return static_cast<int>(n);
+}
+
+// A camera matrix [fx 0 cx; 0 fy cy; 0 0 1] (or the left 3x3 of a projection matrix).
+void CheckIntrinsics(const std::string& path, const char* key, double fx, double fy, const double* last_row) {
+  if (!(fx > 0) || !(fy > 0))
+    throw InputError(path, key, "positive focal lengths fx and fy, got " + Num(fx) + " and " + Num(fy));
+  if (last_row[0] != 0 || last_row[1] != 0 || last_row[2] != 1)
+    throw InputError(path, key, "a last row [0, 0, 1], got [" + Num(last_row[0]) + ", " + Num(last_row[1]) + ", " +
+                                    Num(last_row[2]) + "]");
+}
+
+// A rotation: orthonormal with determinant +1 (to 1e-4: hand-written files round).
+void CheckRotation(const std::string& path, const char* key, const cv::Matx33d& r) {
+  const double off = cv::norm(r.t() * r - cv::Matx33d::eye(), cv::NORM_INF);
+  if (!(off <= 1e-4) || !(cv::determinant(r) > 0))
+    throw InputError(path, key, "a rotation matrix (orthonormal to 1e-4, determinant +1), got |R^T R - I| = " +
+                                    Num(off) + ", det " + Num(cv::determinant(r)));
+}
+
+// Values no rig can have (issue 14: measure accepted camera_height -0.4 and .nan).
+void CheckPossible(const std::string& path, const StereoCalib& c) {
+  CheckIntrinsics(path, "K1", c.K1(0, 0), c.K1(1, 1), &c.K1(2, 0));
+  CheckIntrinsics(path, "K2", c.K2(0, 0), c.K2(1, 1), &c.K2(2, 0));
+  CheckRotation(path, "R", c.R);
+  CheckRotation(path, "R1", c.R1);
+  CheckRotation(path, "R2", c.R2);
+  if (!(cv::norm(c.T) > 0)) throw InputError(path, "T", "a non-zero translation (the baseline, metres)");
+  if (!(c.P1(0, 0) > 0) || !(c.P1(1, 1) > 0))
+    throw InputError(path, "P1", "positive focal lengths P1(0,0) and P1(1,1), got " + Num(c.P1(0, 0)) + " and " +
+                                     Num(c.P1(1, 1)));
+  if (!(c.P2(0, 0) > 0) || !(c.P2(1, 1) > 0))
+    throw InputError(path, "P2", "positive focal lengths P2(0,0) and P2(1,1), got " + Num(c.P2(0, 0)) + " and " +
+                                     Num(c.P2(1, 1)));
+  if (!(c.baseline() > 0))
+    throw InputError(path, "P2", "P2(0,3) = -f * baseline with baseline > 0 (right camera on +x), got baseline " +
+                                     Num(c.baseline()));
+  if (c.camera_height && !(std::isfinite(*c.camera_height) && *c.camera_height > 0))
+    throw InputError(path, "camera_height", "a positive height above the floor (metres), got " + Num(*c.camera_height));
+  if (c.floor_plane) {
+    const cv::Vec4d& p = *c.floor_plane;
+    const double norm = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    if (!(std::abs(norm - 1) <= 1e-3))
+      throw InputError(path, "floor_plane", "[nx, ny, nz, d] with a unit normal (|n| = 1 to 1e-3), got |n| = " + Num(norm));
+    if (!(p[3] > 0))
+      throw InputError(path, "floor_plane", "d > 0 (the camera above the floor, n pointing up), got d = " + Num(p[3]));
+  }
 }
 }  // namespace
 
@@ -69,9 +158,15 @@ StereoCalib ReadCalibYml(const std::string& path) {
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");
+  } catch (const InputError&) {
+    throw;
   } catch (const cv::Exception& e) {
     throw InputError(path, "", "an OpenCV FileStorage YAML file (" + e.msg + ")");
+  } catch (const std::exception& e) {
+    throw InputError(path, "", std::string("an OpenCV FileStorage YAML file (") + e.what() + ")");
   }
+  // FileStorage::operator[] asserts (throws) when the top level is not a map.
+  if (!fs.root().isMap()) throw InputError(path, "", "a YAML map of calibration keys (image_width, K1, ...)");
   StereoCalib c;
   c.image_width = ReadInt(fs, path, "image_width");
   c.image_height = ReadInt(fs, path, "image_height");
@@ -86,8 +181,6 @@ StereoCalib ReadCalibYml(const std::string& path) {
   c.P1 = ReadMat<cv::Matx34d>(fs, path, "P1", 3, 4);
   c.P2 = ReadMat<cv::Matx34d>(fs, path, "P2", 3, 4);
   c.Q = ReadMat<cv::Matx44d>(fs, path, "Q", 4, 4);
-  if (c.P1(0, 0) <= 0) throw InputError(path, "P1", "a positive focal length P1(0,0)");
-  if (c.baseline() <= 0) throw InputError(path, "P2", "P2(0,3) = -f * baseline with baseline > 0 (right camera on +x)");
   if (!fs["camera_height"].empty()) {
     const cv::FileNode n = fs["camera_height"];
     if (!n.isReal() && !n.isInt()) throw InputError(path, "camera_height", "a number (metres)");
@@ -105,12 +198,15 @@ StereoCalib ReadCalibYml(const std::string& path) {
     if (!std::isfinite(v) || v < 0) throw InputError(path, key, "a non-negative number (the belief's 1-sigma)");
     *field = v;
   }
+  CheckPossible(path, c);
   return c;
 }
 
 void WriteCalibYml(const std::string& path, const StereoCalib& c) {
   WriteFileAtomicVia(path, [&](const std::string& tmp) {
-    cv::FileStorage fs(tmp, cv::FileStorage::WRITE);
+    // Encoded in memory, written by WriteFileAtomic: FileStorage does not report a failed
+    // write to a file (a full disk left a truncated calib.yml).
+    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
     if (!fs.isOpened()) throw std::runtime_error("cannot write " + tmp);
     fs << "image_width" << c.image_width << "image_height" << c.image_height;
     fs << "K1" << cv::Mat(c.K1) << "D1" << c.D1 << "K2" << cv::Mat(c.K2) << "D2" << c.D2;
@@ -124,15 +220,21 @@ void WriteCalibYml(const std::string& path, const StereoCalib& c) {
     if (c.roll_sigma) fs << "roll_sigma" << *c.roll_sigma;
     if (c.focal_sigma_rel) fs << "focal_sigma_rel" << *c.focal_sigma_rel;
     if (c.baseline_sigma_rel) fs << "baseline_sigma_rel" << *c.baseline_sigma_rel;
-    fs.release();
+    WriteFileAtomic(tmp, fs.releaseAndGetString());
   });
 }
 
 void WriteCalibTxt(const std::string& path, const StereoCalib& c, int ndisp) {
-  auto k = [](const cv::Matx34d& P) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "[%.6f 0 %.6f; 0 %.6f %.6f; 0 0 1]", P(0, 0), P(0, 2), P(1, 1), P(1, 2));
+  // Six decimals (Middlebury's style) where they keep seven significant digits; smaller
+  // magnitudes in full, so that the file reads back (a focal length of 1e-7 px printed
+  // as 0.000000 did not).
+  auto num = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, v == 0 || std::abs(v) >= 1 ? "%.6f" : "%.17g", v);
     return std::string(buf);
+  };
+  auto k = [&](const cv::Matx34d& P) {
+    return "[" + num(P(0, 0)) + " 0 " + num(P(0, 2)) + "; 0 " + num(P(1, 1)) + " " + num(P(1, 2)) + "; 0 0 1]";
   };
   std::ostringstream o;
   o.precision(10);

@@ -1,5 +1,7 @@
 #include "core/json.h"
 
+#include <cstdint>
+
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -42,7 +44,8 @@ void SetJsonPath(json& j, const std::string& path, const json& value, const std:
       const std::string idx_s = path.substr(i + 1, close - i - 1);
       if (idx_s.empty() || idx_s.find_first_not_of("0123456789") != std::string::npos)
         throw InputError(file, path, "a non-negative array index inside [ ]");
-      const size_t idx = std::stoul(idx_s);
+      // More than 9 digits is past the end of any scene array (and would overflow stoul).
+      const size_t idx = idx_s.size() > 9 ? SIZE_MAX : std::stoul(idx_s);
       walked += "[" + idx_s + "]";
       if (!cur->is_array() || idx >= cur->size())
         throw InputError(file, path, walked + " to exist in the base scene (index past the end or not an array)");

@@ -1,5 +1,5 @@
 stepover_add_library(stepover_eval
-  SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
+  SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc eval_journal.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
     eval_benchmark.cc
   DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core
   PRIVATE_DEPS opencv_ximgproc opencv_stereo)
@@ -19,6 +19,23 @@ stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_
 stepover_add_test(eval/user_formats SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/user_formats_test.cc
   DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/metrics_test.cc DEPS stepover_eval TIMEOUT 60)
+# Regressions of the readers' fuzzing (issue 14, fuzz/).
+stepover_add_test(eval/readers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/readers_test.cc DEPS stepover_eval TIMEOUT 60)
+# Injected faults (issue 14): full disk, read-only folder, vanishing files, two processes
+# on one dataset folder; mounts tmpfs (root). One binary, a CTest test per fault (GTest
+# filter), so that each stays seconds long and they run in parallel.
+stepover_add_test(eval/faults_disk_full SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/faults_test.cc DEPS stepover_eval
+  TIMEOUT 240)
+if(STEPOVER_TESTS)
+set_property(TEST eval/faults_disk_full APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=DiskFull.*")
+foreach(fault disk_full_eval:DiskFullEval read_only:ReadOnly vanish:Vanish two_processes:TwoProcesses)
+  string(REPLACE ":" ";" fault "${fault}")
+  list(GET fault 0 name)
+  list(GET fault 1 suite)
+  add_test(NAME eval/faults_${name} COMMAND test_eval_faults_disk_full --gtest_filter=${suite}.*)
+  set_tests_properties(eval/faults_${name} PROPERTIES TIMEOUT 240 ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
+endforeach()
+endif()
 
 # Datasets on a real Slurm cluster (issue 13), label `slurm` (`scripts/test.sh slurm`;
 # needs root, slurm-wlm and munge): a one-node cluster (scripts/slurm-local.sh) is a CTest
@@ -47,3 +64,7 @@ foreach(t eval/slurm_cluster_start eval/slurm_dataset eval/slurm_cluster_stop)
                                                      "SLURM_CONF=${STEPOVER_SLURM_TEST_DIR}/etc/slurm.conf")
 endforeach()
 endif()
+# Resumable eval (issue 14): SIGKILLs at random points, then the same results.
+stepover_add_test(eval/resume SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/resume_test.cc DEPS stepover_eval TIMEOUT 600)
+# Memory flat over a long sweep (issue 14): peak RSS at 200 and 2000 tiny pairs.
+stepover_add_test(eval/memory SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/memory_test.cc DEPS stepover_core TIMEOUT 300)

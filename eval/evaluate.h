@@ -57,6 +57,7 @@ struct EvalTiming {
   double render_wall_ms = 0, measure_wall_ms = 0;  // wall time of the render / measure phases
   double render_ms_sum = 0, measure_ms_sum = 0;    // summed per pair / per run
   int reused = 0;                                  // pairs read back from the dataset
+  int resumed = 0;                                 // runs read back from an interrupted eval's journal
   // Process CPU time (all threads) of each phase: robust to a shared machine's load,
   // cpu / threads is the wall time an idle machine would need at perfect scaling.
   double cpu_s = 0, render_cpu_s = 0, measure_cpu_s = 0;
@@ -75,7 +76,8 @@ EvalResult Evaluate(const Sweep& sweep, const std::vector<Method>& methods, cons
 // summary.json: per method, overall and per factor level, with the environment.
 nlohmann::json Summarize(const Sweep& sweep, const RunTable& table, const EvalTiming& timing, int threads);
 
-// Writes runs.csv, runs.json, summary.json, report.md and (options.plots) the plots.
+// Writes runs.csv, runs.json, summary.json, report.md and (options.plots) the plots,
+// then removes the resume journal of options.out_dir (eval/eval_journal.h).
 void WriteEvalOutputs(const Sweep& sweep, const EvalResult& result, const EvalOptions& options);
 
 // The default sweep: scenes/sweeps/default.json of the data folder (core/environment.h

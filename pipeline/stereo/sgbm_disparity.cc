@@ -35,6 +35,7 @@ void SgbmOptions::Check() const {
   STEPOVER_CHECK_GE(min_texture, 0);
   STEPOVER_CHECK_GE(refine_radius, 0);
   STEPOVER_CHECK_GE(refine_search, 0);
+  STEPOVER_CHECK_LE(refine_search, kMaxRefineSearch);
   STEPOVER_CHECK_GE(refine_lk_iterations, 0);
   STEPOVER_CHECK_GT(refine_min_zncc, -1);
   STEPOVER_CHECK_LT(refine_min_zncc, 1);
@@ -256,9 +257,9 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
         double best = -2, zm = 0, zp = 0;
         int bd = di;
         if (ok) {
-          double z[64];
+          double z[2 * SgbmOptions::kMaxRefineSearch + 3];  // Check() bounds s
           const int n = 2 * s + 3;  // di - s - 1 .. di + s + 1
-          for (int k = 0; k < n && k < 64; ++k) z[k] = mt.Zncc(x, y, di - s - 1 + k);
+          for (int k = 0; k < n; ++k) z[k] = mt.Zncc(x, y, di - s - 1 + k);
           for (int k = 1; k + 1 < n; ++k)
             if (z[k] > best) best = z[k], bd = di - s - 1 + k, zm = z[k - 1], zp = z[k + 1];
           ok = best >= options.refine_min_zncc && best >= zm && best >= zp;

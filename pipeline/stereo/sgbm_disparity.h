@@ -35,6 +35,8 @@ struct SgbmOptions {
   // SGBM's, the best one's parabola, then Lucas-Kanade iterations along the row on the
   // mean/contrast-normalised window. Pixels whose best ZNCC is below refine_min_zncc, or
   // whose window is flatter than refine_min_std grey levels, are dropped. 0 = off.
+  // refine_search is at most kMaxRefineSearch (the ZNCC scores sit in a fixed array).
+  static constexpr int kMaxRefineSearch = 30;
   int refine_radius = 4;
   int refine_search = 2;
   double refine_min_zncc = 0.7;

@@ -35,6 +35,12 @@ TEST(ParseJsonText, NumberOverflowIsInputError) {
   }
 }
 
+// A path index too long for any array is past the end (it overflowed std::stoul).
+TEST(SetJsonPath, HugeIndexIsPastTheEnd) {
+  json j = json::parse(R"({"boxes": [{"yaw": 0}]})");
+  EXPECT_THROW(SetJsonPath(j, "boxes[99999999999999999999999].yaw", 1.0, "f.json"), InputError);
+}
+
 TEST(SetJsonPath, NestedAndIndexed) {
   json j = json::parse(R"({"name": "t", "boxes": [{"size": [0.1, 0.05, 0.12], "position": [0.45, 0.0]}]})");
   SetJsonPath(j, "lights.sun.irradiance", 1.5, "s.json");

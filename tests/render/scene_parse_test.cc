@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/robot.h"
 #include "render/scene.h"
 #include "tests/run_stepover.h"
 
@@ -145,6 +146,28 @@ TEST(SceneParse, ImageTextureLoadsRelativeToSceneFile) {
   EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[0], 0.0f, 1e-6);
   EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[1], 0.2158605f, 1e-4);  // sRGB 128 -> linear
   EXPECT_NEAR(t.at<cv::Vec3f>(0, 0)[2], 1.0f, 1e-6);
+}
+
+// A scene's robot block is read by the parser of robot.json and `measure --robot`
+// (core/robot.h): the same blocks accepted, the same errors.
+TEST(SceneParse, RobotBlockAsMeasureReadsIt) {
+  for (const char* robot : {R"({"clearance": 0.03})", R"({"clearence": 0.02})", R"({"foot_length": -1})",
+                            R"({"max_step_height": "0.2"})", R"({"max_step_length": 10.5})", R"([1, 2])"}) {
+    const json scene = {{"robot", json::parse(robot)}};
+    std::string from_scene, from_file;
+    try {
+      ParseScene(scene, "s.json", TmpDir());
+    } catch (const InputError& e) {
+      from_scene = e.what();
+    }
+    try {
+      ParseRobotFile(scene, "s.json");
+    } catch (const InputError& e) {
+      from_file = e.what();
+    }
+    EXPECT_EQ(from_scene, from_file) << robot;
+  }
+  EXPECT_DOUBLE_EQ(ParseScene({{"robot", {{"clearance", 0.03}}}}, "s.json", TmpDir()).robot.clearance, 0.03);
 }
 
 // The command line: each malformed scene file exits 2 with a one-line message naming the key.

@@ -113,6 +113,23 @@ TEST(ComputeSgbmDisparityDeathTest, BadOptionsNameTheirValues) {
   SgbmOptions m;
   m.mode = "fast";
   EXPECT_DEATH(m.Check(), "mode = \"fast\"");
+  // The refinement's ZNCC scores sit in a fixed array: a wider search was an
+  // out-of-bounds read from refine_search = 31 on (issue 14).
+  SgbmOptions wide;
+  wide.refine_search = SgbmOptions::kMaxRefineSearch + 1;
+  EXPECT_DEATH(wide.Check(), "refine_search <= kMaxRefineSearch \\(31 vs\\. 30\\)");
+}
+
+// The widest search the options allow still finds the shift (under ASan: in bounds).
+TEST(ComputeSgbmDisparity, WidestRefineSearch) {
+  cv::Mat left, right;
+  ShiftedPair(12, &left, &right);
+  SgbmOptions o = SmallRange();
+  o.refine_search = SgbmOptions::kMaxRefineSearch;
+  o.Check();
+  const SgbmResult r = ComputeSgbmDisparity(left, right, cv::Mat(), o);
+  EXPECT_GT(r.refined, 1000);
+  EXPECT_NEAR(UpperMedian(Finite(r.disparity)), 12.0, 0.02);
 }
 
 }  // namespace
