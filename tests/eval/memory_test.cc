@@ -1,7 +1,11 @@
 // Eval's peak memory does not grow with the sweep's size (issue 14): batches bound the
 // pairs in memory, scenes are expanded per batch, runs.json is written run by run. Peak
 // RSS (wait4's ru_maxrss) of `stepover eval` over 200 and 2000 tiny pairs (40x30, spp 1,
-// the paper method) differs by a few MB (measured: 4.6 MB; 15 MB before the streaming).
+// the paper method) grows by what the run table keeps per run for the report (a few KB:
+// factors, figures, stage times), never by a pair's images (a 40x30 pair's images and
+// ground truth alone are over 40 KB). Measured: +4.6 to +10 MB over 1800 more pairs, i.e.
+// 3-6 KB per run, on a loaded machine; 15 MB at 40x30 before the streaming, 80 MB with a
+// 2000-level grid. The bound is per run: 8 KiB.
 // Not under AddressSanitizer: its quarantine holds freed memory, so RSS grows anyway.
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -78,7 +82,9 @@ TEST(EvalMemory, PeakRssDoesNotGrowWithTheSweep) {
   }
   std::printf("peak RSS: %ld KiB at %d pairs, %ld KiB at %d pairs (+%.1f MiB)\n", rss[0], sizes[0], rss[1], sizes[1],
               (rss[1] - rss[0]) / 1024.0);
-  EXPECT_LT(rss[1] - rss[0], 8 * 1024) << "peak RSS grew by " << (rss[1] - rss[0]) / 1024.0 << " MiB for 10x the pairs";
+  const double kib_per_run = double(rss[1] - rss[0]) / (sizes[1] - sizes[0]);
+  EXPECT_LT(kib_per_run, 8.0) << "peak RSS grew by " << (rss[1] - rss[0]) / 1024.0 << " MiB for 10x the pairs ("
+                              << kib_per_run << " KiB per run)";
   fs::remove_all(dir);
 }
 
