@@ -20,6 +20,17 @@ esac
 if [ "$dir" = build-asan ] && [ -f "$dir/CMakeCache.txt" ] && ! grep -q '^CMAKE_CXX_COMPILER:.*clang' "$dir/CMakeCache.txt"; then
   rm -rf "$dir"
 fi
+# The real stereo data the tests read lies at ../shared/data/real beside the project (or
+# wherever $STEPOVER_REAL_DATA says). A clone made elsewhere from a local checkout finds it
+# beside the checkout it was cloned from.
+if [ -z "${STEPOVER_REAL_DATA:-}" ] && [ ! -f ../shared/data/real/SOURCES.md ]; then
+  origin=$(git remote get-url origin 2>/dev/null || true)
+  if [ -n "$origin" ] && [ -f "$origin/../shared/data/real/SOURCES.md" ]; then
+    STEPOVER_REAL_DATA=$(cd "$origin/../shared/data/real" && pwd)
+    export STEPOVER_REAL_DATA
+    echo "build.sh: real data beside the repository this clone came from: $STEPOVER_REAL_DATA" >&2
+  fi
+fi
 gen=()
 command -v ninja >/dev/null && gen=(-G Ninja)
 cmake -S . -B "$dir" "${gen[@]}" "${args[@]}" >&2
