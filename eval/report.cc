@@ -112,10 +112,11 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
 
   // The sweep's other factors (random choices, the tune/test split): their levels as the
   // runs carry them, in order of first appearance.
-  for (const std::string& name : sweep.FactorNames()) {
-    bool in_grid = false;
-    for (const GridFactor& f : sweep.grid) in_grid = in_grid || f.name == name;
-    if (in_grid) continue;
+  // (Continuous random ranges have a value per run: their errors are in the plots.)
+  std::vector<std::string> named;
+  for (const ChoiceFactor& c : sweep.choices) named.push_back(c.name);
+  if (sweep.tune_fraction >= 0) named.push_back("split");
+  for (const std::string& name : named) {
     std::vector<std::string> labels;
     for (const auto& r : t.runs) {
       const nlohmann::json v = r.Lookup(name);
