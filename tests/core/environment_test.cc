@@ -27,7 +27,21 @@ std::string RunCommand(const std::string& cmd) {
   return out;
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+#define STEPOVER_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define STEPOVER_TEST_ASAN 1
+#endif
+#endif
+
 TEST(Environment, NoSourcePathInTheBinary) {
+#ifdef STEPOVER_TEST_ASAN
+  // AddressSanitizer's global-variable metadata names each global's source file in full
+  // (clang 14 does not apply -ffile-prefix-map to it); the property is the shipped
+  // binary's, which the release tests check.
+  GTEST_SKIP() << "an AddressSanitizer build names its sources in the globals' metadata";
+#endif
   const std::string bytes = ReadFile(STEPOVER_BINARY);
   ASSERT_GT(bytes.size(), 100000u);
   const std::string src = fs::canonical(STEPOVER_SOURCE_DIR).string();
