@@ -12,7 +12,7 @@ target_include_directories(stepover_robust_ceres PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(stepover_robust_ceres PUBLIC stepover_paper stepover_core PRIVATE Ceres::ceres)
 
 stepover_add_library(stepover_robust
-  SOURCES robust_method.cc robust_debug.cc geometry_method.cc obstacle_mask.cc box_edges.cc
+  SOURCES robust_method.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc
   DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
   PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
 

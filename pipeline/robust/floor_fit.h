@@ -25,8 +25,10 @@ struct FloorFitOptions {
   double refit_sigma = 2.5;
   // Degeneracy: the inliers' spread (standard deviation) along their minor in-plane axis
   // must reach this, or the plane is free to turn about a line of points (a shadow edge,
-  // a box's foot on a textureless floor) and the fit is refused.
-  double min_minor_spread = 0.01;  // m
+  // a box's foot on a textureless floor) and the fit is refused. 3 cm (a patch about
+  // 10 cm across): on a textureless floor a small box's top alone can make a plane
+  // within calib.yml's tolerance (small_box_near untextured, over the full frame: 1.6 cm).
+  double min_minor_spread = 0.03;  // m
   // Plausibility against calib.yml's floor, when it has one: a fit further than this
   // from it is refused (a box face or a degenerate set, not the floor). 0 = no check.
   double max_prior_angle_deg = 12.0;

@@ -53,6 +53,38 @@ Plane FloorModel::ToPlane() const {
   return p;
 }
 
+bool BelievedFloor(const StereoCalib& calib, Plane* plane) {
+  if (!calib.floor_plane) return false;
+  const cv::Vec4d& fp = *calib.floor_plane;
+  const Eigen::Vector3d n(fp[0], fp[1], fp[2]);
+  if (!(n.norm() > 0) || !(fp[3] > 0)) return false;
+  plane->n = n.normalized();
+  plane->d = fp[3];
+  return true;
+}
+
+MatchingWindow MatchingWindowOf(const FloorModel& f, int W, int H, double max_obstacle_height,
+                                double max_disparity_frac, int horizon_margin_px) {
+  MatchingWindow w;
+  w.max_disparity = static_cast<int>(max_disparity_frac * W);
+  if (max_obstacle_height < f.CameraHeight()) {
+    // The horizon: the first row whose floor disparity is positive at either end.
+    for (w.first_row = 0; w.first_row < H; ++w.first_row)
+      if (std::max(f.Disparity(0, w.first_row), f.Disparity(W - 1, w.first_row)) > 0) break;
+    w.first_row = std::max(0, w.first_row - horizon_margin_px);
+  }
+  // The obstacle's foot is no nearer than the nearest floor in view; its top, height x
+  // n.z nearer in depth (n: the floor's up normal in the camera frame, n.z < 0 when the
+  // camera looks down).
+  w.floor_disparity_bottom = std::max(f.Disparity(0, H - 1), f.Disparity(W - 1, H - 1));
+  if (w.floor_disparity_bottom > 0) {
+    const double z_floor = f.fx_b / w.floor_disparity_bottom;
+    const double z_top = std::max(0.25 * z_floor, z_floor + max_obstacle_height * f.ToPlane().n.z());
+    w.max_disparity = std::min(w.max_disparity, static_cast<int>(std::ceil(1.05 * f.fx_b / z_top)) + 8);
+  }
+  return w;
+}
+
 Eigen::Matrix3d PriorCovariance(const Plane& believed, const StereoCalib& calib, const FloorPriorSigmas& s) {
   s.Check();
   const FloorModel m = FloorModel::FromPlane(believed, calib);

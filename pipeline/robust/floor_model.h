@@ -38,6 +38,10 @@ struct FloorModel {
   double Height(double u, double v, double d) const { return CameraHeight() * (1.0 - Disparity(u, v) / d); }
 };
 
+// calib.yml's floor (floor_plane) as a plane (n up, d = the camera's height); false when
+// calib.yml has none (or an impossible one).
+bool BelievedFloor(const StereoCalib& calib, Plane* plane);
+
 // What the robot believes about its floor, with error (calib.yml's camera_height /
 // floor_plane, and the sigmas of that belief).
 struct FloorPriorSigmas {
@@ -83,6 +87,19 @@ struct FloorMapResult {
   double ms = 0;
   nlohmann::json Figures() const;
 };
+
+// Where a floor believed to be `prior` and the obstacles standing on it can appear in a
+// `width` x `height` image: the rows from the horizon (less horizon_margin_px) down,
+// unless an obstacle may be taller than the camera (then every row), and disparities up
+// to the nearest top of an obstacle max_obstacle_height (m) tall standing on the nearest
+// floor in view (the bottom row), +5 % and 8 px, at most max_disparity_frac of the width.
+struct MatchingWindow {
+  int first_row = 0;
+  int max_disparity = 0;             // px
+  double floor_disparity_bottom = 0; // the prior floor's largest disparity on the bottom row (px)
+};
+MatchingWindow MatchingWindowOf(const FloorModel& prior, int width, int height, double max_obstacle_height,
+                                double max_disparity_frac, int horizon_margin_px);
 
 // MAP floor from disparity samples (robust, Ceres) and the prior.
 FloorMapResult FitFloorMap(const std::vector<FloorSample>& samples, const FloorModel& prior,

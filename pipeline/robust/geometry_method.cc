@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/stage_timer.h"
 #include "core/stats.h"
+#include "pipeline/robust/box_result.h"
 
 namespace stepover::pipeline {
 
@@ -42,23 +43,6 @@ void GeometryOptions::Check() const {
 
 namespace {
 
-bool AllFinite(std::initializer_list<double> v) {
-  for (double x : v)
-    if (!std::isfinite(x)) return false;
-  return true;
-}
-
-// calib.yml's floor as a plane (n up, d = the camera's height), if it has one.
-bool PriorPlane(const StereoCalib& calib, Plane* plane) {
-  if (!calib.floor_plane) return false;
-  const cv::Vec4d& fp = *calib.floor_plane;
-  const Eigen::Vector3d n(fp[0], fp[1], fp[2]);
-  if (!(n.norm() > 0) || !(fp[3] > 0)) return false;
-  plane->n = n.normalized();
-  plane->d = fp[3];
-  return true;
-}
-
 FloorPriorSigmas PriorSigmasOf(const StereoCalib& calib, const FloorPriorSigmas& defaults) {
   FloorPriorSigmas s = defaults;
   if (calib.camera_height_sigma) s.height = *calib.camera_height_sigma;
@@ -77,24 +61,11 @@ cv::Mat DisparityStage(const StereoInput& in, const GeometryOptions& o, Geometry
   int max_disp = static_cast<int>(o.max_disparity_frac * W);
   nlohmann::json fig;
   if (D->has_prior) {
-    const FloorModel& f = D->floor_prior;
-    if (o.max_obstacle_height < f.CameraHeight()) {
-      // The horizon: the first row whose floor disparity is positive at either end.
-      for (first_row = 0; first_row < H; ++first_row)
-        if (std::max(f.Disparity(0, first_row), f.Disparity(W - 1, first_row)) > 0) break;
-      first_row = std::max(0, first_row - o.horizon_margin_px);
-    }
-    // The nearest point of an obstacle standing in view: its foot no nearer than the
-    // nearest floor in view (the bottom row), its top max_obstacle_height above that,
-    // which brings it nearer by height x n.z in depth (n: the floor's up normal in the
-    // camera frame, n.z < 0 when the camera looks down).
-    const double d_floor = std::max(f.Disparity(0, H - 1), f.Disparity(W - 1, H - 1));
-    if (d_floor > 0) {
-      const double z_floor = f.fx_b / d_floor;
-      const double z_top = std::max(0.25 * z_floor, z_floor + o.max_obstacle_height * f.ToPlane().n.z());
-      max_disp = std::min(max_disp, static_cast<int>(std::ceil(1.05 * f.fx_b / z_top)) + 8);
-    }
-    fig["prior_floor_disparity_bottom"] = d_floor;
+    const MatchingWindow w =
+        MatchingWindowOf(D->floor_prior, W, H, o.max_obstacle_height, o.max_disparity_frac, o.horizon_margin_px);
+    first_row = w.first_row;
+    max_disp = w.max_disparity;
+    fig["prior_floor_disparity_bottom"] = w.floor_disparity_bottom;
   }
   D->rows_matched_from = first_row;
   SgbmOptions so = o.sgbm;
@@ -189,40 +160,6 @@ void PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const Geom
   m->stages.push_back({"point_cloud", D->cloud.ms, D->cloud.Figures()});
 }
 
-// Pixel points every `step` px along a closed polygon's edges.
-std::vector<Eigen::Vector2d> SamplePolygon(const std::vector<cv::Point2f>& poly, double step) {
-  std::vector<Eigen::Vector2d> out;
-  for (size_t i = 0; i < poly.size(); ++i) {
-    const cv::Point2f a = poly[i], b = poly[(i + 1) % poly.size()];
-    const double len = std::hypot(b.x - a.x, b.y - a.y);
-    const int n = std::max(1, static_cast<int>(len / step));
-    for (int k = 0; k < n; ++k) {
-      const double f = static_cast<double>(k) / n;
-      out.emplace_back(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y));
-    }
-  }
-  return out;
-}
-
-BoxView ViewOf(const FloorFrame& frame, const StereoCalib& calib, bool right, int width, int height) {
-  BoxView v;
-  v.Rt = frame.R.transpose();
-  v.origin = frame.origin;
-  Eigen::Vector3d centre_cam = Eigen::Vector3d::Zero();
-  if (right) {
-    v.origin.x() -= calib.baseline();
-    centre_cam.x() = calib.baseline();
-  }
-  v.center = frame.FromCamera(centre_cam);
-  v.fx = calib.f();
-  v.fy = calib.P1(1, 1);
-  v.cx = right ? calib.cx_right() : calib.cx();
-  v.cy = calib.cy();
-  v.width = width;
-  v.height = height;
-  return v;
-}
-
 // Stage 5's evidence: the cameras, the region's hull as a first silhouette in both views
 // (the right one from the region's disparities), the gradient images, and what the floor
 // and the calibration leave uncertain.
@@ -238,19 +175,10 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   ctx.floor_to_camera_R = D.frame.R;
   ctx.floor_origin = D.frame.origin;
   ctx.fx = calib.f(), ctx.fy = calib.P1(1, 1), ctx.cx = calib.cx(), ctx.cy = calib.cy();
-  std::vector<cv::Point2f> left_hull, right_pts, right_hull;
+  std::vector<cv::Point2f> left_hull;
   for (const cv::Point& q : D.obstacle.hull_points) left_hull.emplace_back(q.x, q.y);
   ctx.silhouette = SamplePolygon(left_hull, 2.0);
-  for (int v = 0; v < disparity.rows; ++v) {
-    const uchar* rp = D.obstacle.region.ptr<uchar>(v);
-    const float* dp = disparity.ptr<float>(v);
-    for (int u = 0; u < disparity.cols; ++u)
-      if (rp[u] && std::isfinite(dp[u])) right_pts.emplace_back(static_cast<float>(u - dp[u]), static_cast<float>(v));
-  }
-  if (right_pts.size() >= 3) {
-    cv::convexHull(right_pts, right_hull);
-    ctx.silhouette_right = SamplePolygon(right_hull, 2.0);
-  }
+  ctx.silhouette_right = RightHullOutline(D.obstacle.region, disparity);
   ctx.views[0] = ViewOf(D.frame, calib, false, in.left.cols, in.left.rows);
   ctx.views[1] = ViewOf(D.frame, calib, true, in.right.cols, in.right.rows);
   ctx.edge_images = {&images[0], &images[1]};
@@ -275,61 +203,6 @@ double FloorHeightSigmaAt(const FloorModel& floor, const Eigen::Vector3d& x_cam)
   return std::sqrt(std::max(0.0, J.dot(floor.cov * J)));
 }
 
-// The fitted box's silhouette in the left image (the convex hull of its projected
-// corners); empty when a corner lies behind the camera.
-cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& calib, cv::Size size) {
-  std::vector<cv::Point> px;
-  for (const auto& c : box.Corners()) {
-    const Eigen::Vector3d x = frame.ToCamera(c);
-    if (x.z() <= 1e-6) return cv::Mat();
-    px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()),
-                    cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
-  }
-  std::vector<cv::Point> hull;
-  cv::convexHull(px, hull);
-  cv::Mat mask = cv::Mat::zeros(size, CV_8UC1);
-  cv::fillConvexPoly(mask, hull, cv::Scalar(255));
-  return mask;
-}
-
-// The obstacle the box describes: dimensions, footprint and distance along the walk
-// (floor frame), and the fit's 1-sigma where its covariance is usable.
-Obstacle ObstacleFromBox(const BoxFitResult& fit) {
-  const Box& b = fit.box;
-  Obstacle ob;
-  ob.length = b.length();
-  ob.width = b.width();
-  ob.height = b.height();
-  const auto corners = b.Corners();
-  double xmin = 1e300, xmax = -1e300;
-  for (int k = 0; k < 4; ++k) {
-    ob.footprint_floor[k] = corners[k];
-    xmin = std::min(xmin, corners[k].x());
-    xmax = std::max(xmax, corners[k].x());
-  }
-  ob.distance = xmin;
-  ob.extent_along_walk = xmax - xmin;
-  if (fit.covariance_ok && AllFinite({fit.sigma_length, fit.sigma_width, fit.sigma_height})) {
-    ob.sigma_length = fit.sigma_length;
-    ob.sigma_width = fit.sigma_width;
-    ob.sigma_height = fit.sigma_height;
-  }
-  return ob;
-}
-
-// Stage 6: the crossing decision on the obstacle's upper bound (decision_sigmas).
-StageReport DecisionStage(const GeometryOptions& o, Obstacle* ob) {
-  StageTimer t;
-  const double k = o.decision_sigmas;
-  const double margin_h = k * ob->sigma_height.value_or(0.0);
-  const double margin_x = k * std::max(ob->sigma_length.value_or(0.0), ob->sigma_width.value_or(0.0));
-  ob->decision = Decide(o.robot, ob->height + margin_h, ob->extent_along_walk + margin_x);
-  return {"decision", t.ms(),
-          {{"crossable", ob->decision.crossable}, {"step_height", ob->decision.step_height},
-           {"step_length", ob->decision.step_length}, {"height_margin", margin_h},
-           {"extent_margin", margin_x}}};
-}
-
 }  // namespace
 
 Measurement MeasureGeometry(const StereoInput& in, const GeometryOptions& o, GeometryDetails* details) {
@@ -345,7 +218,7 @@ Measurement MeasureGeometry(const StereoInput& in, const GeometryOptions& o, Geo
     return m;
   };
   Plane prior_plane;
-  D.has_prior = PriorPlane(in.calib, &prior_plane);
+  D.has_prior = BelievedFloor(in.calib, &prior_plane);
   if (D.has_prior) {
     D.floor_prior = FloorModel::FromPlane(prior_plane, in.calib);
     D.floor_prior.cov = PriorCovariance(prior_plane, in.calib, PriorSigmasOf(in.calib, o.prior));
@@ -384,7 +257,7 @@ Measurement MeasureGeometry(const StereoInput& in, const GeometryOptions& o, Geo
   if (!AllFinite({ob.length, ob.width, ob.height, ob.distance, ob.extent_along_walk}))
     return finish("box_fit: the fit gave a non-finite value");
   // 6. Decision.
-  m.stages.push_back(DecisionStage(o, &ob));
+  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
   m.obstacles.push_back(ob);
   return finish("");
 }

@@ -24,6 +24,7 @@ void ObstacleClusterOptions::Check() const {
   STEPOVER_CHECK_GT(path_half_width, 0);
   STEPOVER_CHECK_GT(max_distance, 0);
   STEPOVER_CHECK_GE(merge_distance, 0);
+  STEPOVER_CHECK_GT(max_merged_extent, 0);
   STEPOVER_CHECK_GE(disparity_sigma_px, 0);
   STEPOVER_CHECK_GE(height_sigmas, 0);
 }
@@ -124,6 +125,9 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
       if (taken[c]) continue;
       const double m = options.merge_distance;
       if (!options.merge_all && (rect[c].x0 > acc.x1 + m || rect[c].x1 < acc.x0 - m || rect[c].y0 > acc.y1 + m || rect[c].y1 < acc.y0 - m))
+        continue;
+      if (std::max(acc.x1, rect[c].x1) - std::min(acc.x0, rect[c].x0) > options.max_merged_extent ||
+          std::max(acc.y1, rect[c].y1) - std::min(acc.y0, rect[c].y0) > options.max_merged_extent)
         continue;
       taken[c] = true, grew = true, ++res.merged;
       acc.x0 = std::min(acc.x0, rect[c].x0), acc.x1 = std::max(acc.x1, rect[c].x1);

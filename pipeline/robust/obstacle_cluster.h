@@ -31,6 +31,8 @@ struct ObstacleClusterOptions {
   // chosen one are merged into it: one box's faces can split where matching failed
   // along an edge (m; 0 = no merging).
   double merge_distance = 0.015;
+  // ... unless the merged footprint would grow longer than this on either floor axis (m).
+  double max_merged_extent = 1e9;
   // Take every cluster in the walking path (when the points were already restricted to
   // one segmented obstacle, its faces may split into several clusters).
   bool merge_all = false;

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/stage_timer.h"
 #include "core/stats.h"
+#include "pipeline/robust/box_result.h"
+#include "pipeline/robust/floor_model.h"
 
 namespace stepover::pipeline {
 
@@ -36,15 +39,18 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(prior_height_sigma, 0.0);
   STEPOVER_CHECK_GE(prior_tilt_sigma_deg, 0.0);
   STEPOVER_CHECK_GE(floor_correlated_points, 1.0);
+  STEPOVER_CHECK_GT(max_obstacle_height, 0.0);
+  STEPOVER_CHECK_GT(max_disparity_frac, 0.0);
+  STEPOVER_CHECK_LE(max_disparity_frac, 1.0);
+  STEPOVER_CHECK_GE(horizon_margin_px, 0);
+  STEPOVER_CHECK_GE(seg_max_rms_px, 0.0);
+  STEPOVER_CHECK_GE(prior_sigmas, 0.0);
+  STEPOVER_CHECK_GE(geometric_merge_distance, 0.0);
+  STEPOVER_CHECK_GT(geometric_max_extent, 0.0);
+  edges.Check();
 }
 
 namespace {
-
-bool AllFinite(std::initializer_list<double> v) {
-  for (double x : v)
-    if (!std::isfinite(x)) return false;
-  return true;
-}
 
 // Pixels of the obstacle: its points projected into the left image, closed.
 cv::Mat ObstacleMask(const std::vector<Eigen::Vector3d>& pts_floor, const FloorFrame& frame,
@@ -95,9 +101,21 @@ void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, M
       roi = cv::Rect(x0, y0, x1 - x0, y1 - y0) & cv::Rect(0, 0, size.width, size.height);
     }
   }
+  D->num_disparities = o.sgbm.num_disparities;
+  Plane believed;
+  if (o.geometric_roi && BelievedFloor(in.calib, &believed)) {
+    const MatchingWindow w = MatchingWindowOf(FloorModel::FromPlane(believed, in.calib), size.width, size.height,
+                                              o.max_obstacle_height, o.max_disparity_frac, o.horizon_margin_px);
+    roi = cv::Rect(0, w.first_row, size.width, size.height - w.first_row);
+    D->num_disparities = std::max(16, (w.max_disparity - o.sgbm.min_disparity + 15) / 16 * 16);
+    fig["from"] = "floor_prior";
+    D->roi_from_prior = true;
+  } else {
+    fig["from"] = roi.area() == size.area() ? "full_image" : "segmentation";
+  }
   D->roi = roi;
-  fig["from"] = roi.area() == size.area() ? "full_image" : "segmentation";
   fig["roi"] = {roi.x, roi.y, roi.width, roi.height};
+  fig["num_disparities"] = D->num_disparities;
   m->stages.push_back({"roi", t.ms(), fig});
 }
 
@@ -109,7 +127,9 @@ cv::Mat DisparityStage(const StereoInput& in, const RobustOptions& o, RobustDeta
   cv::Mat roi_mask(size, CV_8U, cv::Scalar(0));
   roi_mask(D->roi).setTo(255);
   if (o.precomputed_disparity.empty()) {
-    D->sgbm = ComputeSgbmDisparity(in.left, in.right, roi_mask, o.sgbm);
+    SgbmOptions so = o.sgbm;
+    so.num_disparities = D->num_disparities;
+    D->sgbm = ComputeSgbmDisparity(in.left, in.right, roi_mask, so);
     m->stages.push_back({"sgbm", D->sgbm.ms, D->sgbm.Figures()});
   }
   cv::Mat disparity = D->sgbm.disparity;
@@ -151,7 +171,17 @@ RawPoints PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const
 // Stage 4: the floor plane fitted to the cloud, or, when the fit is refused, calib.yml's
 // (calib_floor_fallback). False when there is neither.
 bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D, Measurement* m) {
-  D->floor = FitFloor(D->cloud.cloud, calib, o.floor);
+  FloorFitOptions fo = o.floor;
+  // calib.yml's floor, where it states its sigmas, holds the fit to prior_sigmas of them
+  // (at least 1 cm and 1.5 deg): on a few weakly textured patches RANSAC can find a box's
+  // face or top within the fixed tolerances.
+  if (o.prior_sigmas > 0 && calib.camera_height_sigma)
+    fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * *calib.camera_height_sigma));
+  if (o.prior_sigmas > 0 && (calib.pitch_sigma || calib.roll_sigma))
+    fo.max_prior_angle_deg =
+        std::min(fo.max_prior_angle_deg,
+                 std::max(1.5, o.prior_sigmas * std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))));
+  D->floor = FitFloor(D->cloud.cloud, calib, fo);
   nlohmann::json fig = D->floor.Figures();
   D->floor_plane = D->floor.plane;
   if (!D->floor.ok) {
@@ -170,18 +200,113 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
   return true;
 }
 
-// Stage 5: the obstacle's points above the floor, clustered; with a segmentation, only
-// those inside its mask dilated by mask_dilate_px (and every cluster there is the
-// obstacle's). Returns the reason when there is none ("" when found).
-std::string ClusterStage(const StereoCalib& calib, const RawPoints& raw, bool gated, const RobustOptions& o,
-                         RobustDetails* D, Measurement* m) {
+cv::Mat Dilated(const cv::Mat& mask, int r) {
+  if (r <= 0) return mask.clone();
+  cv::Mat out;
+  cv::dilate(mask, out, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  return out;
+}
+
+// A mask's convex hull, filled (a box's silhouette is convex).
+cv::Mat HullMask(const cv::Mat& mask) {
+  cv::Mat out = cv::Mat::zeros(mask.size(), CV_8U);
+  std::vector<cv::Point> px, hull;
+  cv::findNonZero(mask, px);
+  if (px.empty()) return out;
+  cv::convexHull(px, hull);
+  cv::fillConvexPoly(out, hull, cv::Scalar(255));
+  return out;
+}
+
+// The cluster's top (its 98th percentile height, m).
+double ClusterTop(const ObstacleClusterResult& c) {
+  std::vector<double> z;
+  for (const auto& q : c.points) z.push_back(q.z());
+  return z.empty() ? 0.0 : NthSmallestInPlace(&z, z.size() * 98 / 100);
+}
+
+// Stage 5a (geometric ROI): the nearest cluster above the floor in the walking path
+// among all points, held to the stricter unsegmented_* thresholds.
+void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D) {
+  ObstacleClusterOptions co = o.cluster;
+  co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
+  co.merge_distance = std::max(co.merge_distance, o.geometric_merge_distance);
+  co.max_merged_extent = std::min(co.max_merged_extent, o.geometric_max_extent);
+  D->geometric_cluster = ClusterObstacle(D->cloud.cloud, D->frame, co, calib.f() * calib.baseline());
+  ObstacleClusterResult& g = D->geometric_cluster;
+  if (g.found && ClusterTop(g) < o.unsegmented_min_height) {
+    g.found = false;
+    g.reason = "the highest cluster is " + cv::format("%.1f", 1000 * ClusterTop(g)) + " mm high (< " +
+               cv::format("%.0f", 1000 * o.unsegmented_min_height) + " mm)";
+  }
+}
+
+// The geometric cluster's region, grown through the image: the hull of its pixels and of
+// the connected parts (closed over 5 px) of the above-floor pixels they touch. An
+// untextured box leaves disparity on its outline only, whose horizontal edges (ambiguous
+// along the rows) scatter in depth and split the outline into 3D clusters (one per
+// vertical edge) that the image still shows connected.
+cv::Mat GeometricRegion(const StereoInput& in, const RawPoints& raw, const RobustOptions& o, const RobustDetails* D) {
+  const cv::Size size = in.left.size();
+  const double fb = in.calib.f() * in.calib.baseline();
+  cv::Mat above = cv::Mat::zeros(size, CV_8U);
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const double z = D->frame.FromCamera(raw.xyz[i]).z();
+    const double depth = raw.xyz[i].z();
+    const double sigma_z = fb > 0 ? depth * depth * o.cluster.disparity_sigma_px / fb : 0.0;
+    if (z < std::max(o.cluster.min_height, o.cluster.height_sigmas * sigma_z) || z > o.cluster.max_height) continue;
+    above.at<uchar>(static_cast<int>(raw.uvd[i][1]), static_cast<int>(raw.uvd[i][0])) = 255;
+  }
+  cv::morphologyEx(above, above, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  cv::Mat own = ObstacleMask(D->geometric_cluster.points, D->frame, in.calib, size);
+  cv::Mat labels;
+  const int n = cv::connectedComponents(above, labels, 8, CV_32S);
+  std::vector<char> keep(n, 0);
+  for (int v = 0; v < size.height; ++v)
+    for (int u = 0; u < size.width; ++u)
+      if (own.at<uchar>(v, u) && above.at<uchar>(v, u)) keep[labels.at<int>(v, u)] = 1;
+  keep[0] = 0;
+  for (int v = 0; v < size.height; ++v)
+    for (int u = 0; u < size.width; ++u)
+      if (keep[labels.at<int>(v, u)]) own.at<uchar>(v, u) = 255;
+  return HullMask(own);
+}
+
+// Stage 5b: the obstacle's region in the left image: the segmentation's mask when it
+// found one (its outline places the box best where it is right; MeasureOnce refuses it
+// when the box cannot explain it), else the geometric cluster's grown region; empty
+// without either. Also the geometric region itself, and how much of it the
+// segmentation covers.
+void RegionStage(const StereoInput& in, const RawPoints& raw, const RobustOptions& o, RobustDetails* D) {
+  const bool seg = o.use_segmentation && D->segmentation.found;
+  D->obstacle_region.release();
+  D->geometric_region.release();
+  D->region_source.clear();
+  D->seg_cover = 0;
+  if (D->geometric_cluster.found) {
+    D->geometric_region = GeometricRegion(in, raw, o, D);
+    const int h_area = cv::countNonZero(D->geometric_region);
+    if (seg && h_area > 0)
+      D->seg_cover = cv::countNonZero(D->geometric_region & Dilated(D->segmentation.mask, 3)) / double(h_area);
+  }
+  if (seg) {
+    D->obstacle_region = D->segmentation.mask;
+    D->region_source = "segmentation";
+  } else if (!D->geometric_region.empty()) {
+    D->obstacle_region = D->geometric_region;
+    D->region_source = "geometry";
+  }
+}
+
+// The obstacle's points: with a region, the cluster of those inside it dilated by
+// mask_dilate_px (every cluster there is the obstacle's); without, the nearest cluster.
+void GatedCluster(const StereoCalib& calib, const RawPoints& raw, const RobustOptions& o, bool unsegmented,
+                  RobustDetails* D) {
+  const bool gated = !D->obstacle_region.empty();
   const Cloud* candidates = &D->cloud.cloud;
+  D->obstacle_gate.release();
   if (gated) {
-    cv::Mat gate = D->segmentation.mask.clone();
-    if (o.mask_dilate_px > 0) {
-      const int k = 2 * o.mask_dilate_px + 1;
-      cv::dilate(gate, gate, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
-    }
+    const cv::Mat gate = Dilated(D->obstacle_region, o.mask_dilate_px);
     D->obstacle_gate = gate;
     RawPoints inside;
     for (size_t i = 0; i < raw.size(); ++i) {
@@ -195,27 +320,45 @@ std::string ClusterStage(const StereoCalib& calib, const RawPoints& raw, bool ga
     candidates = &D->obstacle_cloud.cloud;
   }
   ObstacleClusterOptions co = o.cluster;
-  co.merge_all = co.merge_all || gated;  // the mask already chose one obstacle
-  const bool unsegmented = o.use_segmentation && !D->segmentation.found;
+  co.merge_all = co.merge_all || gated;  // the region already chose one obstacle
   if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   D->cluster = ClusterObstacle(*candidates, D->frame, co, calib.f() * calib.baseline());
-  D->cluster.ms += D->obstacle_cloud.ms;
   if (gated) D->cluster.floor_points.clear();
+}
+
+// Stage 5: the obstacle's points above the floor, clustered; with a region (stage 5b),
+// only those inside it dilated by mask_dilate_px (and every cluster there is the
+// obstacle's). Returns the reason when there is none ("" when found).
+std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const RobustOptions& o, RobustDetails* D,
+                         Measurement* m) {
+  StageTimer t;
+  const StereoCalib& calib = in.calib;
+  const bool geometric = D->roi_from_prior;
+  if (geometric) GeometricClusterStage(calib, o, D);
+  RegionStage(in, raw, o, D);
+  const bool gated = !D->obstacle_region.empty();
+  const bool unsegmented = !gated && o.use_segmentation && !D->segmentation.found;
+  GatedCluster(calib, raw, o, unsegmented, D);
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
-  if (gated) fig["gated_cloud"] = D->obstacle_cloud.Figures();
-  m->stages.push_back({"cluster", D->cluster.ms, fig});
-  if (!D->cluster.found) return "cluster: " + D->cluster.reason;
-  if (unsegmented) {
-    // Without a mask the disparity alone must show a clearer obstacle (unsegmented_min_height).
-    std::vector<double> z;
-    for (const auto& q : D->cluster.points) z.push_back(q.z());
-    const double top = NthSmallestInPlace(&z, z.size() * 98 / 100);
-    if (top < o.unsegmented_min_height)
-      return "cluster: the segmentation found no obstacle (" + D->segmentation.reason +
-             ") and the highest cluster without it is " + cv::format("%.1f", 1000 * top) + " mm high (< " +
-             cv::format("%.0f", 1000 * o.unsegmented_min_height) + " mm)";
+  fig["region"] = D->region_source.empty() ? "none" : D->region_source;
+  if (geometric) {
+    fig["geometric_cluster"] = D->geometric_cluster.Figures();
+    fig["segmentation_cover"] = D->seg_cover;
   }
+  if (gated) fig["gated_cloud"] = D->obstacle_cloud.Figures();
+  m->stages.push_back({"cluster", t.ms(), fig});
+  if (!D->cluster.found) {
+    if (geometric && !D->geometric_cluster.found && !gated)
+      return "cluster: no obstacle above the floor (" + D->geometric_cluster.reason + ") and no segmentation (" +
+             D->segmentation.reason + ")";
+    return "cluster: " + D->cluster.reason;
+  }
+  if (unsegmented && ClusterTop(D->cluster) < o.unsegmented_min_height)
+    // Without a mask the disparity alone must show a clearer obstacle (unsegmented_min_height).
+    return "cluster: the segmentation found no obstacle (" + D->segmentation.reason +
+           ") and the highest cluster without it is " + cv::format("%.1f", 1000 * ClusterTop(D->cluster)) +
+           " mm high (< " + cv::format("%.0f", 1000 * o.unsegmented_min_height) + " mm)";
   return "";
 }
 
@@ -244,8 +387,8 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
 // Stage 6's evidence besides the points: with a segmentation, the mask's outline in
 // both images (silhouette) or the rays through a ring of pixels just outside it, cast
 // to the floor (free space); without one, the rays to the cluster's floor points.
-BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOptions& o, RobustDetails* D,
-                             std::vector<Eigen::Vector3d>* ray_ends) {
+BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, const std::array<EdgeImage, 2>* images,
+                             const RobustOptions& o, RobustDetails* D, std::vector<Eigen::Vector3d>* ray_ends) {
   const StereoCalib& calib = in.calib;
   BoxFitContext ctx;
   ctx.left_center = D->frame.FromCamera(Eigen::Vector3d::Zero());
@@ -256,12 +399,21 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOpti
   ctx.baseline_sigma_rel = calib.baseline_sigma_rel.value_or(0.0);
   ctx.focal_sigma_rel = calib.focal_sigma_rel.value_or(0.0);
   *ray_ends = D->cluster.floor_points;
+  const bool gated = !D->obstacle_region.empty();
   if (gated && o.silhouette) {
-    ctx.silhouette = Outline(D->segmentation.mask);
-    if (o.silhouette_right) {
+    ctx.silhouette = Outline(D->obstacle_region);
+    if (o.silhouette_right && D->region_source == "segmentation") {
       D->segmentation_right = SegmentRightFromLeft(in.right, D->segmentation, o.segmentation,
-                                                   o.sgbm.min_disparity + o.sgbm.num_disparities);
+                                                   o.sgbm.min_disparity + D->num_disparities);
       if (D->segmentation_right.found) ctx.silhouette_right = Outline(D->segmentation_right.mask);
+    } else if (o.silhouette_right) {
+      ctx.silhouette_right = RightHullOutline(D->obstacle_region, disparity);
+    }
+    if (images && D->region_source != "segmentation") {
+      ctx.views[0] = ViewOf(D->frame, calib, false, in.left.cols, in.left.rows);
+      ctx.views[1] = ViewOf(D->frame, calib, true, in.right.cols, in.right.rows);
+      ctx.edge_images = {&(*images)[0], &(*images)[1]};
+      ctx.edge_search = o.edges;
     }
     ctx.cx_right = calib.cx_right();
     ctx.floor_to_camera_R = D->frame.R;
@@ -270,8 +422,8 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOpti
   } else if (gated) {
     cv::Mat outer, inner;
     const int ko = 2 * o.ring_outer_px + 1, ki = 2 * o.ring_inner_px + 1;
-    cv::dilate(D->segmentation.mask, outer, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ko, ko)));
-    cv::dilate(D->segmentation.mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ki, ki)));
+    cv::dilate(D->obstacle_region, outer, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ko, ko)));
+    cv::dilate(D->obstacle_region, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ki, ki)));
     const Plane& floor = D->floor_plane;
     for (int v = 0; v < outer.rows; ++v)
       for (int u = 0; u < outer.cols; ++u) {
@@ -286,59 +438,17 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, bool gated, const RobustOpti
   return ctx;
 }
 
-// The fitted box's silhouette in the left image (the convex hull of its projected
-// corners); empty when a corner lies behind the camera.
-cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& calib, cv::Size size) {
-  std::vector<cv::Point> px;
-  for (const auto& c : box.Corners()) {
-    const Eigen::Vector3d x = frame.ToCamera(c);
-    if (x.z() <= 1e-6) return cv::Mat();
-    px.emplace_back(cvRound(calib.f() * x.x() / x.z() + calib.cx()),
-                    cvRound(calib.P1(1, 1) * x.y() / x.z() + calib.cy()));
-  }
-  std::vector<cv::Point> hull;
-  cv::convexHull(px, hull);
-  cv::Mat mask = cv::Mat::zeros(size, CV_8UC1);
-  cv::fillConvexPoly(mask, hull, cv::Scalar(255));
-  return mask;
-}
-
-// The obstacle the box describes: dimensions, footprint and distance along the walk
-// (floor frame), and the fit's 1-sigma where its covariance is usable.
-Obstacle ObstacleFromBox(const BoxFitResult& fit) {
-  const Box& b = fit.box;
-  Obstacle ob;
-  ob.length = b.length();
-  ob.width = b.width();
-  ob.height = b.height();
-  const auto corners = b.Corners();
-  double xmin = 1e300, xmax = -1e300;
-  for (int k = 0; k < 4; ++k) {
-    ob.footprint_floor[k] = corners[k];
-    xmin = std::min(xmin, corners[k].x());
-    xmax = std::max(xmax, corners[k].x());
-  }
-  ob.distance = xmin;
-  ob.extent_along_walk = xmax - xmin;
-  if (fit.covariance_ok && AllFinite({fit.sigma_length, fit.sigma_width, fit.sigma_height})) {
-    ob.sigma_length = fit.sigma_length;
-    ob.sigma_width = fit.sigma_width;
-    ob.sigma_height = fit.sigma_height;
-  }
-  return ob;
-}
-
-// Stage 7: the crossing decision on the obstacle's upper bound (decision_sigmas).
-StageReport DecisionStage(const RobustOptions& o, Obstacle* ob) {
-  StageTimer t;
-  const double k = o.decision_sigmas;
-  const double margin_h = k * ob->sigma_height.value_or(0.0);
-  const double margin_x = k * std::max(ob->sigma_length.value_or(0.0), ob->sigma_width.value_or(0.0));
-  ob->decision = Decide(o.robot, ob->height + margin_h, ob->extent_along_walk + margin_x);
-  return {"decision", t.ms(),
-          {{"crossable", ob->decision.crossable}, {"step_height", ob->decision.step_height},
-           {"step_length", ob->decision.step_length}, {"height_margin", margin_h},
-           {"extent_margin", margin_x}}};
+// Stage 6: the box fit on the cluster and the region's evidence ("box_fit").
+void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const RobustOptions& o, RobustDetails* D,
+                 Measurement* m) {
+  std::vector<Eigen::Vector3d> ray_ends;
+  std::optional<std::array<EdgeImage, 2>> images;
+  if (o.geometric_edges && !D->obstacle_region.empty() && D->region_source != "segmentation")
+    images = std::array<EdgeImage, 2>{EdgeImage::From(in.left, o.edges.smooth_sigma_px),
+                                      EdgeImage::From(in.right, o.edges.smooth_sigma_px)};
+  const BoxFitContext ctx = BoxFitEvidence(in, disparity, images ? &*images : nullptr, o, D, &ray_ends);
+  D->box = FitBox(D->cluster.points, ray_ends, ctx, o.box);
+  m->stages.push_back({"box_fit", D->box.ms, D->box.Figures()});
 }
 
 Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
@@ -361,16 +471,26 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   const RawPoints raw = PointCloudStage(in, m.disparity, o, &D, &m);
   // 4. Floor plane from the images (or calib.yml's).
   if (!FloorStage(in.calib, o, &D, &m)) return finish("floor_fit: " + D.floor.reason);
-  // 5. The obstacle cluster above the floor, among the points the segmentation allows.
-  const bool gated = o.use_segmentation && D.segmentation.found;
-  const std::string no_obstacle = ClusterStage(in.calib, raw, gated, o, &D, &m);
+  // 5. The obstacle cluster above the floor, and its region in the image.
+  const std::string no_obstacle = ClusterStage(in, raw, o, &D, &m);
   if (!no_obstacle.empty()) return finish(no_obstacle);
   m.mask = ObstacleMask(D.cluster.points, D.frame, in.calib, in.left.size());
   // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
-  std::vector<Eigen::Vector3d> ray_ends;
-  const BoxFitContext ctx = BoxFitEvidence(in, gated, o, &D, &ray_ends);
-  D.box = FitBox(D.cluster.points, ray_ends, ctx, o.box);
-  m.stages.push_back({"box_fit", D.box.ms, D.box.Figures()});
+  FitBoxStage(in, m.disparity, o, &D, &m);
+  // A segmentation region the box cannot explain (a floor area, a shadow the disparity
+  // could not cut) gives way to the geometric one.
+  if (D.box.ok && !D.geometric_region.empty() && D.region_source == "segmentation" &&
+      D.box.silhouette_rms_px > o.seg_max_rms_px) {
+    m.stages.back().name = "box_fit_segmentation";
+    D.obstacle_region = D.geometric_region;
+    D.region_source = "geometry";
+    GatedCluster(in.calib, raw, o, false, &D);
+    if (!D.cluster.found) return finish("cluster: " + D.cluster.reason);
+    FitBoxStage(in, m.disparity, o, &D, &m);
+    m.stages.back().figures["region"] = "geometry (the segmentation's fit left its outline " +
+                                        cv::format("%.1f", m.stages[m.stages.size() - 2].figures.value("silhouette_rms_px", 0.0)) +
+                                        " px off)";
+  }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
   const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());
   if (!box_mask.empty()) m.mask = box_mask;
@@ -378,7 +498,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   if (!AllFinite({ob.length, ob.width, ob.height, ob.distance, ob.extent_along_walk}))
     return finish("box_fit: the fit gave a non-finite value");
   // 7. Decision.
-  m.stages.push_back(DecisionStage(o, &ob));
+  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
   m.obstacles.push_back(ob);
   return finish("");
 }

@@ -1,15 +1,20 @@
 #pragma once
 // The robust method (issue 4), beside the paper's, stages numbered as they run (each
 // pushes its StageReport into the Measurement, under the name in quotes):
-//   1. "roi": the HSI segmentation's obstacle (the paper's stage 1) widened to the
-//      floor around it                                  pipeline/paper/hsi_segmentation.h
+//   1. "roi": every row where calib.yml's believed floor and an obstacle on it can
+//      appear (geometric_roi), or the HSI segmentation's obstacle (the paper's stage 1)
+//      widened to the floor around it; the segmentation runs either way, as a hint
+//                                                       pipeline/paper/hsi_segmentation.h
 //   2. "sgbm" (or "region_growing"): dense disparity over the ROI
 //                                                       pipeline/stereo/sgbm_disparity.h
 //   3. "point_cloud" (after the optional "refine_triangulation"): VoxelGrid, outlier
 //      removal                                          point_cloud.h, refine_triangulation.h
 //   4. "floor_fit": the floor plane fitted by RANSAC (camera height and pitch from the
 //      images), or calib.yml's                           floor_fit.h
-//   5. "cluster": the obstacle's points above the floor  obstacle_cluster.h
+//   5. "cluster": the obstacle's points above the floor, nearest in the walking path
+//      (geometry), and its region in the image: the segmentation where it agrees with
+//      them, cut to them (shadows and floor texture stay out), else their own outline
+//                                                       obstacle_cluster.h
 //   6. "box_fit": a box fitted with a robust loss and the mask's outline, 1-sigma per
 //      dimension                                        box_fit.h
 //   7. "decision": on the upper bound (decision_sigmas)  core/decision.h
@@ -41,6 +46,38 @@ struct RobustOptions {
   // or finds nothing (the method then works from disparity alone).
   bool use_segmentation = true;
   HsiSegmentationOptions segmentation;
+  // Geometry first (issue 12): with a floor in calib.yml, the ROI is every row from its
+  // horizon (less horizon_margin_px) down, full width, whatever the segmentation says,
+  // and SGBM searches the disparities an obstacle up to max_obstacle_height (m) standing
+  // in view can have (at most max_disparity_frac of the width; pipeline/robust/
+  // floor_model.h MatchingWindowOf). false, or no floor in calib.yml: the segmentation's
+  // ROI below and sgbm.num_disparities.
+  bool geometric_roi = true;
+  double max_obstacle_height = 0.35;
+  double max_disparity_frac = 0.35;
+  int horizon_margin_px = 16;
+  // The segmentation as a hint (geometric_roi): the obstacle is also the nearest
+  // cluster above the floor in the walking path among all points (at least
+  // unsegmented_min_points, unsegmented_min_height high), whose region is the hull of its
+  // pixels grown through the image's above-floor pixels. The segmentation's mask, when
+  // it found one, is the obstacle's region; the geometric region replaces it where the
+  // box fitted to it leaves its outline (seg_max_rms_px), and where there is none.
+  // A region from geometry (every source but "segmentation") places the box less well
+  // than a segmentation's outline: its fit also takes the right view's outline (the
+  // region's pixels moved by their disparities) and, when geometric_edges, the image
+  // edges near the box's projected edges in both views (BoxFitOptions::edge_search_px).
+  bool geometric_edges = true;
+  EdgeSearchOptions edges;
+  // The geometric cluster takes in the clusters (of the same size or larger, ObstacleCluster-
+  // Options::min_cluster_points) whose footprints come this near (m): an untextured box's
+  // disparities lie on its vertical edges alone (its horizontal ones are ambiguous along
+  // the rows), one cluster per edge, up to a box's diagonal apart; while the merged
+  // footprint stays within geometric_max_extent (m) on each floor axis.
+  double geometric_merge_distance = 0.3;
+  double geometric_max_extent = 0.45;
+  // A segmentation region whose fitted box leaves its outline further than this (RMS,
+  // px) is not a box's (good fits sit under 1-2 px): the geometric region replaces it.
+  double seg_max_rms_px = 15.0;
   double roi_margin_frac = 0.6;
   int roi_margin_px = 48;
   // The floor fit needs floor: the ROI also reaches down to the image's bottom row (the
@@ -89,6 +126,10 @@ struct RobustOptions {
   // When the floor cannot be fitted: use calib.yml's floor_plane (if any) instead of
   // giving up.
   bool calib_floor_fallback = true;
+  // A fitted floor further from calib.yml's than this many of its stated sigmas
+  // (camera_height_sigma, pitch_sigma/roll_sigma; at least 1 cm, 1.5 deg) is refused
+  // (within FloorFitOptions' fixed tolerances either way; 0 = those alone).
+  double prior_sigmas = 4.0;
   ObstacleClusterOptions cluster;
   BoxFitOptions box;
   RobotSpec robot;
@@ -110,11 +151,18 @@ struct RobustDetails {
   HsiSegmentationResult segmentation;
   HsiSegmentationResult segmentation_right;
   cv::Rect roi;
+  int num_disparities = 0;          // SGBM's search range (px)
+  bool roi_from_prior = false;      // the ROI and range came from calib.yml's floor (geometric_roi)
   SgbmResult sgbm;
   RefineTriangulationResult refine;
   PointCloudResult cloud;           // every point of the ROI (floor fit)
   PointCloudResult obstacle_cloud;  // the points inside the dilated mask (cluster), when a mask gates them
   cv::Mat obstacle_gate;            // CV_8U the gate used (empty: none)
+  ObstacleClusterResult geometric_cluster;  // the nearest cluster among all points (geometric_roi)
+  cv::Mat obstacle_region;          // CV_8U the obstacle's region (silhouette), empty: none
+  cv::Mat geometric_region;         // CV_8U the geometric cluster's region (empty: none)
+  std::string region_source;        // "segmentation" or "geometry"
+  double seg_cover = 0;             // fraction of the geometric hull inside the dilated segmentation
   FloorFitResult floor;
   Plane floor_plane;                // the floor measured on: the fit's, or calib.yml's
   bool floor_from_calib = false;

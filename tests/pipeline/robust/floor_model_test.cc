@@ -38,6 +38,28 @@ TEST(FloorModel, IdentitiesOfTheDisparityPlane) {
   EXPECT_NEAR(m.Height(100, 470, d.at<float>(470, 100)), 0.0, 1e-5);
 }
 
+// The matching window of a believed floor: the first row is the horizon less the margin,
+// and the search range reaches the top of the tallest obstacle allowed standing on the
+// nearest floor in view.
+TEST(FloorModel, MatchingWindowHoldsTheTallestObstacleInView) {
+  const SynthRig rig(0.45, 10, 0);  // the horizon in view, near row 134
+  const FloorModel m = FloorModel::FromPlane(rig.floor, rig.calib);
+  const MatchingWindow w = MatchingWindowOf(m, 640, 480, 0.3, 1.0, 16);
+  int horizon = 0;
+  while (horizon < 480 && m.Disparity(0, horizon) <= 0) ++horizon;
+  EXPECT_GT(horizon, 100);
+  EXPECT_EQ(w.first_row, horizon - 16);
+  EXPECT_NEAR(w.floor_disparity_bottom, m.Disparity(0, 479), 1e-9);
+  // A 0.3 m box whose front foot is on the bottom row's floor.
+  const double z_floor = m.fx_b / w.floor_disparity_bottom;
+  const double z_top = z_floor - 0.3 * std::sin(10 * M_PI / 180);  // its top edge, nearer by h n.z
+  EXPECT_GE(w.max_disparity, m.fx_b / z_top);
+  EXPECT_LE(w.max_disparity, 1.05 * m.fx_b / z_top + 9);
+  // The cap, and an obstacle taller than the camera: every row.
+  EXPECT_EQ(MatchingWindowOf(m, 640, 480, 0.3, 0.05, 16).max_disparity, 32);
+  EXPECT_EQ(MatchingWindowOf(m, 640, 480, 0.5, 1.0, 16).first_row, 0);
+}
+
 TEST(FloorModel, PriorCovarianceCarriesTheStatedSigmas) {
   const SynthRig rig(0.5, 30, 0);
   FloorModel m = FloorModel::FromPlane(rig.floor, rig.calib);

@@ -95,6 +95,17 @@ TEST(ClusterObstacle, SplitBoxIsMergedBack) {
   EXPECT_EQ(static_cast<int>(merged.points.size()), w.box_points);
 }
 
+TEST(ClusterObstacle, MergeStopsAtTheExtent) {
+  const World w = MakeWorld(0.010);
+  ObstacleClusterOptions o;
+  o.merge_distance = 0.05;
+  o.max_merged_extent = 0.001;  // no merged footprint is this small
+  const ObstacleClusterResult r = ClusterObstacle(w.cloud, w.frame, o);
+  ASSERT_TRUE(r.found);
+  EXPECT_EQ(r.merged, 0);
+  EXPECT_LT(static_cast<int>(r.points.size()), w.box_points);
+}
+
 TEST(ClusterObstacle, NothingInThePath) {
   World w;
   w.cam.R = CameraRotation(0, 30, 0);

@@ -94,5 +94,28 @@ TEST(BuildPointCloud, IsolatedPointIsRemoved) {
   EXPECT_EQ(b.after_outliers, static_cast<int>(b.cloud.size()));
 }
 
+// A full frame's cloud spans metres: at a 2 mm leaf VoxelGrid's 32-bit voxel index
+// overflows and PCL leaves the cloud as it was. Filtered in slabs, two points in each
+// 2 mm voxel of a sparse 4 m x 3 m x 3 m lattice become one.
+TEST(BuildPointCloud, VoxelGridOverMetres) {
+  RawPoints raw;
+  for (double x = -2.0; x <= 2.0; x += 0.25)
+    for (double y = -1.5; y <= 1.5; y += 0.25)
+      for (double z = 0.1; z <= 3.1; z += 0.25)
+        for (int k = 0; k < 2; ++k) {
+          // Voxel centres on the 2 mm grid, the two points 0.4 mm either side.
+          const Eigen::Vector3d c(std::floor(x / 0.002) * 0.002 + 0.001, std::floor(y / 0.002) * 0.002 + 0.001,
+                                  std::floor(z / 0.002) * 0.002 + 0.001);
+          raw.xyz.push_back(c + Eigen::Vector3d::Constant(k ? 0.0004 : -0.0004));
+          raw.uvd.emplace_back(0.f, 0.f, 1.f);
+          raw.bgr.emplace_back(1, 2, 3);
+        }
+  PointCloudOptions o;
+  o.outlier_removal = false;
+  const PointCloudResult r = BuildPointCloud(raw, o);
+  EXPECT_EQ(r.input_points, static_cast<int>(raw.size()));
+  EXPECT_EQ(2 * r.after_voxel, r.input_points);
+}
+
 }  // namespace
 }  // namespace stepover::pipeline

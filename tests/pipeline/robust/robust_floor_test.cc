@@ -109,12 +109,17 @@ TEST(RobustFloor, FitFarFromCalibFloorIsRefused) {
 // The fit is refused against calib.yml's floor and the box measured on that floor. (The
 // scene's own weakly textured floor did this with the renderer before issue 10; with its
 // noise realisation the fit is 2 deg off and stands, so the floor is made untextured here.)
+// This needs the segmentation's ROI (geometric_roi off): over every row below the horizon
+// the far floor's texture-free edges still give RANSAC a plane that stands, and the box
+// is measured on it (the second test).
 TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
   render::Scene scene = testing::LoadRepoScene("small_box_near", 2);
   scene.floor.material.texture.contrast = 0.0;
   const render::StereoPair pair = testing::Render(scene);
   RobustDetails d;
-  const Measurement m = MeasureRobust(testing::InputFromPair(pair), RobustOptions{}, &d);
+  RobustOptions o;
+  o.geometric_roi = false;
+  const Measurement m = MeasureRobust(testing::InputFromPair(pair), o, &d);
   EXPECT_FALSE(d.floor.ok);
   EXPECT_TRUE(d.floor_from_calib);
   ASSERT_FALSE(m.obstacles.empty()) << m.reason;
@@ -123,6 +128,21 @@ TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
   EXPECT_NEAR(m.obstacles[0].length, t.length, 0.004);
   EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
   EXPECT_EQ(m.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib");
+}
+
+TEST(RobustFloor, UntexturedFloorMeasuredOverTheFullFrame) {
+  render::Scene scene = testing::LoadRepoScene("small_box_near", 2);
+  scene.floor.material.texture.contrast = 0.0;
+  const render::StereoPair pair = testing::Render(scene);
+  RobustDetails d;
+  const Measurement m = MeasureRobust(testing::InputFromPair(pair), RobustOptions{}, &d);
+  EXPECT_TRUE(d.roi_from_prior);
+  EXPECT_EQ(d.roi.width, pair.left.cols);
+  ASSERT_FALSE(m.obstacles.empty()) << m.reason;
+  const testing::TruthBox t = testing::TruthOf(pair);
+  EXPECT_NEAR(m.obstacles[0].height, t.height, 0.003);
+  EXPECT_NEAR(m.obstacles[0].length, t.length, 0.004);
+  EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
 }
 
 }  // namespace
