@@ -26,6 +26,10 @@ function(stepover_add_test test_name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # ASan + UBSan run the same work 3-8x slower: the timeout keeps the release margin.
+  if(STEPOVER_SANITIZE)
+    math(EXPR ARG_TIMEOUT "${ARG_TIMEOUT} * 3")
+  endif()
   set_tests_properties(${test_name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
     ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
   if(ARG_LABELS)
