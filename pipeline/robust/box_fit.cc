@@ -32,6 +32,7 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK_GT(max_iterations, 0);
   STEPOVER_CHECK_GE(correlated_points, 1);
   STEPOVER_CHECK_GE(edge_sigma_px, 0);
+  STEPOVER_CHECK_GT(max_edge_sigma, 0);
   STEPOVER_CHECK_GE(disparity_bias_px, 0);
   STEPOVER_CHECK_GE(restart_silhouette_px, 0);
   STEPOVER_CHECK_GT(restart_gain, 0);
@@ -270,6 +271,53 @@ Box BoxFromParams(const double* p) {
   b.cx = p[0], b.cy = p[1], b.yaw_deg = Rad2Deg(p[2]);
   b.size_x = p[3], b.size_y = p[4], b.size_z = p[5];
   return b;
+}
+
+// The left image's outline of the box (the convex hull of its projected corners); empty
+// when a corner lies behind the camera.
+std::vector<cv::Point2f> ProjectedOutline(const double* p, const BoxFitContext& ctx) {
+  std::vector<cv::Point2f> px, hull;
+  for (const auto& c : BoxFromParams(p).Corners()) {
+    const Eigen::Vector3d x = ctx.floor_to_camera_R.transpose() * c + ctx.floor_origin;
+    if (x.z() <= 1e-6) return {};
+    px.emplace_back(static_cast<float>(ctx.fx * x.x() / x.z() + ctx.cx), static_cast<float>(ctx.fy * x.y() / x.z() + ctx.cy));
+  }
+  cv::convexHull(px, hull);
+  return hull;
+}
+
+// How far (px) the outline moves, at most, between two boxes.
+double OutlineShift(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b) {
+  double m = 0;
+  for (const auto& q : a) m = std::max(m, std::abs(cv::pointPolygonTest(b, q, true)));
+  for (const auto& q : b) m = std::max(m, std::abs(cv::pointPolygonTest(a, q, true)));
+  return m;
+}
+
+// The edge term of horizontal extent k (3: size_x, 4: size_y): each of its two faces is
+// placed by the outline to edge_px, so the extent to edge_px / s per face, s the
+// outline's shift (px per m) when that face alone moves. A face the left view cannot
+// see moves the outline little or not at all: an extent seen end-on is unknown (at most
+// `cap`, m) instead of the depth's edge term a frontal view would give.
+double ExtentEdgeSigma(const double* p, int k, const BoxFitContext& ctx, double edge_px, double cap) {
+  const std::vector<cv::Point2f> base = ProjectedOutline(p, ctx);
+  if (base.empty()) return cap;
+  const double delta = 0.005;
+  const double c = std::cos(p[2]), s = std::sin(p[2]);
+  const Eigen::Vector2d axis = k == 3 ? Eigen::Vector2d(c, s) : Eigen::Vector2d(-s, c);
+  double var = 0;
+  for (int side : {-1, 1}) {
+    double q[6];
+    std::copy(p, p + 6, q);
+    q[k] += delta;  // the face on `side` moves out by delta, the other stays
+    q[0] += side * axis.x() * delta / 2;
+    q[1] += side * axis.y() * delta / 2;
+    const std::vector<cv::Point2f> moved = ProjectedOutline(q, ctx);
+    const double px_per_m = moved.empty() ? 0.0 : OutlineShift(base, moved) / delta;
+    const double face = px_per_m > 0 ? std::min(cap, edge_px / px_per_m) : cap;
+    var += face * face;
+  }
+  return std::min(cap, std::sqrt(var));
 }
 
 // Faces whose outward normal looks towards either camera.
@@ -616,8 +664,15 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         return std::sqrt(cov_part * cov_part + sys * sys + floor_part * floor_part +
                          std::pow(res.sigma_scale_rel * size, 2));
       };
-      res.sigma_length = total(res.sigma_length_cov, edge, p[3], 0.0);
-      res.sigma_width = total(res.sigma_width_cov, edge, p[4], 0.0);
+      // With the outline's projection (a silhouette context), each extent's edge term is
+      // its own: foreshortened or hidden faces place it worse than a frontal edge.
+      double edge_x = edge, edge_y = edge;
+      if (options.projected_edge_sigma && !ctx.silhouette.empty()) {
+        edge_x = std::max(edge, ExtentEdgeSigma(p, 3, ctx, options.edge_sigma_px, options.max_edge_sigma));
+        edge_y = std::max(edge, ExtentEdgeSigma(p, 4, ctx, options.edge_sigma_px, options.max_edge_sigma));
+      }
+      res.sigma_length = total(res.sigma_length_cov, edge_x, p[3], 0.0);
+      res.sigma_width = total(res.sigma_width_cov, edge_y, p[4], 0.0);
       res.sigma_height = total(res.sigma_height_cov, bias, p[5], res.sigma_height_floor);
       res.covariance_ok = std::isfinite(res.sigma_length) && std::isfinite(res.sigma_width) &&
                           std::isfinite(res.sigma_height);

@@ -49,6 +49,12 @@ struct BoxFitOptions {
   // neighbourhood mean grows it by ~0.7 px (measured on paper_box), so ~1 px each.
   double edge_sigma_px = 1.0;
   double disparity_bias_px = 0.05;
+  // With a silhouette, the length's and width's edge terms come from how far the box's
+  // projected outline moves when each face moves (box_fit.cc ExtentEdgeSigma): a face
+  // seen obliquely or not at all places its extent worse (at most max_edge_sigma, m);
+  // never less than the frontal term above.
+  bool projected_edge_sigma = true;
+  double max_edge_sigma = 0.5;
   // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
   // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
   // restart from the silhouette's own box, at the initial yaw and turned 90 deg, and keep

@@ -25,6 +25,7 @@ void ObstacleClusterOptions::Check() const {
   STEPOVER_CHECK_GT(max_distance, 0);
   STEPOVER_CHECK_GE(merge_distance, 0);
   STEPOVER_CHECK_GT(max_merged_extent, 0);
+  STEPOVER_CHECK_GE(min_merge_points, 0);
   STEPOVER_CHECK_GE(disparity_sigma_px, 0);
   STEPOVER_CHECK_GE(height_sigmas, 0);
 }
@@ -73,12 +74,15 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   std::vector<pcl::PointIndices> clusters;
   pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
   ec.setClusterTolerance(options.cluster_tolerance);
-  ec.setMinClusterSize(options.min_cluster_points);
+  const int min_merge = options.min_merge_points > 0 ? std::min(options.min_merge_points, options.min_cluster_points)
+                                                     : options.min_cluster_points;
+  ec.setMinClusterSize(min_merge);
   ec.setMaxClusterSize(options.max_cluster_points);
   ec.setSearchMethod(tree);
   ec.setInputCloud(above);
   ec.extract(clusters);
-  res.clusters = static_cast<int>(clusters.size());
+  res.clusters = 0;
+  for (const auto& c : clusters) res.clusters += static_cast<int>(c.indices.size()) >= options.min_cluster_points;
 
   // The cluster in the walking path (its centroid within the path) nearest ahead.
   int best = -1;
@@ -91,12 +95,13 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
       xmin = std::min(xmin, above_floor_frame[k].x());
     }
     mean /= static_cast<double>(clusters[c].indices.size());
+    if (static_cast<int>(clusters[c].indices.size()) < options.min_cluster_points) continue;  // merged only
     if (std::abs(mean.y()) > options.path_half_width || mean.x() <= 0 || xmin > options.max_distance) continue;
     ++res.in_path;
     if (xmin < best_x) best_x = xmin, best = static_cast<int>(c);
   }
   if (best < 0) {
-    res.reason = clusters.empty() ? "points above the floor form no cluster of " +
+    res.reason = res.clusters == 0 ? "points above the floor form no cluster of " +
                                         std::to_string(options.min_cluster_points) + "+ points"
                                   : "no cluster in the walking path (" + std::to_string(clusters.size()) +
                                         " outside it)";

@@ -33,6 +33,9 @@ struct ObstacleClusterOptions {
   double merge_distance = 0.015;
   // ... unless the merged footprint would grow longer than this on either floor axis (m).
   double max_merged_extent = 1e9;
+  // Clusters of at least this many points (when fewer than min_cluster_points; 0 = the
+  // same) may be merged into the chosen one, though too small to be chosen themselves.
+  int min_merge_points = 0;
   // Take every cluster in the walking path (when the points were already restricted to
   // one segmented obstacle, its faces may split into several clusters).
   bool merge_all = false;

@@ -44,9 +44,11 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_LE(max_disparity_frac, 1.0);
   STEPOVER_CHECK_GE(horizon_margin_px, 0);
   STEPOVER_CHECK_GE(seg_max_rms_px, 0.0);
+  STEPOVER_CHECK_GE(seg_min_cover, 0.0);
   STEPOVER_CHECK_GE(prior_sigmas, 0.0);
   STEPOVER_CHECK_GE(geometric_merge_distance, 0.0);
   STEPOVER_CHECK_GT(geometric_max_extent, 0.0);
+  STEPOVER_CHECK_GE(geometric_min_merge_points, 0);
   edges.Check();
 }
 
@@ -229,6 +231,7 @@ double ClusterTop(const ObstacleClusterResult& c) {
 // among all points, held to the stricter unsegmented_* thresholds.
 void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D) {
   ObstacleClusterOptions co = o.cluster;
+  co.min_merge_points = o.geometric_min_merge_points;
   co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   co.merge_distance = std::max(co.merge_distance, o.geometric_merge_distance);
   co.max_merged_extent = std::min(co.max_merged_extent, o.geometric_max_extent);
@@ -289,7 +292,7 @@ void RegionStage(const StereoInput& in, const RawPoints& raw, const RobustOption
     if (seg && h_area > 0)
       D->seg_cover = cv::countNonZero(D->geometric_region & Dilated(D->segmentation.mask, 3)) / double(h_area);
   }
-  if (seg) {
+  if (seg && (D->geometric_region.empty() || D->seg_cover >= o.seg_min_cover)) {
     D->obstacle_region = D->segmentation.mask;
     D->region_source = "segmentation";
   } else if (!D->geometric_region.empty()) {
@@ -339,6 +342,12 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
   const bool gated = !D->obstacle_region.empty();
   const bool unsegmented = !gated && o.use_segmentation && !D->segmentation.found;
   GatedCluster(calib, raw, o, unsegmented, D);
+  if (!D->cluster.found && D->region_source == "segmentation" && !D->geometric_region.empty()) {
+    // Nothing stands above the floor inside the segmentation's mask: the geometric region.
+    D->obstacle_region = D->geometric_region;
+    D->region_source = "geometry";
+    GatedCluster(calib, raw, o, false, D);
+  }
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
   fig["region"] = D->region_source.empty() ? "none" : D->region_source;
@@ -478,18 +487,35 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
   FitBoxStage(in, m.disparity, o, &D, &m);
   // A segmentation region the box cannot explain (a floor area, a shadow the disparity
-  // could not cut) gives way to the geometric one.
+  // could not cut) gives way to the geometric one, when the box fitted to that explains
+  // it at least twice as well (seg_max_rms_px; else the segmentation's fit stands).
   if (D.box.ok && !D.geometric_region.empty() && D.region_source == "segmentation" &&
       D.box.silhouette_rms_px > o.seg_max_rms_px) {
-    m.stages.back().name = "box_fit_segmentation";
+    const BoxFitResult seg_box = D.box;
+    const ObstacleClusterResult seg_cluster = D.cluster;
+    const cv::Mat seg_region = D.obstacle_region, seg_gate = D.obstacle_gate;
     D.obstacle_region = D.geometric_region;
     D.region_source = "geometry";
     GatedCluster(in.calib, raw, o, false, &D);
-    if (!D.cluster.found) return finish("cluster: " + D.cluster.reason);
-    FitBoxStage(in, m.disparity, o, &D, &m);
-    m.stages.back().figures["region"] = "geometry (the segmentation's fit left its outline " +
-                                        cv::format("%.1f", m.stages[m.stages.size() - 2].figures.value("silhouette_rms_px", 0.0)) +
-                                        " px off)";
+    bool keep = false;
+    if (D.cluster.found) {
+      FitBoxStage(in, m.disparity, o, &D, &m);
+      keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * seg_box.silhouette_rms_px;
+      m.stages.back().name = "box_fit_geometry";
+      m.stages.back().figures["kept"] = keep;
+    }
+    if (keep) {
+      m.stages[m.stages.size() - 2].name = "box_fit_segmentation";
+      m.stages.back().name = "box_fit";
+      m.stages.back().figures["region"] = "geometry (the segmentation's fit left its outline " +
+                                          cv::format("%.1f", seg_box.silhouette_rms_px) + " px off)";
+    } else {
+      D.box = seg_box;
+      D.cluster = seg_cluster;
+      D.obstacle_region = seg_region;
+      D.obstacle_gate = seg_gate;
+      D.region_source = "segmentation";
+    }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
   const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());

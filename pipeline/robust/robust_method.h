@@ -60,8 +60,10 @@ struct RobustOptions {
   // cluster above the floor in the walking path among all points (at least
   // unsegmented_min_points, unsegmented_min_height high), whose region is the hull of its
   // pixels grown through the image's above-floor pixels. The segmentation's mask, when
-  // it found one, is the obstacle's region; the geometric region replaces it where the
-  // box fitted to it leaves its outline (seg_max_rms_px), and where there is none.
+  // it found one that covers at least seg_min_cover of the geometric region (dilated by
+  // 3 px), is the obstacle's region; the geometric region replaces it where nothing
+  // stands above the floor inside it, where the box fitted to it leaves its outline
+  // (seg_max_rms_px), and where there is no mask.
   // A region from geometry (every source but "segmentation") places the box less well
   // than a segmentation's outline: its fit also takes the right view's outline (the
   // region's pixels moved by their disparities) and, when geometric_edges, the image
@@ -75,9 +77,16 @@ struct RobustOptions {
   // footprint stays within geometric_max_extent (m) on each floor axis.
   double geometric_merge_distance = 0.3;
   double geometric_max_extent = 0.45;
+  // Clusters smaller than unsegmented_min_points merged too when at least this many
+  // points (0 = none: on the tune half, merging pieces of 60+ points mended 11 runs, a
+  // box's short edge, and broke 11, by 70-370 mm, noise near the box).
+  int geometric_min_merge_points = 0;
   // A segmentation region whose fitted box leaves its outline further than this (RMS,
-  // px) is not a box's (good fits sit under 1-2 px): the geometric region replaces it.
+  // px) may not be a box's (good fits sit under 1-2 px; a mask with a shadow, 15-20 px;
+  // a floor area, 35-210 px): the geometric region replaces it when the box fitted to
+  // that leaves its own outline less than half as far.
   double seg_max_rms_px = 15.0;
+  double seg_min_cover = 0.3;
   double roi_margin_frac = 0.6;
   int roi_margin_px = 48;
   // The floor fit needs floor: the ROI also reaches down to the image's bottom row (the

@@ -1,6 +1,7 @@
 // The obstacle cluster on a synthetic cloud, no rendering: a floor, the box in the
 // walking path, a farther one in the path, one beside it and a speck of noise, seen
 // from a pitched rig. The nearest box in the path is chosen, with exactly its points.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -104,6 +105,27 @@ TEST(ClusterObstacle, MergeStopsAtTheExtent) {
   ASSERT_TRUE(r.found);
   EXPECT_EQ(r.merged, 0);
   EXPECT_LT(static_cast<int>(r.points.size()), w.box_points);
+}
+
+// A piece too small to be chosen (a box's short edge) merges into the chosen cluster
+// when min_merge_points allows it.
+TEST(ClusterObstacle, SmallPiecesMergeIntoTheChosenOne) {
+  World w = MakeWorld();
+  const int piece = AddBox(&w, 0.40, 0.09, 0.012, 0.012, 0.04);  // 4 cm beside the near box
+  ASSERT_LT(piece, 60);
+  ASSERT_GT(piece, 10);
+  ObstacleClusterOptions o;
+  o.merge_distance = 0.05;
+  const ObstacleClusterResult alone = ClusterObstacle(w.cloud, w.frame, o);
+  ASSERT_TRUE(alone.found);
+  EXPECT_EQ(alone.merged, 0);
+  EXPECT_EQ(static_cast<int>(alone.points.size()), w.box_points);
+  o.min_merge_points = 10;
+  const ObstacleClusterResult merged = ClusterObstacle(w.cloud, w.frame, o);
+  ASSERT_TRUE(merged.found);
+  EXPECT_EQ(merged.merged, 1);
+  EXPECT_EQ(static_cast<int>(merged.points.size()), w.box_points + piece);
+  EXPECT_EQ(merged.clusters, alone.clusters);  // pieces are not counted as clusters
 }
 
 TEST(ClusterObstacle, NothingInThePath) {
