@@ -47,8 +47,11 @@ struct BoxFitOptions {
   // disparity bias (px) for height, turned into metres at the box's depth. The edges
   // come from a binary mask: +-0.5 px quantisation, and the HSI segmentation's 4x4
   // neighbourhood mean grows it by ~0.7 px (measured on paper_box), so ~1 px each.
+  // The disparity bias: 0.08 px on the broad sweep's tune half (with 0.05, once the
+  // floor is fitted over the full frame and its own term all but vanishes, |e| <= 2
+  // sigma held for 88 % of heights there and 89 % on the default sweep).
   double edge_sigma_px = 1.0;
-  double disparity_bias_px = 0.05;
+  double disparity_bias_px = 0.08;
   // With a silhouette, the length's and width's edge terms come from how far the box's
   // projected outline moves when each face moves (box_fit.cc ExtentEdgeSigma): a face
   // seen obliquely or not at all places its extent worse (at most max_edge_sigma, m);
