@@ -46,6 +46,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(seg_max_rms_px, 0.0);
   STEPOVER_CHECK_GE(seg_min_cover, 0.0);
   STEPOVER_CHECK_GE(prior_sigmas, 0.0);
+  STEPOVER_CHECK_GT(max_box_size, 0.0);
   STEPOVER_CHECK_GE(geometric_merge_distance, 0.0);
   STEPOVER_CHECK_GT(geometric_max_extent, 0.0);
   STEPOVER_CHECK_GE(geometric_min_merge_points, 0);
@@ -523,6 +524,9 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   Obstacle ob = ObstacleFromBox(D.box);
   if (!AllFinite({ob.length, ob.width, ob.height, ob.distance, ob.extent_along_walk}))
     return finish("box_fit: the fit gave a non-finite value");
+  if (std::max({ob.length, ob.width, ob.height}) > o.max_box_size)
+    return finish("box_fit: the fitted box is " + cv::format("%.2f x %.2f x %.2f", ob.length, ob.width, ob.height) +
+                  " m, larger than any obstacle (max_box_size " + cv::format("%.1f", o.max_box_size) + " m)");
   // 7. Decision.
   m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
   m.obstacles.push_back(ob);

@@ -152,6 +152,9 @@ struct RobustOptions {
   // extent along the walk plus this many 1-sigma (where the fit gives a sigma), so an
   // underestimate within the method's own uncertainty does not make the step too low.
   double decision_sigmas = 2.0;
+  // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
+  // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
+  double max_box_size = 2.0;
   void Check() const;
 };
 
