@@ -315,7 +315,7 @@ STEPOVER_VECTORISE int OcclusionRays(int n, float tx, float ty, float tz, const 
 
 // 255 where outside, or where the occlusion ray was blocked (tfar = -inf; inactive: -1).
 STEPOVER_VECTORISE void Occluded(int n, const float* __restrict tfar, uint8_t* __restrict outside) {
-  for (int i = 0; i < n; ++i) outside[i] = (outside[i] != 0) | (tfar[i] < -1.0f) ? 255 : 0;
+  for (int i = 0; i < n; ++i) outside[i] = ((outside[i] != 0) | (tfar[i] < -1.0f)) ? 255 : 0;
 }
 
 // The pixel values from their sums over the samples, BGR.
