@@ -37,6 +37,11 @@ nlohmann::json ObstacleClusterResult::Figures() const {
   return j;
 }
 
+double ObstacleClusterOptions::HeightThreshold(double depth, double focal_baseline) const {
+  if (focal_baseline <= 0 || height_sigmas <= 0) return min_height;
+  return std::max(min_height, height_sigmas * depth * depth * disparity_sigma_px / focal_baseline);
+}
+
 ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& frame,
                                       const ObstacleClusterOptions& options, double focal_baseline) {
   options.Check();
@@ -47,12 +52,7 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   std::vector<Eigen::Vector3d> above_floor_frame;
   for (size_t i = 0; i < cloud.size(); ++i) {
     const Eigen::Vector3d q = frame.FromCamera(cloud.xyz[i]);
-    double threshold = options.min_height;
-    if (focal_baseline > 0 && options.height_sigmas > 0) {
-      const double z = cloud.xyz[i].z();
-      threshold = std::max(threshold, options.height_sigmas * z * z * options.disparity_sigma_px / focal_baseline);
-    }
-    if (q.z() < threshold) {
+    if (q.z() < options.HeightThreshold(cloud.xyz[i].z(), focal_baseline)) {
       res.floor_points.push_back(q);
       continue;
     }

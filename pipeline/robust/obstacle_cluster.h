@@ -40,6 +40,9 @@ struct ObstacleClusterOptions {
   // one segmented obstacle, its faces may split into several clusters).
   bool merge_all = false;
   void Check() const;
+  // How high above the floor a point at this depth (m) must be to stand above it (m):
+  // max(min_height, height_sigmas * sigma_Z) with f B = focal_baseline (px m; 0 = no depth term).
+  double HeightThreshold(double depth, double focal_baseline) const;
 };
 
 struct ObstacleClusterResult {

@@ -238,9 +238,10 @@ void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, Rob
   co.max_merged_extent = std::min(co.max_merged_extent, o.geometric_max_extent);
   D->geometric_cluster = ClusterObstacle(D->cloud.cloud, D->frame, co, calib.f() * calib.baseline());
   ObstacleClusterResult& g = D->geometric_cluster;
-  if (g.found && ClusterTop(g) < o.unsegmented_min_height) {
+  const double top = g.found ? ClusterTop(g) : 0.0;
+  if (g.found && top < o.unsegmented_min_height) {
     g.found = false;
-    g.reason = "the highest cluster is " + cv::format("%.1f", 1000 * ClusterTop(g)) + " mm high (< " +
+    g.reason = "the highest cluster is " + cv::format("%.1f", 1000 * top) + " mm high (< " +
                cv::format("%.0f", 1000 * o.unsegmented_min_height) + " mm)";
   }
 }
@@ -256,9 +257,7 @@ cv::Mat GeometricRegion(const StereoInput& in, const RawPoints& raw, const Robus
   cv::Mat above = cv::Mat::zeros(size, CV_8U);
   for (size_t i = 0; i < raw.size(); ++i) {
     const double z = D->frame.FromCamera(raw.xyz[i]).z();
-    const double depth = raw.xyz[i].z();
-    const double sigma_z = fb > 0 ? depth * depth * o.cluster.disparity_sigma_px / fb : 0.0;
-    if (z < std::max(o.cluster.min_height, o.cluster.height_sigmas * sigma_z) || z > o.cluster.max_height) continue;
+    if (z < o.cluster.HeightThreshold(raw.xyz[i].z(), fb) || z > o.cluster.max_height) continue;
     above.at<uchar>(static_cast<int>(raw.uvd[i][1]), static_cast<int>(raw.uvd[i][0])) = 255;
   }
   cv::morphologyEx(above, above, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));

@@ -12,8 +12,8 @@
 //   4. "floor_fit": the floor plane fitted by RANSAC (camera height and pitch from the
 //      images), or calib.yml's                           floor_fit.h
 //   5. "cluster": the obstacle's points above the floor, nearest in the walking path
-//      (geometry), and its region in the image: the segmentation where it agrees with
-//      them, cut to them (shadows and floor texture stay out), else their own outline
+//      (geometry), and its region in the image: the segmentation's mask where it agrees
+//      with them, else their own region grown through the image
 //                                                       obstacle_cluster.h
 //   6. "box_fit": a box fitted with a robust loss and the mask's outline, 1-sigma per
 //      dimension                                        box_fit.h
@@ -64,7 +64,7 @@ struct RobustOptions {
   // 3 px), is the obstacle's region; the geometric region replaces it where nothing
   // stands above the floor inside it, where the box fitted to it leaves its outline
   // (seg_max_rms_px), and where there is no mask.
-  // A region from geometry (every source but "segmentation") places the box less well
+  // A region from geometry (region_source "geometry") places the box less well
   // than a segmentation's outline: its fit also takes the right view's outline (the
   // region's pixels moved by their disparities) and, when geometric_edges, the image
   // edges near the box's projected edges in both views (BoxFitOptions::edge_search_px).
