@@ -175,15 +175,19 @@ RawPoints PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const
 // (calib_floor_fallback). False when there is neither.
 bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D, Measurement* m) {
   FloorFitOptions fo = o.floor;
-  // calib.yml's floor, where it states its sigmas, holds the fit to prior_sigmas of them
-  // (at least 1 cm and 1.5 deg): on a few weakly textured patches RANSAC can find a box's
-  // face or top within the fixed tolerances.
-  if (o.prior_sigmas > 0 && calib.camera_height_sigma)
-    fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * *calib.camera_height_sigma));
-  if (o.prior_sigmas > 0 && (calib.pitch_sigma || calib.roll_sigma))
-    fo.max_prior_angle_deg =
-        std::min(fo.max_prior_angle_deg,
-                 std::max(1.5, o.prior_sigmas * std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))));
+  // calib.yml's floor holds the fit to prior_sigmas of its sigmas (those it states, else
+  // prior_height_sigma and prior_tilt_sigma_deg, the belief the height's sigma takes too;
+  // at least 1 cm and 1.5 deg): on a weakly textured floor RANSAC can take a box's face or
+  // top, or the few textured patches, within the fixed tolerances (small_box_near's
+  // refined disparities: a floor 39 mm high).
+  if (o.prior_sigmas > 0 && calib.floor_plane) {
+    const double h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
+    const double tilt = (calib.pitch_sigma || calib.roll_sigma)
+                            ? std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))
+                            : o.prior_tilt_sigma_deg;
+    fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * h));
+    fo.max_prior_angle_deg = std::min(fo.max_prior_angle_deg, std::max(1.5, o.prior_sigmas * tilt));
+  }
   D->floor = FitFloor(D->cloud.cloud, calib, fo);
   nlohmann::json fig = D->floor.Figures();
   D->floor_plane = D->floor.plane;

@@ -135,9 +135,10 @@ struct RobustOptions {
   // When the floor cannot be fitted: use calib.yml's floor_plane (if any) instead of
   // giving up.
   bool calib_floor_fallback = true;
-  // A fitted floor further from calib.yml's than this many of its stated sigmas
-  // (camera_height_sigma, pitch_sigma/roll_sigma; at least 1 cm, 1.5 deg) is refused
-  // (within FloorFitOptions' fixed tolerances either way; 0 = those alone).
+  // A fitted floor further from calib.yml's than this many of its sigmas (those it states,
+  // camera_height_sigma and pitch_sigma/roll_sigma, else prior_height_sigma and
+  // prior_tilt_sigma_deg; at least 1 cm, 1.5 deg) is refused (within FloorFitOptions'
+  // fixed tolerances either way; 0 = those alone).
   double prior_sigmas = 4.0;
   ObstacleClusterOptions cluster;
   BoxFitOptions box;

@@ -145,5 +145,25 @@ TEST(RobustFloor, UntexturedFloorMeasuredOverTheFullFrame) {
   EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
 }
 
+// small_box_near as shipped: its floor's noise texture is smooth at the pixel scale (SGBM's
+// disparities on it are 1-2 px off in bands) and the refinement keeps its few textured
+// patches and the box. RANSAC then takes a floor 39 mm above calib.yml's. calib.yml states
+// no sigmas, so the fit is held to RobustOptions' prior ones (4 x 5 mm, at least 1 cm):
+// refused, the box is measured on calib.yml's floor. Before, the fit stood within the
+// fixed 6 cm tolerance, nothing stood above it, and the unrefined fallback's region took in
+// the near floor (length +108 mm).
+TEST(RobustFloor, WeaklyTexturedFloorHeldToThePrior) {
+  const render::StereoPair pair = testing::Render(testing::LoadRepoScene("small_box_near", 2));
+  RobustDetails d;
+  const Measurement m = MeasureRobust(testing::InputFromPair(pair), RobustOptions{}, &d);
+  ASSERT_FALSE(m.obstacles.empty()) << m.reason;
+  EXPECT_TRUE(d.floor_from_calib) << d.floor.reason;
+  EXPECT_EQ(m.Stage("refined_attempt"), nullptr);
+  const testing::TruthBox t = testing::TruthOf(pair);
+  EXPECT_NEAR(m.obstacles[0].height, t.height, 0.003);
+  EXPECT_NEAR(m.obstacles[0].length, t.length, 0.003);
+  EXPECT_NEAR(m.obstacles[0].width, t.width, 0.003);
+}
+
 }  // namespace
 }  // namespace stepover::pipeline
