@@ -15,6 +15,15 @@ stepover_add_test(eval/sweep SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/sweep_test.c
 stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_test.cc DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
 stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)
+# The accuracy gate on 24 draws from the broad sweep (about 45 s on 2 cores here), label
+# `accuracy`: the sanitizer pass leaves it out (it checks numbers, not memory; the same
+# code runs in the other tests there).
+if(STEPOVER_TESTS)
+set_property(TEST eval/ci_check APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=CiCheck.*")
+add_test(NAME eval/ci_broad_check COMMAND test_eval_ci_check --gtest_filter=CiBroad.*)
+set_tests_properties(eval/ci_broad_check PROPERTIES TIMEOUT 600 LABELS accuracy
+  ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
+endif()
 # Every output file read the way its users read it, with OpenCV (issue 11).
 stepover_add_test(eval/user_formats SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/user_formats_test.cc
   DEPS stepover_eval TIMEOUT 120)

@@ -64,11 +64,12 @@ std::string Bound::Describe() const {
 
 std::string BoundResult::Line() const {
   std::ostringstream ss;
-  ss << (ok ? "ok     " : "BROKEN ") << bound.Describe() << ": " << Num(value) << " (limit ";
+  ss << (ok ? "ok     " : bound.gap.empty() ? "BROKEN " : "GAP    ") << bound.Describe() << ": " << Num(value) << " (limit ";
   if (bound.has_max) ss << "<= " << Num(bound.max);
   if (bound.has_max && bound.has_min) ss << ", ";
   if (bound.has_min) ss << ">= " << Num(bound.min);
   ss << "; n = " << n << (n == 0 ? ", no run matches" : "") << ")";
+  if (!bound.gap.empty()) ss << (ok ? " [gap closed, it was: " : " [known gap: ") << bound.gap << "]";
   return ss.str();
 }
 
@@ -79,19 +80,24 @@ std::vector<Bound> ParseBounds(const json& j, const std::string& file) {
     if (it.key() != "bounds" && it.key() != "description")
       throw InputError(file, it.key(), "bounds or description (unknown key)");
   std::vector<Bound> out;
-  static const std::set<std::string> kKeys = {"method", "metric", "axis", "min", "max", "where", "note"};
+  static const std::set<std::string> kKeys = {"method", "metric", "axis", "min", "max", "where", "note", "gap"};
   for (size_t i = 0; i < j["bounds"].size(); ++i) {
     const json& b = j["bounds"][i];
     const std::string key = "bounds[" + std::to_string(i) + "]";
     if (!b.is_object()) throw InputError(file, key, "an object with metric and min or max");
     for (auto it = b.begin(); it != b.end(); ++it)
       if (!kKeys.count(it.key()))
-        throw InputError(file, key + "." + it.key(), "one of method, metric, axis, min, max, where, note (unknown key)");
+        throw InputError(file, key + "." + it.key(), "one of method, metric, axis, min, max, where, note, gap (unknown key)");
     Bound bound;
     if (b.contains("method")) {
       if (!b["method"].is_string() || b["method"].get<std::string>().empty())
         throw InputError(file, key + ".method", "a method name such as paper or robust");
       bound.method = b["method"].get<std::string>();
+    }
+    if (b.contains("gap")) {
+      if (!b["gap"].is_string() || b["gap"].get<std::string>().empty())
+        throw InputError(file, key + ".gap", "a non-empty text: the goal's measured gap");
+      bound.gap = b["gap"].get<std::string>();
     }
     if (!b.contains("metric") || !b["metric"].is_string())
       throw InputError(file, key + ".metric", "one of abs_error_mm.mean|p95|max, rel_error_pct.mean|p95|max, sigma_coverage.1|2|3, detection_rate, decision_accuracy, unsafe_rate");

@@ -23,6 +23,10 @@ struct Bound {
   bool has_min = false, has_max = false;
   double min = 0, max = 0;
   nlohmann::json where = nlohmann::json::object();
+  // Extension: a goal the methods do not meet yet, and the measured gap ("gap": text). A
+  // broken bound with a gap is reported (GAP) and does not fail `check` unless --strict;
+  // the limit stays the goal's. One that holds again is reported as closed.
+  std::string gap;
   std::string Describe() const;
 };
 
@@ -31,7 +35,8 @@ struct BoundResult {
   int n = 0;            // runs selected
   double value = NAN;   // the measured metric
   bool ok = false;
-  std::string Line() const;  // "ok     <desc>: value 1.23 <= 2.0 (n = 40)"
+  bool Fails(bool strict) const { return !ok && (strict || bound.gap.empty()); }
+  std::string Line() const;  // "ok     <desc>: value 1.23 <= 2.0 (n = 40)"; GAP for a known gap
 };
 
 // Strict parsing; InputError (exit 2) naming the file and the key.

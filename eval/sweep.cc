@@ -138,6 +138,43 @@ Sweep LoadSweep(const std::string& path) {
   return ParseSweep(ojson::parse(text), path, fs::path(path).parent_path().string());
 }
 
+namespace {
+// Extension: random.like names another sweep file (relative to this one) whose random
+// draws this sweep shares: its ranges, choices and require, each overridden by this
+// file's own (a choice factor by name, a range by path; require as a whole). The count
+// is this file's. The draws' seeds come from this sweep's name: new scenes of the same
+// space (a CI sweep drawn from the broad one, say).
+ojson RandomLike(const ojson& r, const std::string& file, const std::string& base_dir) {
+  if (!r.contains("like")) return r;
+  if (!r["like"].is_string() || r["like"].get<std::string>().empty())
+    throw InputError(file, "random.like", "the path of another sweep file (relative to this one)");
+  fs::path like = r["like"].get<std::string>();
+  if (like.is_relative()) like = fs::path(base_dir.empty() ? "." : base_dir) / like;
+  const std::string lf = like.lexically_normal().string();
+  std::error_code ec;
+  if (!fs::is_regular_file(lf, ec)) throw InputError(file, "random.like", "an existing sweep file (" + lf + " not found)");
+  const std::string text = ReadFile(lf);
+  ParseJsonText(text, lf);
+  const ojson other = ojson::parse(text);
+  if (!other.is_object() || !other.contains("random") || !other["random"].is_object())
+    throw InputError(lf, "random", "random draws (the sweep that " + file + " names in random.like)");
+  if (other["random"].contains("like"))
+    throw InputError(file, "random.like", "a sweep without random.like of its own (" + lf + " has one)");
+  ojson out = other["random"];
+  out.erase("count");
+  for (auto it = r.begin(); it != r.end(); ++it) {
+    if (it.key() == "like") continue;
+    if ((it.key() == "choices" || it.key() == "ranges") && it.value().is_object() && out.contains(it.key()) &&
+        out[it.key()].is_object()) {
+      for (auto kv = it.value().begin(); kv != it.value().end(); ++kv) out[it.key()][kv.key()] = kv.value();
+    } else {
+      out[it.key()] = it.value();
+    }
+  }
+  return out;
+}
+}  // namespace
+
 Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& base_dir) {
   Sweep s;
   s.file = file;
@@ -262,12 +299,12 @@ Sweep ParseSweep(const ojson& doc, const std::string& file, const std::string& b
   };
 
   if (doc.contains("random")) {
-    const ojson& r = doc["random"];
-    if (!r.is_object()) throw InputError(file, "random", "an object with count and ranges");
-    static const std::set<std::string> kRandomKeys = {"count", "ranges", "choices", "require"};
-    for (auto it = r.begin(); it != r.end(); ++it)
+    if (!doc["random"].is_object()) throw InputError(file, "random", "an object with count and ranges");
+    static const std::set<std::string> kRandomKeys = {"count", "ranges", "choices", "require", "like"};
+    for (auto it = doc["random"].begin(); it != doc["random"].end(); ++it)
       if (!kRandomKeys.count(it.key()))
-        throw InputError(file, "random." + it.key(), "count, ranges, choices or require (unknown key)");
+        throw InputError(file, "random." + it.key(), "count, ranges, choices, require or like (unknown key)");
+    const ojson r = RandomLike(doc["random"], file, base_dir);
     if (r.contains("count")) {
       if (!r["count"].is_number_integer() || r["count"].get<long>() < 0 || r["count"].get<long>() > 100000)
         throw InputError(file, "random.count", "an integer in [0, 100000]");

@@ -16,6 +16,8 @@ cd "$(dirname "$0")/.."
 mode=${1:-release}
 [ $# -gt 0 ] && shift
 labels=(-LE slurm)
+# The sanitizer pass leaves out the accuracy gate (eval/ci_broad_check): numbers, not memory.
+[ "$mode" = sanitize ] && labels=(-LE 'slurm|accuracy')
 if [ "$mode" = slurm ]; then
   scripts/setup.sh slurm
   dir=$(scripts/build.sh release | tail -n 1)

@@ -184,6 +184,7 @@ TEST(Check, BadBoundsAreInputErrors) {
   bad(R"({"bounds": [{"metric": "detection_rate"}]})", "bounds[0]");
   bad(R"({"bounds": [{"metric": "unsafe_rate", "max": 0, "where": {"x": [3, 1]}}]})", "bounds[0].where.x");
   bad(R"({"bounds": [{"metric": "unsafe_rate", "maximum": 0}]})", "bounds[0].maximum");
+  bad(R"({"bounds": [{"metric": "unsafe_rate", "max": 0, "gap": ""}]})", "bounds[0].gap");
 }
 
 // The exit code; stdout in *out.
@@ -210,6 +211,18 @@ TEST(CheckBinary, ExitCodes) {
   EXPECT_NE(out.find("ok     robust abs_error_mm.max[height]"), std::string::npos) << out;
   EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/broken.json", &out), 1) << out;
   EXPECT_NE(out.find("BROKEN robust abs_error_mm.p95[height]: 8.6"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 of 2 bounds broken"), std::string::npos) << out;
+  // A known gap (a goal not met yet, "gap"): reported, not failing unless --strict; the
+  // limit stays the goal's. A gap that holds again is reported closed.
+  WriteFileAtomic(dir + "/gap.json", R"({"bounds": [
+    {"method": "robust", "metric": "detection_rate", "min": 0.85, "gap": "0.8 measured"},
+    {"method": "robust", "metric": "abs_error_mm.p95", "axis": "height", "max": 2.0, "gap": "8.6 mm measured"}]})");
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/gap.json", &out), 0) << out;
+  EXPECT_NE(out.find("GAP    robust abs_error_mm.p95[height]: 8.6 (limit <= 2;"), std::string::npos) << out;
+  EXPECT_NE(out.find("[known gap: 8.6 mm measured]"), std::string::npos) << out;
+  EXPECT_NE(out.find("[gap closed, it was: 0.8 measured]"), std::string::npos) << out;
+  EXPECT_NE(out.find("0 of 2 bounds broken; 1 known gap"), std::string::npos) << out;
+  EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/gap.json --strict", &out), 1) << out;
   EXPECT_NE(out.find("1 of 2 bounds broken"), std::string::npos) << out;
   EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/malformed.json", &out), 2);
   EXPECT_EQ(RunStepover("check " + dir + "/summary.json --bounds " + dir + "/notjson.json", &out), 2);

@@ -1,9 +1,15 @@
-// The CI gate: `stepover eval` on the small sweep (2 cores, under a minute), then
-// `stepover check` against the project's own bounds (eval/bounds/ci.json) -> exit 0;
-// and the outputs the contract promises are there.
+// The CI gates: `stepover eval` on a sweep, then `stepover check` against the goals'
+// bounds -> exit 0 (a goal not met yet is a known gap, reported, eval/check.h):
+//   CiCheck (eval/ci_check): scenes/sweeps/ci_small.json (paper_box's rig, 8 pairs, seconds)
+//     against eval/bounds/ci_small.json, and the outputs the contract promises are there;
+//   CiBroad (eval/ci_broad_check, label accuracy): scenes/sweeps/ci_broad.json (24 new
+//     draws from the broad sweep's space, about a minute on 2 cores) against
+//     eval/bounds/ci.json.
 #include <cstdlib>
 #include <filesystem>
+#include <cstdio>
 #include <fstream>
+#include <string>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -12,6 +18,15 @@
 
 namespace {
 namespace fs = std::filesystem;
+
+// `stepover check` of DIR's summary against BOUNDS (relative to the source tree): exit 0.
+void ExpectBoundsHold(const fs::path& dir, const std::string& bounds) {
+  const std::string check = std::string(STEPOVER_BINARY) + " check " + (dir / "summary.json").string() +
+                            " --bounds " + STEPOVER_SOURCE_DIR + "/" + bounds + " > " + (dir / "check.txt").string();
+  const int rc = std::system(check.c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 0) << stepover::ReadFile((dir / "check.txt").string());
+  std::printf("%s", stepover::ReadFile((dir / "check.txt").string()).c_str());
+}
 
 TEST(CiCheck, SmallSweepMeetsTheProjectBounds) {
   const char* t = std::getenv("STEPOVER_TEST_TMP");
@@ -31,10 +46,20 @@ TEST(CiCheck, SmallSweepMeetsTheProjectBounds) {
   EXPECT_TRUE(s["overall"].contains("paper"));
   EXPECT_TRUE(s["overall"].contains("robust"));
   EXPECT_FALSE(s["environment"]["git_revision"].get<std::string>().empty());
-  const std::string check = bin + " check " + (dir / "summary.json").string() + " --bounds " + src +
-                            "/eval/bounds/ci.json > " + (dir / "check.txt").string();
-  const int rc = std::system(check.c_str());
-  EXPECT_EQ(WEXITSTATUS(rc), 0) << stepover::ReadFile((dir / "check.txt").string());
+  ExpectBoundsHold(dir, "eval/bounds/ci_small.json");
+}
+
+TEST(CiBroad, BroadDrawsMeetTheGoalsOrTheirKnownGaps) {
+  const char* t = std::getenv("STEPOVER_TEST_TMP");
+  const fs::path dir = fs::path(t ? t : "/tmp") / "ci_broad_check";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string eval = std::string(STEPOVER_BINARY) + " eval " + STEPOVER_SOURCE_DIR +
+                           "/scenes/sweeps/ci_broad.json --out " + dir.string() + " --threads 2 --quiet --no-plots";
+  ASSERT_EQ(std::system(eval.c_str()), 0) << eval;
+  const nlohmann::json s = nlohmann::json::parse(stepover::ReadFile((dir / "summary.json").string()));
+  EXPECT_EQ(s["num_runs"], 48);
+  ExpectBoundsHold(dir, "eval/bounds/ci.json");
 }
 
 }  // namespace

@@ -261,6 +261,41 @@ TEST(Sweep, BroadSweepHasAtLeast400ScenesInBothHalves) {
   EXPECT_LT(test, s.NumScenes() * 3 / 5);
 }
 
+// random.like: the CI sweep draws new scenes from the broad sweep's space (its choices,
+// ranges and require), seeded by its own name; a choice of its own replaces one by name.
+TEST(Sweep, RandomLikeDrawsFromAnotherSweepsSpace) {
+  const std::string src = STEPOVER_SOURCE_DIR;
+  const Sweep broad = LoadSweep(src + "/scenes/sweeps/broad.json");
+  const Sweep ci = LoadSweep(src + "/scenes/sweeps/ci_broad.json");
+  EXPECT_EQ(ci.NumScenes(), 24);
+  EXPECT_EQ(ci.tune_fraction, -1);  // no split: every draw is new
+  std::vector<std::string> broad_factors = broad.FactorNames();
+  broad_factors.pop_back();  // split
+  EXPECT_EQ(ci.FactorNames(), broad_factors);
+  EXPECT_EQ(ci.require.boxes_in_view_px, broad.require.boxes_in_view_px);
+  std::set<uint64_t> broad_seeds;
+  for (int i = 0; i < broad.NumScenes(); ++i) broad_seeds.insert(ExpandItem(broad, i).seed);
+  for (int i = 0; i < ci.NumScenes(); ++i) EXPECT_FALSE(broad_seeds.count(ExpandItem(ci, i).seed)) << i;
+  const std::string path = WriteSweep("like", std::string(R"({"name": "likes", "base": )") + kBase +
+                                                  R"(, "random": {"like": ")" + src +
+                                                  R"(/scenes/sweeps/broad.json", "count": 5,
+      "choices": {"camera": [{"name": "only", "set": {"camera.fx": 555.0}}]}}})");
+  const Sweep s = LoadSweep(path);
+  EXPECT_EQ(s.NumScenes(), 5);
+  for (int i = 0; i < s.NumScenes(); ++i) {
+    const SweepItem it = ExpandItem(s, i);
+    EXPECT_EQ(it.scene_json["camera"]["fx"], 555.0);
+  }
+  const std::string bad = WriteSweep("like_bad", std::string(R"({"name": "likes", "base": )") + kBase +
+                                                     R"(, "random": {"like": "nowhere.json", "count": 5}})");
+  try {
+    LoadSweep(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("random.like"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Sweep, ShardFromFlagSlurmAndKubernetes) {
   ::unsetenv("SLURM_ARRAY_TASK_ID");
   ::unsetenv("SLURM_ARRAY_TASK_COUNT");
