@@ -7,6 +7,7 @@
 #include <pcl/PointIndices.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
 
@@ -28,6 +29,8 @@ void ObstacleClusterOptions::Check() const {
   STEPOVER_CHECK_GE(min_merge_points, 0);
   STEPOVER_CHECK_GE(disparity_sigma_px, 0);
   STEPOVER_CHECK_GE(height_sigmas, 0);
+  STEPOVER_CHECK_GE(outlier_mean_k, 0);
+  STEPOVER_CHECK_GT(outlier_stddev, 0);
 }
 
 nlohmann::json ObstacleClusterResult::Figures() const {
@@ -62,6 +65,23 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
     above_floor_frame.push_back(q);
   }
   res.above_floor = static_cast<int>(above->size());
+  if (options.outlier_mean_k > 0 && static_cast<int>(above->size()) > options.outlier_mean_k) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(above);
+    sor.setMeanK(options.outlier_mean_k);
+    sor.setStddevMulThresh(options.outlier_stddev);
+    pcl::Indices kept;
+    sor.filter(kept);
+    pcl::PointCloud<pcl::PointXYZ>::Ptr a(new pcl::PointCloud<pcl::PointXYZ>);
+    std::vector<int> ai;
+    std::vector<Eigen::Vector3d> af;
+    for (const auto k : kept) {
+      a->push_back((*above)[k]);
+      ai.push_back(above_index[k]);
+      af.push_back(above_floor_frame[k]);
+    }
+    above = a, above_index = std::move(ai), above_floor_frame = std::move(af);
+  }
   if (static_cast<int>(above->size()) < options.min_cluster_points) {
     res.reason = "too few points above the floor (" + std::to_string(above->size()) + " higher than " +
                  cv::format("%.3f", options.min_height) + " m and " + cv::format("%.0f", options.height_sigmas) +

@@ -39,6 +39,11 @@ struct ObstacleClusterOptions {
   // Take every cluster in the walking path (when the points were already restricted to
   // one segmented obstacle, its faces may split into several clusters).
   bool merge_all = false;
+  // StatisticalOutlierRemoval (PCL) over the points above the floor before clustering:
+  // drop those whose mean distance to their outlier_mean_k nearest exceeds the mean by
+  // outlier_stddev standard deviations (0 = off; for a cloud not filtered already).
+  int outlier_mean_k = 0;
+  double outlier_stddev = 2.0;
   void Check() const;
   // How high above the floor a point at this depth (m) must be to stand above it (m):
   // max(min_height, height_sigmas * sigma_Z) with f B = focal_baseline (px m; 0 = no depth term).

@@ -165,7 +165,9 @@ RawPoints PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const
     D->refine = RefineTriangulation(&raw, in.calib, o.refine);
     m->stages.push_back({"refine_triangulation", D->refine.ms, D->refine.Figures()});
   }
-  D->cloud = BuildPointCloud(raw, o.cloud);
+  PointCloudOptions co = o.cloud;
+  co.outlier_removal = co.outlier_removal && !o.outliers_above_floor_only;
+  D->cloud = BuildPointCloud(raw, co);
   D->cloud.ms += raw_ms;
   m->stages.push_back({"point_cloud", D->cloud.ms, D->cloud.Figures()});
   return raw;
@@ -240,6 +242,7 @@ void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, Rob
   co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   co.merge_distance = std::max(co.merge_distance, o.geometric_merge_distance);
   co.max_merged_extent = std::min(co.max_merged_extent, o.geometric_max_extent);
+  if (o.outliers_above_floor_only && o.cloud.outlier_removal) co.outlier_mean_k = o.cloud.sor_mean_k, co.outlier_stddev = o.cloud.sor_stddev;
   D->geometric_cluster = ClusterObstacle(D->cloud.cloud, D->frame, co, calib.f() * calib.baseline());
   ObstacleClusterResult& g = D->geometric_cluster;
   const double top = g.found ? ClusterTop(g) : 0.0;
@@ -328,6 +331,7 @@ void GatedCluster(const StereoCalib& calib, const RawPoints& raw, const RobustOp
   }
   ObstacleClusterOptions co = o.cluster;
   co.merge_all = co.merge_all || gated;  // the region already chose one obstacle
+  if (!gated && o.outliers_above_floor_only && o.cloud.outlier_removal) co.outlier_mean_k = o.cloud.sor_mean_k, co.outlier_stddev = o.cloud.sor_stddev;
   if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   D->cluster = ClusterObstacle(*candidates, D->frame, co, calib.f() * calib.baseline());
   if (gated) D->cluster.floor_points.clear();

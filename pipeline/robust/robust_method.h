@@ -131,6 +131,12 @@ struct RobustOptions {
   bool refine_triangulation = false;
   RefineTriangulationOptions refine;
   PointCloudOptions cloud;
+  // The full frame's cloud (floor fit, geometric cluster) skips cloud's outlier removal:
+  // RANSAC needs none, and the clusters filter their points above the floor instead
+  // (ObstacleClusterOptions::outlier_mean_k = cloud.sor_mean_k), a few thousand points
+  // rather than the frame's 10^5 (3 % removed there, at most of the stage's time). The
+  // mask-gated cloud keeps it.
+  bool outliers_above_floor_only = true;
   FloorFitOptions floor;
   // When the floor cannot be fitted: use calib.yml's floor_plane (if any) instead of
   // giving up.
@@ -152,7 +158,10 @@ struct RobustOptions {
   // The crossing decision plans for the obstacle's upper bound: its height and its
   // extent along the walk plus this many 1-sigma (where the fit gives a sigma), so an
   // underestimate within the method's own uncertainty does not make the step too low.
-  double decision_sigmas = 2.0;
+  // 3, as the geometry method's: on the broad sweep's tune half, height + k sigma fell
+  // below the true height in 12 / 8 / 5 / 5 / 3 detected runs at k = 2 / 2.5 / 3 / 3.5 / 4,
+  // and called 1 / 1 / 2 / 2 / 2 of its 25 crossable boxes too high.
+  double decision_sigmas = 3.0;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

@@ -128,6 +128,31 @@ TEST(ClusterObstacle, SmallPiecesMergeIntoTheChosenOne) {
   EXPECT_EQ(merged.clusters, alone.clusters);  // pieces are not counted as clusters
 }
 
+// Outlier removal over the points above the floor (outlier_mean_k): a spike of stray
+// points off the near box's top, 7 mm apart (within the cluster tolerance, so it joins
+// the box and stretches its footprint), is cut back; the box's own points all stay.
+TEST(ClusterObstacle, StrayPointsAboveTheFloorRemoved) {
+  World w = MakeWorld();
+  for (int k = 1; k <= 6; ++k) Add(&w, {0.45 + 0.007 * k, 0.0, 0.12});
+  ObstacleClusterOptions o;
+  o.merge_distance = 0;
+  const ObstacleClusterResult with_spike = ClusterObstacle(w.cloud, w.frame, o);
+  ASSERT_TRUE(with_spike.found);
+  EXPECT_EQ(static_cast<int>(with_spike.points.size()), w.box_points + 6);
+  o.outlier_mean_k = 16;
+  const ObstacleClusterResult r = ClusterObstacle(w.cloud, w.frame, o);
+  ASSERT_TRUE(r.found) << r.reason;
+  // The box's own points all stay; of the spike, only the two nearest the box (their
+  // neighbours are the box's): its end no longer stretches the footprint.
+  int box = 0;
+  for (const auto& p : r.points) {
+    box += p.x() <= 0.45 + 1e-9;
+    EXPECT_LE(p.x(), 0.45 + 0.014 + 1e-9);
+  }
+  EXPECT_EQ(box, w.box_points);
+  EXPECT_EQ(static_cast<int>(r.points.size()), w.box_points + 2);
+}
+
 TEST(ClusterObstacle, NothingInThePath) {
   World w;
   w.cam.R = CameraRotation(0, 30, 0);
