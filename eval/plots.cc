@@ -1,5 +1,7 @@
 #include "eval/plots.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -32,6 +34,91 @@ std::string GnuplotString(const std::string& s) {
 }
 
 const cv::Scalar kMethodColors[] = {{0, 0, 255}, {255, 128, 0}, {255, 0, 255}, {0, 200, 255}};
+
+// Writes OUT/BASE.gp and runs gnuplot on it; BASE.png joins `written` when it appears
+// (else a warning, and gnuplot's stderr stays in BASE.log).
+void RunGnuplot(const PlotOptions& options, const fs::path& out, const std::string& base, const std::string& gp,
+                std::vector<std::string>* written) {
+  const std::string script = (out / (base + ".gp")).string();
+  WriteFileAtomic(script, gp);
+  const int rc = std::system((options.gnuplot + " '" + script + "' 2> '" + (out / (base + ".log")).string() + "'").c_str());
+  if (rc == 0 && fs::exists(out / (base + ".png"))) {
+    written->push_back(base + ".png");
+    std::error_code ec;
+    fs::remove(out / (base + ".log"), ec);
+  } else {
+    std::fprintf(stderr, "stepover eval: warning: gnuplot failed on %s (see %s.log)\n", script.c_str(), base.c_str());
+  }
+}
+
+// z with P(|N(0,1)| <= z) = p, by bisection on erf (p in (0, 1)).
+double TwoSidedZ(double p) {
+  double lo = 0, hi = 10;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erf(mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The reliability plot (issue 12.4): per method that reports a sigma and per axis, the
+// fraction of detected runs with |error| <= z(p) sigma against the nominal p of a
+// Gaussian (calibrated: on the diagonal; above: the sigma is too wide; below: too narrow).
+void WriteReliabilityPlot(const EvalResult& result, const std::vector<std::string>& methods, const PlotOptions& options,
+                          const fs::path& out, const std::string& sweep_name, std::vector<std::string>* written) {
+  const std::string base = "plots/reliability";
+  std::vector<std::string> with_sigma;
+  std::vector<std::array<std::vector<double>, 3>> ratios;  // |e| / sigma per method and axis
+  for (const auto& m : methods) {
+    std::array<std::vector<double>, 3> r;
+    for (const auto& run : result.table.runs)
+      if (run.method == m && run.detected)
+        for (int a = 0; a < 3; ++a)
+          if (std::isfinite(run.sigma_dim[a]) && run.sigma_dim[a] > 0 && std::isfinite(run.meas_dim[a]))
+            r[a].push_back(std::abs(run.meas_dim[a] - run.true_dim[a]) / run.sigma_dim[a]);
+    if (r[0].empty() && r[1].empty() && r[2].empty()) continue;
+    with_sigma.push_back(m);
+    ratios.push_back(std::move(r));
+  }
+  if (with_sigma.empty()) return;
+  std::ostringstream dat;
+  dat << "# nominal coverage p, z(p)";
+  for (const auto& m : with_sigma)
+    for (const char* a : kAxes) dat << ", " << m << "_" << a << "_observed";
+  dat << "\n";
+  for (int k = 1; k <= 99; ++k) {
+    const double p = k / 100.0, z = TwoSidedZ(p);
+    dat << p << " " << z;
+    for (const auto& r : ratios)
+      for (int a = 0; a < 3; ++a) {
+        const auto& v = r[a];
+        const double within = v.empty() ? NAN : std::count_if(v.begin(), v.end(), [&](double x) { return x <= z; }) /
+                                                    static_cast<double>(v.size());
+        dat << " " << (std::isfinite(within) ? std::to_string(within) : "NaN");
+      }
+    dat << "\n";
+  }
+  WriteFileAtomic((out / (base + ".dat")).string(), dat.str());
+  std::ostringstream gp;
+  gp << "set terminal pngcairo noenhanced size 1500,480 font 'sans,10'\n"
+     << "set output '" << (out / (base + ".png")).string() << "'\n"
+     << "set datafile missing 'NaN'\n"
+     << "set multiplot layout 1,3 title "
+     << GnuplotString("Sigma reliability (" + sweep_name + "): fraction of runs with |error| <= z sigma vs the Gaussian's coverage at z (diagonal: calibrated; above: sigma too wide; below: too narrow)")
+     << "\n"
+     << "set grid\nset key top left\nset xrange [0:1]\nset yrange [0:1]\nset size ratio -1\n"
+     << "set xlabel 'expected coverage'\nset ylabel 'observed coverage'\n";
+  for (int a = 0; a < 3; ++a) {
+    gp << "set title '" << kAxes[a] << "'\nplot x with lines dt 2 lc rgb 'grey' title 'calibrated'";
+    for (size_t mi = 0; mi < with_sigma.size(); ++mi)
+      gp << ", '" << (out / (base + ".dat")).string() << "' using 1:" << 3 + static_cast<int>(mi) * 3 + a
+         << " with lines lw 2 lc " << mi + 1 << " title "
+         << GnuplotString(with_sigma[mi] + " (" + std::to_string(ratios[mi][a].size()) + " runs)");
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  RunGnuplot(options, out, base, gp.str(), written);
+}
 
 }  // namespace
 
@@ -143,17 +230,9 @@ std::vector<std::string> WritePlots(const Sweep& sweep, const EvalResult& result
       gp << "\n";
     }
     gp << "unset multiplot\n";
-    const std::string script = (out / (base + ".gp")).string();
-    WriteFileAtomic(script, gp.str());
-    const int rc = std::system((options.gnuplot + " '" + script + "' 2> '" + (out / (base + ".log")).string() + "'").c_str());
-    if (rc == 0 && fs::exists(out / (base + ".png"))) {
-      written.push_back(base + ".png");
-      std::error_code ec;
-      fs::remove(out / (base + ".log"), ec);
-    } else {
-      std::fprintf(stderr, "stepover eval: warning: gnuplot failed on %s (see %s.log)\n", script.c_str(), base.c_str());
-    }
+    RunGnuplot(options, out, base, gp.str(), &written);
   }
+  if (have_gnuplot) WriteReliabilityPlot(result, methods, options, out, sweep.name, &written);
   const cv::Mat sheet = ContactSheet(result.samples, options);
   if (!sheet.empty()) {
     WriteImageAtomic((out / "contact_sheet.png").string(), sheet);

@@ -1,7 +1,8 @@
 #pragma once
 // Plots of an evaluation (gnuplot, pngcairo): per grid factor, the error per axis
-// against the factor's levels for every method; and a contact sheet of sample pairs
-// with the true and the segmented outlines (OpenCV).
+// against the factor's levels for every method; the sigma's reliability (observed vs
+// expected coverage per axis, for the methods that report a sigma); and a contact sheet
+// of sample pairs with the true and the segmented outlines (OpenCV).
 #include <string>
 #include <vector>
 

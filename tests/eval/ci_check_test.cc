@@ -7,8 +7,10 @@
 //     eval/bounds/ci.json.
 #include <cstdlib>
 #include <filesystem>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -38,8 +40,32 @@ TEST(CiCheck, SmallSweepMeetsTheProjectBounds) {
                            " --threads 2 --quiet";
   ASSERT_EQ(std::system(eval.c_str()), 0) << eval;
   for (const char* f : {"runs.csv", "runs.json", "summary.json", "report.md", "contact_sheet.png",
-                        "plots/error_vs_noise.png", "plots/error_vs_lighting.png"})
+                        "plots/error_vs_noise.png", "plots/error_vs_lighting.png", "plots/reliability.png"})
     EXPECT_TRUE(fs::exists(dir / f)) << f;
+  // The reliability plot's data: 99 nominal coverages, robust's observed coverage per axis
+  // non-decreasing in it, from 0..1 (8 runs: steps of 1/8).
+  {
+    std::ifstream dat(dir / "plots/reliability.dat");
+    std::string line;
+    int rows = 0;
+    double prev[3] = {0, 0, 0};
+    while (std::getline(dat, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream ss(line);
+      double p, z, obs[3];
+      ASSERT_TRUE(ss >> p >> z >> obs[0] >> obs[1] >> obs[2]) << line;
+      for (int a = 0; a < 3; ++a) {
+        EXPECT_GE(obs[a], prev[a]) << line;
+        EXPECT_LE(obs[a], 1.0) << line;
+        EXPECT_NEAR(obs[a] * 8, std::round(obs[a] * 8), 1e-4) << line;
+        prev[a] = obs[a];
+      }
+      if (++rows == 68) {
+        EXPECT_NEAR(z, 0.994, 0.001) << line;  // P(|N| <= 0.994) = 0.68
+      }
+    }
+    EXPECT_EQ(rows, 99);
+  }
   const nlohmann::json s = nlohmann::json::parse(stepover::ReadFile((dir / "summary.json").string()));
   EXPECT_EQ(s["num_pairs"], 8);
   EXPECT_EQ(s["num_runs"], 16);
