@@ -155,6 +155,15 @@ void CheckPossible(const std::string& path, const StereoCalib& c) {
 
 StereoCalib ReadCalibYml(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, "", "a calibration file (calib.yml)");
+  {
+    // OpenCV 4.6's YAML reader never returns on a second %YAML directive (found by
+    // fuzz/calib_yml: "%YAML:1.0\n---%YAML:1.0\n..."): one document, the directive
+    // first or not at all.
+    const std::string text = ReadFile(path);
+    const size_t first = text.find("%YAML");
+    if (first != std::string::npos && (first != 0 || text.find("%YAML", first + 1) != std::string::npos))
+      throw InputError(path, "%YAML", "one YAML document, its %YAML directive on the first line only");
+  }
   cv::FileStorage fs;
   try {
     if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");

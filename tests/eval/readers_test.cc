@@ -61,6 +61,15 @@ TEST(CalibTxt, ValuesMustBeWholeFiniteNumbers) {
 
 // WriteCalibTxt printed every number with six decimals: a focal length of 1e-7 px
 // became 0.000000 and the file did not read back.
+// OpenCV's FileStorage never returned on a second %YAML directive (fuzz/calib_yml timeout).
+TEST(CalibYml, SecondYamlDirectiveIsAnInputError) {
+  const std::string p = Tmp("two_directives.yml");
+  WriteFileAtomic(p, "%YAML:1.0\n---%YAML:1.0\n--*-\nimage_width: 16\nimage_height: 12\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+  WriteFileAtomic(p, "image_width: 16\n%YAML:1.0\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+}
+
 TEST(CalibTxt, WrittenFileReadsBack) {
   StereoCalib c = MakeParallelRig(640, 480, 1e-7, 1e-7, 319.5, 239.5, 0.06);
   WriteCalibTxt(Tmp("tiny_f.txt"), c, 64);
