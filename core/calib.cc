@@ -1,5 +1,6 @@
 #include "core/calib.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -156,13 +157,23 @@ void CheckPossible(const std::string& path, const StereoCalib& c) {
 StereoCalib ReadCalibYml(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, "", "a calibration file (calib.yml)");
   {
-    // OpenCV 4.6's YAML reader never returns on a second %YAML directive (found by
-    // fuzz/calib_yml: "%YAML:1.0\n---%YAML:1.0\n..."): one document, the directive
-    // first or not at all.
+    // OpenCV 4.6's YAML reader never returns on a malformed or second %YAML directive
+    // (found by fuzz/calib_yml: "%YAML:1.0\n---%YAML:1.0\n...", "%YAML:1.\1\0a ..."):
+    // text without NUL bytes, one document, its directive "%YAML:1.N" (or "%YAML 1.N")
+    // alone on the first line, or none.
     const std::string text = ReadFile(path);
+    if (text.find('\0') != std::string::npos) throw InputError(path, "", "a text file (it holds a NUL byte)");
     const size_t first = text.find("%YAML");
-    if (first != std::string::npos && (first != 0 || text.find("%YAML", first + 1) != std::string::npos))
-      throw InputError(path, "%YAML", "one YAML document, its %YAML directive on the first line only");
+    bool ok = first == std::string::npos;
+    if (first == 0 && text.find("%YAML", 1) == std::string::npos) {
+      const std::string line = text.substr(0, text.find('\n'));
+      size_t k = 5;
+      ok = k + 3 <= line.size() && (line[k] == ':' || line[k] == ' ') && line.compare(k + 1, 2, "1.") == 0;
+      for (k += 3; ok && k < line.size(); ++k)
+        ok = std::isdigit(static_cast<unsigned char>(line[k])) || line[k] == ' ' || line[k] == '\r';
+      ok = ok && line.size() > 8 && std::isdigit(static_cast<unsigned char>(line[8]));
+    }
+    if (!ok) throw InputError(path, "%YAML", "one YAML document, led by \"%YAML:1.0\" alone on its first line, or no directive");
   }
   cv::FileStorage fs;
   try {

@@ -68,6 +68,10 @@ TEST(CalibYml, SecondYamlDirectiveIsAnInputError) {
   EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
   WriteFileAtomic(p, "image_width: 16\n%YAML:1.0\n");
   EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+  WriteFileAtomic(p, std::string("%YAML:1.\1\0a \0003 rows: 3\n", 20));  // a malformed directive
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "(none)");
+  WriteFileAtomic(p, "%YAML:1.x\nimage_width: 16\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
 }
 
 TEST(CalibTxt, WrittenFileReadsBack) {
