@@ -234,6 +234,14 @@ double ClusterTop(const ObstacleClusterResult& c) {
   return z.empty() ? 0.0 : NthSmallestInPlace(&z, z.size() * 98 / 100);
 }
 
+// A cluster over the full frame's cloud (built without outlier removal when
+// outliers_above_floor_only) filters its points above the floor with the cloud's SOR settings.
+void FilterAboveFloor(const RobustOptions& o, ObstacleClusterOptions* co) {
+  if (!o.outliers_above_floor_only || !o.cloud.outlier_removal) return;
+  co->outlier_mean_k = o.cloud.sor_mean_k;
+  co->outlier_stddev = o.cloud.sor_stddev;
+}
+
 // Stage 5a (geometric ROI): the nearest cluster above the floor in the walking path
 // among all points, held to the stricter unsegmented_* thresholds.
 void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D) {
@@ -242,7 +250,7 @@ void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, Rob
   co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   co.merge_distance = std::max(co.merge_distance, o.geometric_merge_distance);
   co.max_merged_extent = std::min(co.max_merged_extent, o.geometric_max_extent);
-  if (o.outliers_above_floor_only && o.cloud.outlier_removal) co.outlier_mean_k = o.cloud.sor_mean_k, co.outlier_stddev = o.cloud.sor_stddev;
+  FilterAboveFloor(o, &co);
   D->geometric_cluster = ClusterObstacle(D->cloud.cloud, D->frame, co, calib.f() * calib.baseline());
   ObstacleClusterResult& g = D->geometric_cluster;
   const double top = g.found ? ClusterTop(g) : 0.0;
@@ -331,7 +339,7 @@ void GatedCluster(const StereoCalib& calib, const RawPoints& raw, const RobustOp
   }
   ObstacleClusterOptions co = o.cluster;
   co.merge_all = co.merge_all || gated;  // the region already chose one obstacle
-  if (!gated && o.outliers_above_floor_only && o.cloud.outlier_removal) co.outlier_mean_k = o.cloud.sor_mean_k, co.outlier_stddev = o.cloud.sor_stddev;
+  if (!gated) FilterAboveFloor(o, &co);
   if (unsegmented) co.min_cluster_points = std::max(co.min_cluster_points, o.unsegmented_min_points);
   D->cluster = ClusterObstacle(*candidates, D->frame, co, calib.f() * calib.baseline());
   if (gated) D->cluster.floor_points.clear();
