@@ -1,8 +1,10 @@
 #include "core/calib.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
@@ -152,32 +154,98 @@ void CheckPossible(const std::string& path, const StereoCalib& c) {
       throw InputError(path, "floor_plane", "d > 0 (the camera above the floor, n pointing up), got d = " + Num(p[3]));
   }
 }
+
+// OpenCV 4.6's YAML reader never returns on some malformed input (found by fuzz/calib_yml:
+// "%YAML:1.0\n---%YAML:1.0\n...", "%YAML:1.\1\0a ...", "---%:1\n--*-\n"). Rejecting
+// each such input as the fuzzer finds it does not end; instead calib.yml is held to the part
+// of YAML a calibration needs, and only that reaches OpenCV:
+// - printable ASCII text (tabs and line ends allowed; anything in a comment);
+// - an optional directive "%YAML:1.N" (or "%YAML 1.N") alone on the first line;
+// - "---" alone on its line, once, before any key; "..." alone, after the last;
+// - keys, numbers, strings, [ ] { } flow collections, "- " items and !!tags: no '%', anchor
+//   or alias ('&', '*'), block scalar ('|', '>'), or reserved ('@', '`', '?') characters.
+// Returns the text with its comments removed.
+std::string CheckedCalibYmlText(const std::string& path, const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  bool seen_content = false, seen_start = false, seen_end = false;
+  size_t line_no = 0;
+  for (size_t pos = 0; pos < text.size();) {
+    const size_t eol = std::min(text.find('\n', pos), text.size());
+    std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    const std::string where = "line " + std::to_string(line_no);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    // The comment: from a '#' outside quotes that starts the line or follows a blank.
+    char quote = 0;
+    size_t cut = line.size();
+    for (size_t i = 0; i < line.size(); ++i) {
+      const char ch = line[i];
+      if (quote) {
+        if (ch == quote) quote = 0;
+      } else if (ch == '"' || ch == '\'') {
+        quote = ch;
+      } else if (ch == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
+        cut = i;
+        break;
+      }
+    }
+    line.resize(cut);
+    while (!line.empty() && (line.back() == ' ' || line.back() == '\t')) line.pop_back();
+    if (line_no == 1 && line.rfind("%YAML", 0) == 0) {
+      bool ok = line.size() > 8 && (line[5] == ':' || line[5] == ' ') && line.compare(6, 2, "1.") == 0;
+      for (size_t k = 8; ok && k < line.size(); ++k) ok = std::isdigit(static_cast<unsigned char>(line[k]));
+      if (!ok) throw InputError(path, "%YAML", "the directive \"%YAML:1.N\" alone on the first line, got \"" + line + "\"");
+      out += line + "\n";
+      continue;
+    }
+    for (const char ch : line) {
+      const unsigned char u = static_cast<unsigned char>(ch);
+      if (ch == '%')
+        throw InputError(path, "%YAML",
+                         "a '%' only in the \"%YAML:1.N\" directive on the first line (" + where + ")");
+      if (u == '\t') continue;
+      if (u < 0x20 || u >= 0x7f)
+        throw InputError(path, where, "printable ASCII text (a byte 0x" + [u] {
+          char b[3];
+          std::snprintf(b, sizeof b, "%02x", u);
+          return std::string(b);
+        }() + " outside a comment)");
+      if (std::strchr("&*|>@`?", ch))
+        throw InputError(path, where, std::string("keys, numbers and !!opencv-matrix values, without YAML's '") + ch +
+                                          "' (anchors, aliases, block scalars are not read)");
+    }
+    const size_t lead = line.find_first_not_of(" \t");
+    if (lead == std::string::npos) {
+      out += "\n";
+      continue;
+    }
+    if (line.compare(lead, 3, "---") == 0) {
+      if (lead != 0 || line.size() != 3 || seen_start || seen_content)
+        throw InputError(path, where, "\"---\" alone on its line, once, before the first key");
+      seen_start = true;
+    } else if (line.compare(lead, 3, "...") == 0) {
+      if (lead != 0 || line.size() != 3 || seen_end)
+        throw InputError(path, where, "\"...\" alone on its line, once, after the last key");
+      seen_end = true;
+    } else {
+      if (seen_end) throw InputError(path, where, "nothing after the document's end \"...\"");
+      seen_content = true;
+    }
+    out += line + "\n";
+  }
+  return out;
+}
 }  // namespace
 
 StereoCalib ReadCalibYml(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, "", "a calibration file (calib.yml)");
-  {
-    // OpenCV 4.6's YAML reader never returns on a malformed or second %YAML directive
-    // (found by fuzz/calib_yml: "%YAML:1.0\n---%YAML:1.0\n...", "%YAML:1.\1\0a ..."):
-    // text without NUL bytes, one document, its directive "%YAML:1.N" (or "%YAML 1.N")
-    // alone on the first line, or none.
-    const std::string text = ReadFile(path);
-    if (text.find('\0') != std::string::npos) throw InputError(path, "", "a text file (it holds a NUL byte)");
-    const size_t first = text.find("%YAML");
-    bool ok = first == std::string::npos;
-    if (first == 0 && text.find("%YAML", 1) == std::string::npos) {
-      const std::string line = text.substr(0, text.find('\n'));
-      size_t k = 5;
-      ok = k + 3 <= line.size() && (line[k] == ':' || line[k] == ' ') && line.compare(k + 1, 2, "1.") == 0;
-      for (k += 3; ok && k < line.size(); ++k)
-        ok = std::isdigit(static_cast<unsigned char>(line[k])) || line[k] == ' ' || line[k] == '\r';
-      ok = ok && line.size() > 8 && std::isdigit(static_cast<unsigned char>(line[8]));
-    }
-    if (!ok) throw InputError(path, "%YAML", "one YAML document, led by \"%YAML:1.0\" alone on its first line, or no directive");
-  }
+  const std::string text = CheckedCalibYmlText(path, ReadFile(path));
   cv::FileStorage fs;
   try {
-    if (!fs.open(path, cv::FileStorage::READ)) throw InputError(path, "", "an OpenCV FileStorage YAML file");
+    if (!fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML))
+      throw InputError(path, "", "an OpenCV FileStorage YAML file");
   } catch (const InputError&) {
     throw;
   } catch (const cv::Exception& e) {

@@ -69,9 +69,48 @@ TEST(CalibYml, SecondYamlDirectiveIsAnInputError) {
   WriteFileAtomic(p, "image_width: 16\n%YAML:1.0\n");
   EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
   WriteFileAtomic(p, std::string("%YAML:1.\1\0a \0003 rows: 3\n", 20));  // a malformed directive
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "(none)");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
   WriteFileAtomic(p, "%YAML:1.x\nimage_width: 16\n");
   EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+  // The third timeout: no second directive, a '%' after the document start.
+  WriteFileAtomic(p, "%YAML:1.0\n---%:1\n--*-\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+}
+
+// calib.yml is held to the YAML a calibration needs (core/calib.cc CheckedCalibYmlText):
+// each construct outside it is an InputError naming its line, before OpenCV reads the file.
+TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
+  const std::string p = Tmp("subset.yml");
+  WriteFileAtomic(p, "%YAML:1.0\n--- x\nimage_width: 16\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
+  WriteFileAtomic(p, "%YAML:1.0\n---\nimage_width: 16\n---\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 4");
+  WriteFileAtomic(p, "image_width: &a 16\nimage_height: *a\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 1");
+  WriteFileAtomic(p, "image_width: 16\nimage_height: |\n  12\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
+  WriteFileAtomic(p, "image_width: 16\nimage_height: 1\x01" "2\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
+  WriteFileAtomic(p, "image_width: 16\n...\nimage_height: 12\n");
+  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 3");
+  // A real calibration with comments (any text there, '%' and UTF-8 too) and CRLF line
+  // ends reads as the same calibration.
+  const StereoCalib c = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
+  const std::string clean = Tmp("clean.yml");
+  WriteCalibYml(clean, c);
+  std::string text = ReadFile(clean), commented;
+  for (size_t pos = 0; pos < text.size();) {
+    const size_t eol = text.find('\n', pos);
+    std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    if (line.rfind("K1:", 0) == 0) commented += "# 98% of the reprojection errors below 0.3 px, \xc2\xb5m-level\r\n";
+    commented += line + (line.rfind("%YAML", 0) == 0 || line == "---" ? "" : "   # note") + "\r\n";
+  }
+  WriteFileAtomic(p, commented);
+  const StereoCalib back = ReadCalibYml(p);
+  EXPECT_DOUBLE_EQ(back.f(), 600);
+  EXPECT_DOUBLE_EQ(back.baseline(), 0.06);
+  EXPECT_EQ(back.image_width, 640);
 }
 
 TEST(CalibTxt, WrittenFileReadsBack) {
