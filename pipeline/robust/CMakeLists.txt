@@ -22,7 +22,7 @@ foreach(t robust_box robust_floor robust_yaw robust_nobox geometry)
     DEPS stepover_robust stepover_render TIMEOUT 180)
 endforeach()
 # Unit tests on synthetic input (no rendering).
-foreach(t point_cloud obstacle_cluster box_fit floor_model obstacle_mask box_edges)
+foreach(t point_cloud obstacle_cluster box_fit floor_model obstacle_mask box_edges free_space)
   stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
     DEPS stepover_robust TIMEOUT 60)
 endforeach()

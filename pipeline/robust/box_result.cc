@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "core/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -97,6 +99,129 @@ Obstacle ObstacleFromBox(const BoxFitResult& fit) {
     ob.sigma_height = fit.sigma_height;
   }
   return ob;
+}
+
+namespace {
+// The smallest growth g >= 0 of the face u = hl (of the rectangle |u| <= hl, |v| <= hw)
+// at which the 2-D segment a -> b meets the grown rectangle; +inf when it never does, -1
+// when it already meets the rectangle itself.
+double GrowthToMeet(double au, double av, double bu, double bv, double hl, double hw) {
+  double t0 = 0, t1 = 1;
+  auto clip = [&](double a, double d, double lo, double hi) {  // lo <= a + t d <= hi
+    if (std::abs(d) < 1e-15) return a >= lo && a <= hi;
+    double ta = (lo - a) / d, tb = (hi - a) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+    return t0 <= t1;
+  };
+  if (!clip(av, bv - av, -hw, hw) || !clip(au, bu - au, -hl, 1e300)) return std::numeric_limits<double>::infinity();
+  const double umin = std::min(au + t0 * (bu - au), au + t1 * (bu - au));
+  return umin < hl ? -1 : umin - hl;
+}
+}  // namespace
+
+void FreeSpaceOptions::Check() const {
+  STEPOVER_CHECK_GE(stop, 0.0);
+  STEPOVER_CHECK_GT(band, 0.0);
+  STEPOVER_CHECK_GE(min_pixels, 1);
+  STEPOVER_CHECK_GT(min_free, 0.0);
+  STEPOVER_CHECK_LE(min_free, 1.0);
+  STEPOVER_CHECK_GT(max_room, 0.0);
+  STEPOVER_CHECK_GE(far_room, 0.0);
+  STEPOVER_CHECK_LT(far_room, max_room);
+  STEPOVER_CHECK_GE(min_seen, 0.0);
+  STEPOVER_CHECK_GE(min_far_pixels, 0);
+  STEPOVER_CHECK_GE(unseen_room, 0.0);
+}
+
+FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorFrame& frame, double fx, double fy,
+                              double cx, double cy, double baseline, const FreeSpaceOptions& o) {
+  const auto c = box.Corners();
+  const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]).head<2>();
+  const Eigen::Vector2d ax = (c[1] - c[0]).head<2>().normalized(), ay = (c[3] - c[0]).head<2>().normalized();
+  const double hx = box.size_x / 2, hy = box.size_y / 2, h = box.size_z;
+  const Eigen::Vector3d camera = frame.FromCamera(Eigen::Vector3d::Zero());
+  const Eigen::Vector3d right = frame.FromCamera(Eigen::Vector3d(baseline, 0, 0));
+  // The growth of each face at which the box meets the part of the ray from `from` to
+  // `end` below its top (the four faces' order of FreeSpaceRoom).
+  auto growths = [&](const Eigen::Vector3d& from, const Eigen::Vector3d& end, double* g) {
+    const Eigen::Vector3d d = end - from;
+    const Eigen::Vector3d start = from + d * std::max(0.0, (h - from.z()) / d.z());
+    const Eigen::Vector2d a = start.head<2>() - centre, b = end.head<2>() - centre;
+    const double au = a.dot(ax), av = a.dot(ay), bu = b.dot(ax), bv = b.dot(ay);
+    g[0] = GrowthToMeet(au, av, bu, bv, hx, hy), g[1] = GrowthToMeet(-au, av, -bu, bv, hx, hy);
+    g[2] = GrowthToMeet(av, au, bv, bu, hy, hx), g[3] = GrowthToMeet(-av, au, -bv, bu, hy, hx);
+  };
+  const int bins = static_cast<int>(std::ceil(o.max_room / o.band));
+  std::array<std::vector<int>, 4> total, free;
+  for (int k = 0; k < 4; ++k) total[k].assign(bins, 0), free[k].assign(bins, 0);
+  // The pixels near the box: the image rectangle around the box grown by max_room.
+  Box grown = box;
+  grown.size_x += 2 * o.max_room, grown.size_y += 2 * o.max_room;
+  double u0 = label.cols, u1 = 0, v0 = label.rows, v1 = 0;
+  for (const Eigen::Vector3d& q : grown.Corners()) {
+    const Eigen::Vector3d x = frame.ToCamera(q);
+    if (!(x.z() > 1e-3)) {
+      u0 = 0, u1 = label.cols, v0 = 0, v1 = label.rows;
+      break;
+    }
+    u0 = std::min(u0, fx * x.x() / x.z() + cx), u1 = std::max(u1, fx * x.x() / x.z() + cx);
+    v0 = std::min(v0, fy * x.y() / x.z() + cy), v1 = std::max(v1, fy * x.y() / x.z() + cy);
+  }
+  const int ua = std::max(0, static_cast<int>(u0)), ub = std::min(label.cols, static_cast<int>(u1) + 1);
+  const int va = std::max(0, static_cast<int>(v0)), vb = std::min(label.rows, static_cast<int>(v1) + 1);
+  int far_all = 0, far_all_free = 0;  // pixels at least far_room from every face
+  if (camera.z() > h && right.z() > h)
+    for (int v = va; v < vb; ++v)
+      for (int u = ua; u < ub; ++u) {
+        const Eigen::Vector3d dir = frame.R * Eigen::Vector3d((u - cx) / fx, (v - cy) / fy, 1.0);
+        if (!(dir.z() < -1e-9)) continue;
+        const double t_floor = -camera.z() / dir.z(), len = t_floor * dir.norm();
+        if (!(len > o.stop)) continue;
+        const Eigen::Vector3d end = camera + dir * (t_floor * (len - o.stop) / len);
+        // A pixel's floor shows disparity only while the right camera sees it too: it
+        // tells about the growths below both views' (none where the fitted box already
+        // hides it from the right camera: SGBM's occlusion beside the box).
+        double g[4], gr[4];
+        growths(camera, end, g);
+        growths(right, end, gr);
+        for (int k = 0; k < 4; ++k) g[k] = gr[k] < 0 ? -1.0 : std::min(g[k], gr[k]);
+        const bool floor_seen = label.at<uchar>(v, u) == 1;
+        double nearest = std::numeric_limits<double>::infinity();
+        bool any = false;
+        for (double x : g)
+          if (x >= 0) nearest = std::min(nearest, x), any = true;
+        if (any && nearest >= o.far_room && nearest < o.max_room) ++far_all, far_all_free += floor_seen;
+        for (int k = 0; k < 4; ++k) {
+          if (!(g[k] >= 0) || !(g[k] < o.max_room)) continue;
+          const int bin = static_cast<int>(g[k] / o.band);
+          if (bin >= bins) continue;
+          ++total[k][bin];
+          free[k][bin] += floor_seen;
+        }
+      }
+  FreeSpaceRoom r;
+  for (int k = 0; k < 4; ++k) {
+    // How much of the floor this face looks onto shows disparity where nothing stands:
+    // the bands from far_room on.
+    int far_total = 0, far_free = 0;
+    for (int bin = static_cast<int>(o.far_room / o.band); bin < bins; ++bin)
+      far_total += total[k][bin], far_free += free[k][bin];
+    // Too little of it in the image: the floor at that distance from every face.
+    if (far_total < o.min_far_pixels) far_total = far_all, far_free = far_all_free;
+    r.seen[k] = far_total > 0 ? double(far_free) / far_total : 0.0;
+    if (far_total < o.min_pixels || r.seen[k] < o.min_seen) {  // the floor tells nothing
+      r.room[k] = o.unseen_room;
+      continue;
+    }
+    r.room[k] = o.max_room;
+    for (int bin = 0; bin < bins; ++bin)
+      if (total[k][bin] >= o.min_pixels && free[k][bin] >= o.min_free * r.seen[k] * total[k][bin]) {
+        r.room[k] = bin * o.band;
+        break;
+      }
+  }
+  return r;
 }
 
 StageReport DecideOnUpperBound(const RobotSpec& robot, double k, Obstacle* ob) {

@@ -2,6 +2,7 @@
 // What the robust and geometry methods share around the box fit: the evidence of the
 // image (views, polygon outlines), and what a fitted box becomes (its mask, the
 // Obstacle with its 1-sigma, the crossing decision on its upper bound).
+#include <array>
 #include <initializer_list>
 #include <vector>
 
@@ -36,6 +37,46 @@ cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& cali
 // The obstacle the box describes: dimensions, footprint and distance along the walk
 // (floor frame), and the fit's 1-sigma where its covariance is usable.
 Obstacle ObstacleFromBox(const BoxFitResult& fit);
+
+// How far each side face of `box` (floor frame) can move outward before the box would
+// hide floor the left camera sees: a box is opaque, so a pixel that sees the floor bounds
+// every box its ray crosses. An extent whose far face nothing bounds (hidden, its
+// surroundings without disparity) is not known to the few mm its fitted outline suggests;
+// issue 12's unsafe decisions were all such extents, under-estimated by 7-28 cm.
+// Each pixel near the box is binned by the growth of each face at which the grown box
+// would cross its ray to the floor; a face's room is the first band (band m wide) of at
+// least min_pixels pixels in which the fraction that sees the floor (`label` 1) is at
+// least min_free of the fraction that sees it from far_room to max_room (`seen`: how
+// much disparity that floor has at all). One pixel seeing floor is not enough: SGBM
+// carries the floor's disparity into a plain box top, and those pixels would bound the
+// box to a fraction of its extent. Where less than min_seen of the far floor is seen,
+// the floor bounds nothing: max_room. A face with fewer than min_far_pixels far pixels
+// (the image ends) takes the far floor of every face.
+struct FreeSpaceOptions {
+  double stop = 0.01;      // a ray stops this short of the floor (m): the floor's depth noise
+  double band = 0.005;     // m
+  int min_pixels = 20;
+  double min_free = 0.5;
+  double far_room = 0.2;   // m
+  double min_seen = 0.3;
+  int min_far_pixels = 2000;
+  double unseen_room = 0.0;  // m: the room where the floor tells nothing
+  double max_room = 0.5;   // m: the room when no band is free
+  void Check() const;
+};
+struct FreeSpaceRoom {
+  std::array<double, 4> room = {0, 0, 0, 0};  // faces +x, -x, +y, -y of the box's own axes (m)
+  std::array<double, 4> seen = {0, 0, 0, 0};  // the far floor's fraction that is seen
+  double along_x() const { return room[0] + room[1]; }  // along size_x
+  double along_y() const { return room[2] + room[3]; }
+};
+// `label` (CV_8U, the left image's size): 1 where the pixel's point lies on the floor,
+// anything else where it does not or it has none; `frame` and the left camera's
+// pinhole (fx, fy, cx, cy) place each pixel's ray in the floor frame.
+// `baseline` (m) places the right camera: a pixel tells only about growths at which the
+// right camera still sees its floor.
+FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorFrame& frame, double fx, double fy,
+                              double cx, double cy, double baseline, const FreeSpaceOptions& options);
 
 // The crossing decision on the obstacle's upper bound: its height and its extent along
 // the walk plus `sigmas` times their 1-sigma (where it has one); the "decision" stage.

@@ -36,6 +36,9 @@ void RobustOptions::Check() const {
   cluster.Check();
   box.Check();
   STEPOVER_CHECK_GE(decision_sigmas, 0);
+  STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
+  STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
+  free_space.Check();
   STEPOVER_CHECK_GE(prior_height_sigma, 0.0);
   STEPOVER_CHECK_GE(prior_tilt_sigma_deg, 0.0);
   STEPOVER_CHECK_GE(floor_correlated_points, 1.0);
@@ -476,6 +479,17 @@ void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const RobustOp
   m->stages.push_back({"box_fit", D->box.ms, D->box.Figures()});
 }
 
+// Which left pixels see the floor (1): their point lies within tol of the floor.
+cv::Mat FloorSeen(const RawPoints& raw, const FloorFrame& frame, cv::Size size, double tol) {
+  cv::Mat label(size, CV_8U, cv::Scalar(0));
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const int u = static_cast<int>(std::lround(raw.uvd[i][0])), v = static_cast<int>(std::lround(raw.uvd[i][1]));
+    if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
+    if (std::abs(frame.FromCamera(raw.xyz[i]).z()) <= tol) label.at<uchar>(v, u) = 1;
+  }
+  return label;
+}
+
 Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
   StageTimer total;
   RobustDetails local;
@@ -542,8 +556,29 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   if (std::max({ob.length, ob.width, ob.height}) > o.max_box_size)
     return finish("box_fit: the fitted box is " + cv::format("%.2f x %.2f x %.2f", ob.length, ob.width, ob.height) +
                   " m, larger than any obstacle (max_box_size " + cv::format("%.1f", o.max_box_size) + " m)");
-  // 7. Decision.
+  // 7. Decision, on the upper bound: each extent's sigma at least what the free space
+  // around the box leaves open.
+  StageTimer free_timer;
+  nlohmann::json free_figures;
+  if (o.free_space_sigmas > 0 && ob.sigma_length && ob.sigma_width) {
+    const FreeSpaceRoom room =
+        FreeSpaceAround(D.box.box, FloorSeen(raw, D.frame, in.left.size(), o.free_space_floor_tol), D.frame,
+                        in.calib.f(), in.calib.P1(1, 1), in.calib.cx(), in.calib.cy(), in.calib.baseline(),
+                        o.free_space);
+    const bool x_is_length = D.box.box.size_x >= D.box.box.size_y;
+    const double room_l = x_is_length ? room.along_x() : room.along_y();
+    const double room_w = x_is_length ? room.along_y() : room.along_x();
+    free_figures = {{"room", room.room}, {"seen", room.seen},
+                    {"sigma_before", {*ob.sigma_length, *ob.sigma_width}}};
+    ob.sigma_length = std::max(*ob.sigma_length, room_l / o.free_space_sigmas);
+    ob.sigma_width = std::max(*ob.sigma_width, room_w / o.free_space_sigmas);
+  }
+  const double free_ms = free_timer.ms();
   m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
+  if (!free_figures.is_null()) {
+    m.stages.back().figures["free_space"] = free_figures;
+    m.stages.back().ms += free_ms;
+  }
   m.obstacles.push_back(ob);
   return finish("");
 }

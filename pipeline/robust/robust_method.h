@@ -29,6 +29,7 @@
 #include "pipeline/measurement.h"
 #include "pipeline/paper/hsi_segmentation.h"
 #include "pipeline/robust/box_fit.h"
+#include "pipeline/robust/box_result.h"
 #include "pipeline/robust/floor_fit.h"
 #include "pipeline/robust/obstacle_cluster.h"
 #include "pipeline/robust/point_cloud.h"
@@ -162,6 +163,16 @@ struct RobustOptions {
   // below the true height in 12 / 8 / 5 / 5 / 3 detected runs at k = 2 / 2.5 / 3 / 3.5 / 4,
   // and called 1 / 1 / 2 / 2 / 2 of its 25 crossable boxes too high.
   double decision_sigmas = 3.0;
+  // Free space (box_result.h FreeSpaceAround): each extent's 1-sigma is at least the room
+  // its two faces have before the box would hide floor both cameras see, divided by
+  // free_space_sigmas (0: off). A pixel sees the floor when its point lies within
+  // free_space_floor_tol (m) of the floor. On the broad sweep's tune half (against the
+  // fit's sigma alone): unsafe decisions 4 -> 2, crossable boxes called not crossable
+  // 6 -> 6 of 25, L / W 2-sigma coverage 82 / 81 -> 83 / 83 %. Counting a face whose floor
+  // shows no disparity as open (unseen_room = max_room) made it 0 unsafe but 16 of 25.
+  double free_space_sigmas = 3.0;
+  double free_space_floor_tol = 0.015;
+  FreeSpaceOptions free_space;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

@@ -1,0 +1,128 @@
+// The free space around a fitted box (box_result.h FreeSpaceAround), no rendering: the
+// pixels that see the floor past a true box, labelled by casting each pixel's ray
+// against that box; fitted boxes that are too short on one face, or right, or seen over
+// a floor without any disparity.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/calib.h"
+#include "core/geometry.h"
+#include "pipeline/robust/box_result.h"
+
+namespace stepover::pipeline {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kF = 600, kCx = 319.5, kCy = 239.5, kB = 0.06;
+
+FloorFrame Frame() {  // the camera 0.5 m above the floor, pitched 30 deg down
+  const double p = 30 * kPi / 180;
+  Plane floor;
+  floor.n = Eigen::Vector3d(0, -std::cos(p), -std::sin(p));
+  floor.d = 0.5;
+  return MakeFloorFrame(floor);
+}
+
+// Length of the ray camera -> end inside the upright box (slab test in its own axes).
+bool RayHitsBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& e) {
+  const double yaw = b.yaw_deg * kPi / 180, c = std::cos(yaw), s = std::sin(yaw);
+  auto local = [&](const Eigen::Vector3d& x) {
+    const double dx = x.x() - b.cx, dy = x.y() - b.cy;
+    return Eigen::Vector3d(c * dx + s * dy, -s * dx + c * dy, x.z());
+  };
+  const Eigen::Vector3d lo(-b.size_x / 2, -b.size_y / 2, 0), hi(b.size_x / 2, b.size_y / 2, b.size_z);
+  const Eigen::Vector3d a = local(o), d = local(e) - a;
+  double t0 = 0, t1 = 1;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(d[i]) < 1e-12) {
+      if (a[i] < lo[i] || a[i] > hi[i]) return false;
+      continue;
+    }
+    double ta = (lo[i] - a[i]) / d[i], tb = (hi[i] - a[i]) / d[i];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+  }
+  return t1 > t0;
+}
+
+// 1 where a pixel sees the floor past `truth`, within `keep` of every `keep_every`-th row
+// (a sparse floor: all rows when 1; none when 0).
+cv::Mat FloorSeenPast(const Box& truth, const FloorFrame& frame, int keep_every) {
+  cv::Mat label(480, 640, CV_8U, cv::Scalar(0));
+  if (keep_every == 0) return label;
+  const Eigen::Vector3d cam = frame.FromCamera(Eigen::Vector3d::Zero());
+  for (int v = 0; v < label.rows; v += keep_every)
+    for (int u = 0; u < label.cols; ++u) {
+      const Eigen::Vector3d dir = frame.R * Eigen::Vector3d((u - kCx) / kF, (v - kCy) / kF, 1.0);
+      if (!(dir.z() < 0)) continue;
+      const Eigen::Vector3d floor_point = cam + dir * (-cam.z() / dir.z());
+      if (!RayHitsBox(truth, cam, floor_point)) label.at<uchar>(v, u) = 1;
+    }
+  return label;
+}
+
+Box TrueBox() {
+  Box b;
+  b.cx = 0.7, b.cy = 0.05, b.yaw_deg = 20;
+  b.size_x = 0.20, b.size_y = 0.16, b.size_z = 0.08;
+  return b;
+}
+
+TEST(FreeSpace, RightBoxHasNoRoom) {
+  const FloorFrame frame = Frame();
+  const Box truth = TrueBox();
+  const FreeSpaceRoom r = FreeSpaceAround(truth, FloorSeenPast(truth, frame, 1), frame, kF, kF, kCx, kCy, kB, {});
+  for (int k = 0; k < 4; ++k) EXPECT_LE(r.room[k], 0.01) << "face " << k;
+}
+
+// A fit collapsed onto the box's front: the hidden part behind it shows no floor, so
+// the far face has the room up to the true face, and no more.
+TEST(FreeSpace, CollapsedFitHasTheRoomToTheTrueFace) {
+  const FloorFrame frame = Frame();
+  const Box truth = TrueBox();
+  const cv::Mat label = FloorSeenPast(truth, frame, 1);
+  for (int face = 0; face < 4; ++face) {
+    // Shrink the true box by 12 cm on one face (keeping the other three in place).
+    Box fit = truth;
+    const double yaw = truth.yaw_deg * kPi / 180, cut = 0.12;
+    const Eigen::Vector2d ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
+    const Eigen::Vector2d n = face == 0 ? ax : face == 1 ? -ax : face == 2 ? ay : -ay;
+    (face < 2 ? fit.size_x : fit.size_y) -= cut;
+    fit.cx -= n.x() * cut / 2, fit.cy -= n.y() * cut / 2;
+    const FreeSpaceRoom r = FreeSpaceAround(fit, label, frame, kF, kF, kCx, kCy, kB, {});
+    EXPECT_NEAR(r.room[face], cut, 0.011) << "face " << face;
+    for (int k = 0; k < 4; ++k)
+      if (k != face) {
+        EXPECT_LE(r.room[k], 0.01) << "face " << face << ", other face " << k;
+      }
+  }
+}
+
+// Floor seen on every 4th row only is still seen: a band is free when it shows as much
+// floor as the far floor does. No floor seen at all tells nothing: every face takes
+// unseen_room.
+TEST(FreeSpace, SparseFloorStillBoundsAndNoFloorTellsNothing) {
+  const FloorFrame frame = Frame();
+  const Box truth = TrueBox();
+  FreeSpaceOptions o;
+  o.unseen_room = 0.3;
+  const FreeSpaceRoom none = FreeSpaceAround(truth, FloorSeenPast(truth, frame, 0), frame, kF, kF, kCx, kCy, kB, o);
+  for (int k = 0; k < 4; ++k) EXPECT_DOUBLE_EQ(none.room[k], 0.3);
+  EXPECT_DOUBLE_EQ(none.along_x(), 0.6);
+  o.min_seen = 0.1;
+  const cv::Mat sparse = FloorSeenPast(truth, frame, 4);
+  const FreeSpaceRoom right = FreeSpaceAround(truth, sparse, frame, kF, kF, kCx, kCy, kB, o);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(right.seen[k], 0.25, 0.05) << "face " << k;
+    EXPECT_LE(right.room[k], 0.01) << "face " << k;
+  }
+  Box fit = truth;  // 10 cm short on +x
+  fit.size_x -= 0.10;
+  const double yaw = truth.yaw_deg * kPi / 180;
+  fit.cx -= std::cos(yaw) * 0.05, fit.cy -= std::sin(yaw) * 0.05;
+  EXPECT_NEAR(FreeSpaceAround(fit, sparse, frame, kF, kF, kCx, kCy, kB, o).room[0], 0.10, 0.011);
+}
+
+}  // namespace
+}  // namespace stepover::pipeline
