@@ -151,10 +151,29 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
     const double au = a.dot(ax), av = a.dot(ay), bu = b.dot(ax), bv = b.dot(ay);
     g[0] = GrowthToMeet(au, av, bu, bv, hx, hy), g[1] = GrowthToMeet(-au, av, -bu, bv, hx, hy);
     g[2] = GrowthToMeet(av, au, bv, bu, hy, hx), g[3] = GrowthToMeet(-av, au, -bv, bu, hy, hx);
+    // The top: the ray's height where it leaves the footprint (it descends, so that is
+    // its lowest point over the box).
+    const Eigen::Vector2d f0 = from.head<2>() - centre;
+    const double fu = f0.dot(ax), fv = f0.dot(ay);
+    double t0 = 0, t1 = 1;
+    auto clip = [&](double a, double e, double lim) {
+      const double dd = e - a;
+      if (std::abs(dd) < 1e-15) return std::abs(a) <= lim;
+      double ta = (-lim - a) / dd, tb = (lim - a) / dd;
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+      return t0 <= t1;
+    };
+    if (!clip(fu, bu, hx) || !clip(fv, bv, hy)) {
+      g[4] = std::numeric_limits<double>::infinity();
+    } else {
+      const double z_out = from.z() + t1 * d.z();
+      g[4] = z_out <= h ? -1.0 : z_out - h;
+    }
   };
   const int bins = static_cast<int>(std::ceil(o.max_room / o.band));
-  std::array<std::vector<int>, 4> total, free;
-  for (int k = 0; k < 4; ++k) total[k].assign(bins, 0), free[k].assign(bins, 0);
+  std::array<std::vector<int>, kFreeSpaceFaces> total, free;
+  for (int k = 0; k < kFreeSpaceFaces; ++k) total[k].assign(bins, 0), free[k].assign(bins, 0);
   // The pixels near the box: the image rectangle around the box grown by max_room.
   Box grown = box;
   grown.size_x += 2 * o.max_room, grown.size_y += 2 * o.max_room;
@@ -182,17 +201,17 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
         // A pixel's floor shows disparity only while the right camera sees it too: it
         // tells about the growths below both views' (none where the fitted box already
         // hides it from the right camera: SGBM's occlusion beside the box).
-        double g[4], gr[4];
+        double g[kFreeSpaceFaces], gr[kFreeSpaceFaces];
         growths(camera, end, g);
         growths(right, end, gr);
-        for (int k = 0; k < 4; ++k) g[k] = gr[k] < 0 ? -1.0 : std::min(g[k], gr[k]);
+        for (int k = 0; k < kFreeSpaceFaces; ++k) g[k] = gr[k] < 0 ? -1.0 : std::min(g[k], gr[k]);
         const bool floor_seen = label.at<uchar>(v, u) == 1;
         double nearest = std::numeric_limits<double>::infinity();
         bool any = false;
         for (double x : g)
           if (x >= 0) nearest = std::min(nearest, x), any = true;
         if (any && nearest >= o.far_room && nearest < o.max_room) ++far_all, far_all_free += floor_seen;
-        for (int k = 0; k < 4; ++k) {
+        for (int k = 0; k < kFreeSpaceFaces; ++k) {
           if (!(g[k] >= 0) || !(g[k] < o.max_room)) continue;
           const int bin = static_cast<int>(g[k] / o.band);
           if (bin >= bins) continue;
@@ -201,7 +220,7 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
         }
       }
   FreeSpaceRoom r;
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < kFreeSpaceFaces; ++k) {
     // How much of the floor this face looks onto shows disparity where nothing stands:
     // the bands from far_room on.
     int far_total = 0, far_free = 0;

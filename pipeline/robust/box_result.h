@@ -38,8 +38,8 @@ cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& cali
 // (floor frame), and the fit's 1-sigma where its covariance is usable.
 Obstacle ObstacleFromBox(const BoxFitResult& fit);
 
-// How far each side face of `box` (floor frame) can move outward before the box would
-// hide floor the left camera sees: a box is opaque, so a pixel that sees the floor bounds
+// How far each face of `box` (floor frame; the four sides and the top) can move outward
+// before the box would hide floor both cameras see: a box is opaque, so a pixel that sees the floor bounds
 // every box its ray crosses. An extent whose far face nothing bounds (hidden, its
 // surroundings without disparity) is not known to the few mm its fitted outline suggests;
 // issue 12's unsafe decisions were all such extents, under-estimated by 7-28 cm.
@@ -64,11 +64,14 @@ struct FreeSpaceOptions {
   double max_room = 0.5;   // m: the room when no band is free
   void Check() const;
 };
+constexpr int kFreeSpaceFaces = 5;
 struct FreeSpaceRoom {
-  std::array<double, 4> room = {0, 0, 0, 0};  // faces +x, -x, +y, -y of the box's own axes (m)
-  std::array<double, 4> seen = {0, 0, 0, 0};  // the far floor's fraction that is seen
+  // Faces +x, -x, +y, -y of the box's own axes, then the top (m).
+  std::array<double, kFreeSpaceFaces> room = {0, 0, 0, 0, 0};
+  std::array<double, kFreeSpaceFaces> seen = {0, 0, 0, 0, 0};  // the far floor's fraction that is seen
   double along_x() const { return room[0] + room[1]; }  // along size_x
   double along_y() const { return room[2] + room[3]; }
+  double above() const { return room[4]; }               // over the top
 };
 // `label` (CV_8U, the left image's size): 1 where the pixel's point lies on the floor,
 // anything else where it does not or it has none; `frame` and the left camera's

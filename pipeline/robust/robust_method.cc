@@ -572,6 +572,10 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
                     {"sigma_before", {*ob.sigma_length, *ob.sigma_width}}};
     ob.sigma_length = std::max(*ob.sigma_length, room_l / o.free_space_sigmas);
     ob.sigma_width = std::max(*ob.sigma_width, room_w / o.free_space_sigmas);
+    if (o.free_space_height && ob.sigma_height) {
+      free_figures["sigma_height_before"] = *ob.sigma_height;
+      ob.sigma_height = std::max(*ob.sigma_height, room.above() / o.free_space_sigmas);
+    }
   }
   const double free_ms = free_timer.ms();
   m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));

@@ -73,7 +73,18 @@ TEST(FreeSpace, RightBoxHasNoRoom) {
   const FloorFrame frame = Frame();
   const Box truth = TrueBox();
   const FreeSpaceRoom r = FreeSpaceAround(truth, FloorSeenPast(truth, frame, 1), frame, kF, kF, kCx, kCy, kB, {});
-  for (int k = 0; k < 4; ++k) EXPECT_LE(r.room[k], 0.01) << "face " << k;
+  for (int k = 0; k < kFreeSpaceFaces; ++k) EXPECT_LE(r.room[k], 0.01) << "face " << k;
+}
+
+// A fit 4 cm too low: the floor behind the box is seen only over the true top. (Its
+// sides have room too: what hides the floor might be a longer box as well as a taller.)
+TEST(FreeSpace, LowTopHasTheRoomToTheTrueTop) {
+  const FloorFrame frame = Frame();
+  const Box truth = TrueBox();
+  Box fit = truth;
+  fit.size_z -= 0.04;
+  const FreeSpaceRoom r = FreeSpaceAround(fit, FloorSeenPast(truth, frame, 1), frame, kF, kF, kCx, kCy, kB, {});
+  EXPECT_NEAR(r.above(), 0.04, 0.011);
 }
 
 // A fit collapsed onto the box's front: the hidden part behind it shows no floor, so
@@ -93,7 +104,7 @@ TEST(FreeSpace, CollapsedFitHasTheRoomToTheTrueFace) {
     const FreeSpaceRoom r = FreeSpaceAround(fit, label, frame, kF, kF, kCx, kCy, kB, {});
     EXPECT_NEAR(r.room[face], cut, 0.011) << "face " << face;
     for (int k = 0; k < 4; ++k)
-      if (k != face) {
+      if (k != face && k < 4) {
         EXPECT_LE(r.room[k], 0.01) << "face " << face << ", other face " << k;
       }
   }
@@ -108,7 +119,7 @@ TEST(FreeSpace, SparseFloorStillBoundsAndNoFloorTellsNothing) {
   FreeSpaceOptions o;
   o.unseen_room = 0.3;
   const FreeSpaceRoom none = FreeSpaceAround(truth, FloorSeenPast(truth, frame, 0), frame, kF, kF, kCx, kCy, kB, o);
-  for (int k = 0; k < 4; ++k) EXPECT_DOUBLE_EQ(none.room[k], 0.3);
+  for (int k = 0; k < kFreeSpaceFaces; ++k) EXPECT_DOUBLE_EQ(none.room[k], 0.3);
   EXPECT_DOUBLE_EQ(none.along_x(), 0.6);
   o.min_seen = 0.1;
   const cv::Mat sparse = FloorSeenPast(truth, frame, 4);
