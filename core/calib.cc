@@ -207,11 +207,7 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
                          "a '%' only in the \"%YAML:1.N\" directive on the first line (" + where + ")");
       if (u == '\t') continue;
       if (u < 0x20 || u >= 0x7f)
-        throw InputError(path, where, "printable ASCII text (a byte 0x" + [u] {
-          char b[3];
-          std::snprintf(b, sizeof b, "%02x", u);
-          return std::string(b);
-        }() + " outside a comment)");
+        throw InputError(path, where, cv::format("printable ASCII text (a byte 0x%02x outside a comment)", u));
       if (std::strchr("&*|>@`?", ch))
         throw InputError(path, where, std::string("keys, numbers and !!opencv-matrix values, without YAML's '") + ch +
                                           "' (anchors, aliases, block scalars are not read)");

@@ -102,19 +102,22 @@ Obstacle ObstacleFromBox(const BoxFitResult& fit) {
 }
 
 namespace {
+// Narrows [*t0, *t1] to the t at which lo <= a + t d <= hi; false when none is left.
+bool ClipToSlab(double a, double d, double lo, double hi, double* t0, double* t1) {
+  if (std::abs(d) < 1e-15) return a >= lo && a <= hi;
+  double ta = (lo - a) / d, tb = (hi - a) / d;
+  if (ta > tb) std::swap(ta, tb);
+  *t0 = std::max(*t0, ta), *t1 = std::min(*t1, tb);
+  return *t0 <= *t1;
+}
+
 // The smallest growth g >= 0 of the face u = hl (of the rectangle |u| <= hl, |v| <= hw)
 // at which the 2-D segment a -> b meets the grown rectangle; +inf when it never does, -1
 // when it already meets the rectangle itself.
 double GrowthToMeet(double au, double av, double bu, double bv, double hl, double hw) {
   double t0 = 0, t1 = 1;
-  auto clip = [&](double a, double d, double lo, double hi) {  // lo <= a + t d <= hi
-    if (std::abs(d) < 1e-15) return a >= lo && a <= hi;
-    double ta = (lo - a) / d, tb = (hi - a) / d;
-    if (ta > tb) std::swap(ta, tb);
-    t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-    return t0 <= t1;
-  };
-  if (!clip(av, bv - av, -hw, hw) || !clip(au, bu - au, -hl, 1e300)) return std::numeric_limits<double>::infinity();
+  if (!ClipToSlab(av, bv - av, -hw, hw, &t0, &t1) || !ClipToSlab(au, bu - au, -hl, 1e300, &t0, &t1))
+    return std::numeric_limits<double>::infinity();
   const double umin = std::min(au + t0 * (bu - au), au + t1 * (bu - au));
   return umin < hl ? -1 : umin - hl;
 }
@@ -156,15 +159,7 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
     const Eigen::Vector2d f0 = from.head<2>() - centre;
     const double fu = f0.dot(ax), fv = f0.dot(ay);
     double t0 = 0, t1 = 1;
-    auto clip = [&](double a, double e, double lim) {
-      const double dd = e - a;
-      if (std::abs(dd) < 1e-15) return std::abs(a) <= lim;
-      double ta = (-lim - a) / dd, tb = (lim - a) / dd;
-      if (ta > tb) std::swap(ta, tb);
-      t0 = std::max(t0, ta), t1 = std::min(t1, tb);
-      return t0 <= t1;
-    };
-    if (!clip(fu, bu, hx) || !clip(fv, bv, hy)) {
+    if (!ClipToSlab(fu, bu - fu, -hx, hx, &t0, &t1) || !ClipToSlab(fv, bv - fv, -hy, hy, &t0, &t1)) {
       g[4] = std::numeric_limits<double>::infinity();
     } else {
       const double z_out = from.z() + t1 * d.z();

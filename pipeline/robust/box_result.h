@@ -39,8 +39,8 @@ cv::Mat BoxMask(const Box& box, const FloorFrame& frame, const StereoCalib& cali
 Obstacle ObstacleFromBox(const BoxFitResult& fit);
 
 // How far each face of `box` (floor frame; the four sides and the top) can move outward
-// before the box would hide floor both cameras see: a box is opaque, so a pixel that sees the floor bounds
-// every box its ray crosses. An extent whose far face nothing bounds (hidden, its
+// before the box would hide floor both cameras see: a box is opaque, so a pixel that sees
+// the floor bounds every box its ray crosses. An extent whose far face nothing bounds (hidden, its
 // surroundings without disparity) is not known to the few mm its fitted outline suggests;
 // issue 12's unsafe decisions were all such extents, under-estimated by 7-28 cm.
 // Each pixel near the box is binned by the growth of each face at which the grown box
@@ -50,7 +50,7 @@ Obstacle ObstacleFromBox(const BoxFitResult& fit);
 // much disparity that floor has at all). One pixel seeing floor is not enough: SGBM
 // carries the floor's disparity into a plain box top, and those pixels would bound the
 // box to a fraction of its extent. Where less than min_seen of the far floor is seen,
-// the floor bounds nothing: max_room. A face with fewer than min_far_pixels far pixels
+// the floor tells nothing: unseen_room. A face with fewer than min_far_pixels far pixels
 // (the image ends) takes the far floor of every face.
 struct FreeSpaceOptions {
   double stop = 0.01;      // a ray stops this short of the floor (m): the floor's depth noise

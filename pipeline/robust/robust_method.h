@@ -169,7 +169,8 @@ struct RobustOptions {
   // free_space_floor_tol (m) of the floor. On the broad sweep's tune half (against the
   // fit's sigma alone): unsafe decisions 4 -> 2, crossable boxes called not crossable
   // 6 -> 6 of 25, L / W 2-sigma coverage 82 / 81 -> 83 / 83 %. Counting a face whose floor
-  // shows no disparity as open (unseen_room = max_room) made it 0 unsafe but 16 of 25.
+  // shows no disparity as open (unseen_room = max_room, min_seen 0.05) made it 0 unsafe
+  // but 16 of 25.
   // The height's from the room over the top (free_space_height): H 2-sigma coverage
   // 91 -> 93 %, decisions unchanged.
   double free_space_sigmas = 3.0;

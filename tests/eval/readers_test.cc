@@ -59,40 +59,34 @@ TEST(CalibTxt, ValuesMustBeWholeFiniteNumbers) {
   EXPECT_EQ(key_of("baseline=175", "baseline=nan"), "baseline");
 }
 
-// WriteCalibTxt printed every number with six decimals: a focal length of 1e-7 px
-// became 0.000000 and the file did not read back.
 // OpenCV's FileStorage never returned on a second %YAML directive (fuzz/calib_yml timeout).
+// The key of the InputError that reading `text` as calib.yml (at `path`) gives.
+std::string CalibYmlErrorKey(const std::string& path, const std::string& text) {
+  WriteFileAtomic(path, text);
+  return ErrorKey([&] { ReadCalibYml(path); });
+}
+
 TEST(CalibYml, SecondYamlDirectiveIsAnInputError) {
   const std::string p = Tmp("two_directives.yml");
-  WriteFileAtomic(p, "%YAML:1.0\n---%YAML:1.0\n--*-\nimage_width: 16\nimage_height: 12\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
-  WriteFileAtomic(p, "image_width: 16\n%YAML:1.0\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
-  WriteFileAtomic(p, std::string("%YAML:1.\1\0a \0003 rows: 3\n", 20));  // a malformed directive
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
-  WriteFileAtomic(p, "%YAML:1.x\nimage_width: 16\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---%YAML:1.0\n--*-\nimage_width: 16\nimage_height: 12\n"), "%YAML");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\n%YAML:1.0\n"), "%YAML");
+  // A malformed directive.
+  EXPECT_EQ(CalibYmlErrorKey(p, std::string("%YAML:1.\1\0a \0003 rows: 3\n", 20)), "%YAML");
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.x\nimage_width: 16\n"), "%YAML");
   // The third timeout: no second directive, a '%' after the document start.
-  WriteFileAtomic(p, "%YAML:1.0\n---%:1\n--*-\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "%YAML");
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---%:1\n--*-\n"), "%YAML");
 }
 
 // calib.yml is held to the YAML a calibration needs (core/calib.cc CheckedCalibYmlText):
 // each construct outside it is an InputError naming its line, before OpenCV reads the file.
 TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   const std::string p = Tmp("subset.yml");
-  WriteFileAtomic(p, "%YAML:1.0\n--- x\nimage_width: 16\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
-  WriteFileAtomic(p, "%YAML:1.0\n---\nimage_width: 16\n---\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 4");
-  WriteFileAtomic(p, "image_width: &a 16\nimage_height: *a\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 1");
-  WriteFileAtomic(p, "image_width: 16\nimage_height: |\n  12\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
-  WriteFileAtomic(p, "image_width: 16\nimage_height: 1\x01" "2\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 2");
-  WriteFileAtomic(p, "image_width: 16\n...\nimage_height: 12\n");
-  EXPECT_EQ(ErrorKey([&] { ReadCalibYml(p); }), "line 3");
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n--- x\nimage_width: 16\n"), "line 2");
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\nimage_width: 16\n---\n"), "line 4");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: &a 16\nimage_height: *a\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nimage_height: |\n  12\n"), "line 2");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nimage_height: 1\x01" "2\n"), "line 2");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\n...\nimage_height: 12\n"), "line 3");
   // A real calibration with comments (any text there, '%' and UTF-8 too) and CRLF line
   // ends reads as the same calibration.
   const StereoCalib c = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
@@ -113,6 +107,8 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   EXPECT_EQ(back.image_width, 640);
 }
 
+// WriteCalibTxt printed every number with six decimals: a focal length of 1e-7 px
+// became 0.000000 and the file did not read back.
 TEST(CalibTxt, WrittenFileReadsBack) {
   StereoCalib c = MakeParallelRig(640, 480, 1e-7, 1e-7, 319.5, 239.5, 0.06);
   WriteCalibTxt(Tmp("tiny_f.txt"), c, 64);
