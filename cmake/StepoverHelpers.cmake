@@ -4,6 +4,29 @@ function(stepover_add_library name)
   add_library(${name} STATIC ${ARG_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  stepover_precompile(${name})
+endfunction()
+
+# The third-party headers nearly every file includes, precompiled once per library (a
+# library's flags are its own: render's floating-point options, the fuzz tree's coverage
+# instrumentation of core and eval) and once for all the tests: about a fifth of the
+# build (CI builds everything twice). PCL and Ceres stay out: they reach few files.
+set(STEPOVER_PCH_HEADERS <algorithm> <cmath> <filesystem> <map> <memory> <optional> <string> <vector>
+    <Eigen/Core> <Eigen/Geometry> <nlohmann/json.hpp> <opencv2/core.hpp> <opencv2/imgproc.hpp>)
+function(stepover_precompile target)
+  if(STEPOVER_PCH)
+    target_precompile_headers(${target} PRIVATE ${STEPOVER_PCH_HEADERS})
+  endif()
+endfunction()
+
+# The compile flags of test code.
+function(stepover_test_flags target)
+  target_include_directories(${target} PRIVATE ${CMAKE_SOURCE_DIR})
+  target_compile_definitions(${target} PRIVATE
+    STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    STEPOVER_REAL_DATA="${STEPOVER_REAL_DATA}"
+    STEPOVER_BINARY="$<TARGET_FILE:stepover>")
+  target_compile_options(${target} PRIVATE ${STEPOVER_LIGHT_OPT})
 endfunction()
 
 # stepover_add_test(module/name SOURCES ... DEPS ...): a GoogleTest binary registered
@@ -16,12 +39,19 @@ function(stepover_add_test test_name)
   string(REPLACE "/" "_" target "test_${test_name}")
   add_executable(${target} ${ARG_SOURCES})
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${target} PRIVATE
-    STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    STEPOVER_REAL_DATA="${STEPOVER_REAL_DATA}"
-    STEPOVER_BINARY="$<TARGET_FILE:stepover>")
+  stepover_test_flags(${target})
   add_dependencies(${target} stepover)
-  target_compile_options(${target} PRIVATE ${STEPOVER_LIGHT_OPT})
+  if(STEPOVER_PCH)
+    # One precompiled header for every test (the tests' flags are all the same).
+    if(NOT TARGET stepover_test_pch)
+      add_library(stepover_test_pch OBJECT ${CMAKE_SOURCE_DIR}/tests/test_pch.cc)
+      target_link_libraries(stepover_test_pch PRIVATE GTest::gtest opencv_core opencv_imgproc Eigen3::Eigen
+                            nlohmann_json::nlohmann_json)
+      stepover_test_flags(stepover_test_pch)
+      target_precompile_headers(stepover_test_pch PRIVATE ${STEPOVER_PCH_HEADERS} <gtest/gtest.h>)
+    endif()
+    target_precompile_headers(${target} REUSE_FROM stepover_test_pch)
+  endif()
   add_test(NAME ${test_name} COMMAND ${target})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)

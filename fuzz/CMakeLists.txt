@@ -17,15 +17,13 @@ function(stepover_add_fuzzer name source)
   endif()
 endfunction()
 
-# Coverage for the readers: every source of core and eval, and the scene parser.
+# Coverage for the readers: every source of core and eval, and the scene parser (whole
+# targets, so that their precompiled headers carry the same instrumentation flag).
 foreach(lib stepover_core stepover_eval)
-  get_target_property(srcs ${lib} SOURCES)
-  get_target_property(dir ${lib} SOURCE_DIR)
-  list(TRANSFORM srcs PREPEND ${dir}/)
-  set_source_files_properties(${srcs} TARGET_DIRECTORY ${lib} PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 set_source_files_properties(${CMAKE_SOURCE_DIR}/render/scene.cc TARGET_DIRECTORY stepover_render
-  PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
 
 add_custom_target(fuzz)
 # One target per reader of user input (issue 14).
