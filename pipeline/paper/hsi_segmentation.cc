@@ -240,16 +240,21 @@ bool PixelOnFloor(const StereoCalib& calib, double u, double v, Eigen::Vector3d*
 // floor on their own values (no neighbourhood mean), then keep the largest piece.
 void RefineBoundary(const cv::Mat& bgr, const cv::Mat& hsi, const FloorReference& floor,
                     const HsiSegmentationOptions& o, cv::Mat* mask) {
-  HsiSegmentationOptions single = o;
-  single.neighbourhood = 1;
-  const Means raw_means = NeighbourhoodMeans(bgr, hsi, single);
-  int sh = 0, hu = 0;
-  const cv::Mat raw = Classify(raw_means, floor, single, &sh, &hu);
   cv::Mat inner;
   cv::erode(*mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
             o.boundary_refine);
-  cv::Mat band = *mask & ~inner;
-  mask->setTo(0, band & ~raw);
+  const cv::Mat band = *mask & ~inner;
+  // Only the band's pixels are classified, over its bounding box (a 1-pixel
+  // neighbourhood reads no pixel around it).
+  const cv::Rect box = cv::boundingRect(band);
+  if (!box.empty()) {
+    HsiSegmentationOptions single = o;
+    single.neighbourhood = 1;
+    const Means raw_means = NeighbourhoodMeans(bgr(box), hsi(box), single);
+    int sh = 0, hu = 0;
+    const cv::Mat raw = Classify(raw_means, floor, single, &sh, &hu);
+    (*mask)(box).setTo(0, band(box) & ~raw);
+  }
   // Isolated specks left in the band go; the largest piece is the obstacle.
   cv::Mat labels, stats, cents;
   const int n = cv::connectedComponentsWithStats(*mask, labels, stats, cents, 4, CV_32S);

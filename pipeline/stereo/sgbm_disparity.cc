@@ -46,7 +46,9 @@ nlohmann::json SgbmResult::Figures() const {
   return {{"roi", {roi.x, roi.y, roi.width, roi.height}}, {"roi_pixels", roi_pixels}, {"valid", valid},
           {"lr_rejected", lr_rejected}, {"edge_rejected", edge_rejected},
           {"texture_rejected", texture_rejected}, {"refined", refined}, {"refine_rejected", refine_rejected},
-          {"mean_refine_shift", mean_refine_shift}};
+          {"mean_refine_shift", mean_refine_shift},
+          {"ms_left", left_ms}, {"ms_right", right_ms}, {"ms_refine", refine_ms},
+          {"ms_other", ms - left_ms - right_ms - refine_ms}};
 }
 
 namespace {
@@ -70,75 +72,127 @@ cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
                                 o.speckle_range, mode);
 }
 
-// Window statistics and matching along a row, on float grey images.
-struct Matcher {
-  const cv::Mat& L;  // CV_32F
-  const cv::Mat& R;  // CV_32F
-  int r;
+// The refinement's window statistics, exact: the grey levels are integers, so every
+// window sum (of levels, squares and left x right products) is an integer that double
+// holds exactly, whichever way it is summed. Sums of levels and squares come from
+// integral images in O(1) per window; the products at the 2 s + 3 disparities of a pixel
+// in one pass over its window, in integers.
+struct WindowSums {
+  cv::Mat sum, sq;  // integral images, CV_32S and CV_64F, one row and column larger
+  int r = 0;
+  WindowSums(const cv::Mat& grey8, int radius) : r(radius) { cv::integral(grey8, sum, sq, CV_32S, CV_64F); }
+  template <typename T>
+  double Box(const cv::Mat& I, int x, int y) const {
+    const T* top = I.ptr<T>(y - r);
+    const T* bottom = I.ptr<T>(y + r + 1);
+    return static_cast<double>(bottom[x + r + 1] - top[x + r + 1] - bottom[x - r] + top[x - r]);
+  }
+  double Sum(int x, int y) const { return Box<int>(sum, x, y); }
+  double SumSq(int x, int y) const { return Box<double>(sq, x, y); }
+};
 
-  // ZNCC between the left window at (x, y) and the right window at (x - d, y), integer d;
-  // -1 where a window is flat. (The images are 8-bit grey levels, so a window's centred
-  // sum of squares is either exactly 0 or at least 1/n: the kernel's flat test, on the
-  // product of the two, refuses exactly the windows where either one is 0.)
-  double Zncc(int x, int y, int d) const { return ZnccAt(L, R, x, x - d, y, r, -1); }
-
-  double StdLeft(int x, int y) const {
-    double s = 0, ss = 0;
+// Sub-pixel matching along a row, on the grey images (8-bit for the integer sums, float
+// for the interpolated Lucas-Kanade samples).
+class Matcher {
+ public:
+  Matcher(const cv::Mat& L8, const cv::Mat& R8, const cv::Mat& L, const cv::Mat& R, int r)
+      : L8_(L8), R8_(R8), L_(L), R_(R), r_(r), wl_(L8, r), wr_(R8, r) {
     const int n = (2 * r + 1) * (2 * r + 1);
-    for (int dy = -r; dy <= r; ++dy)
-      for (int dx = -r; dx <= r; ++dx) {
-        const double a = L.at<float>(y + dy, x + dx);
-        s += a, ss += a * a;
-      }
+    l_.resize(n), rv_.resize(n), g_.resize(n);
+  }
+
+  // The standard deviation of the left window's grey levels.
+  double StdLeft(int x, int y) const {
+    const int n = (2 * r_ + 1) * (2 * r_ + 1);
+    const double s = wl_.Sum(x, y), ss = wl_.SumSq(x, y);
     return std::sqrt(std::max(0.0, ss / n - (s / n) * (s / n)));
+  }
+
+  // ZNCC between the left window at (x, y) and the right windows at x - d, y for the
+  // integer d = lo .. lo + count - 1 (zncc.h's Zncc on the window sums; -1 where a
+  // window is flat). Every window must lie inside its image (the caller checks).
+  void ZnccRange(int x, int y, int lo, int count, double* out) const {
+    int cross[2 * SgbmOptions::kMaxRefineSearch + 3] = {};
+    for (int dy = -r_; dy <= r_; ++dy) {
+      const uchar* a = L8_.ptr<uchar>(y + dy) + x;
+      const uchar* b = R8_.ptr<uchar>(y + dy) + x - lo;
+      for (int k = 0; k < count; ++k) {
+        const uchar* bk = b - k;
+        int acc = 0;
+        for (int dx = -r_; dx <= r_; ++dx) acc += a[dx] * bk[dx];
+        cross[k] += acc;
+      }
+    }
+    const double n = (2 * r_ + 1) * (2 * r_ + 1);
+    ZnccSums s;
+    s.l = wl_.Sum(x, y), s.ll = wl_.SumSq(x, y);
+    for (int k = 0; k < count; ++k) {
+      const int xr = x - (lo + k);
+      s.r = wr_.Sum(xr, y), s.rr = wr_.SumSq(xr, y), s.lr = cross[k];
+      out[k] = Zncc(s, n, -1);
+    }
   }
 
   // Gauss-Newton on sum (l~ - r~(d))^2 with r~ the right window sampled at x - d
   // (linear interpolation along the row), both normalised to zero mean, unit contrast.
+  // With J = -g / s_r the step is sum(J e) / sum(J^2) = (sum g (r - m_r) - s_r sum g l~)
+  // / sum g^2: no division per sample. Every sample of an iteration shares one
+  // interpolation weight (the shift is the same along the window).
   bool LucasKanade(int x, int y, double* d, int iterations) const {
-    const int w = 2 * r + 1, n = w * w;
-    std::vector<double> l(n), rv(n), g(n);
+    const int r = r_, n = (2 * r + 1) * (2 * r + 1);
+    double* l = l_.data();
+    double* rv = rv_.data();
+    double* g = g_.data();
+    // Samples in row-major order, k = (dy + r) (2 r + 1) + dx + r.
     double ml = 0;
-    for (int k = 0; k < n; ++k) {
-      l[k] = L.at<float>(y + k / w - r, x + k % w - r);
-      ml += l[k];
+    for (int dy = -r, k = 0; dy <= r; ++dy) {
+      const float* lp = L_.ptr<float>(y + dy) + x;
+      for (int dx = -r; dx <= r; ++dx, ++k) {
+        l[k] = lp[dx];
+        ml += l[k];
+      }
     }
     ml /= n;
     double sl = 0;
-    for (double& v : l) v -= ml, sl += v * v;
+    for (int k = 0; k < n; ++k) l[k] -= ml, sl += l[k] * l[k];
     sl = std::sqrt(sl / n);
     if (sl <= 1e-9) return false;
-    for (double& v : l) v /= sl;
+    const double inv_sl = 1.0 / sl;
+    for (int k = 0; k < n; ++k) l[k] *= inv_sl;
     for (int it = 0; it < iterations; ++it) {
+      const double shift = std::floor(-*d);
+      const double t = -*d - shift;
+      const int ib = static_cast<int>(shift);
+      if (x - r + ib < 0 || x + r + ib + 1 >= R_.cols) return false;
       double mr = 0;
-      for (int k = 0; k < n; ++k) {
-        const double xs = x + k % w - r - *d;
-        const int x0 = static_cast<int>(std::floor(xs));
-        if (x0 < 0 || x0 + 1 >= R.cols) return false;
-        const double t = xs - x0;
-        const float* rp = R.ptr<float>(y + k / w - r);
-        rv[k] = (1 - t) * rp[x0] + t * rp[x0 + 1];
-        g[k] = rp[x0 + 1] - rp[x0];  // dR/dx at the sample
-        mr += rv[k];
+      for (int dy = -r, k = 0; dy <= r; ++dy) {
+        const float* rp = R_.ptr<float>(y + dy) + x + ib;
+        for (int dx = -r; dx <= r; ++dx, ++k) {
+          rv[k] = (1 - t) * rp[dx] + t * rp[dx + 1];
+          g[k] = rp[dx + 1] - rp[dx];  // dR/dx at the sample
+          mr += rv[k];
+        }
       }
       mr /= n;
-      double sr = 0;
-      for (int k = 0; k < n; ++k) rv[k] -= mr, sr += rv[k] * rv[k];
-      sr = std::sqrt(sr / n);
-      if (sr <= 1e-9) return false;
-      // e = l~ - r~(d); d r~/dd = -g / sr  =>  step = sum(J e) / sum(J^2), J = -g / sr.
-      double jj = 0, je = 0;
+      double sr = 0, gg = 0, grv = 0, gl = 0;
       for (int k = 0; k < n; ++k) {
-        const double J = -g[k] / sr, e = l[k] - rv[k] / sr;
-        jj += J * J, je += J * e;
+        const double c = rv[k] - mr;
+        sr += c * c, gg += g[k] * g[k], grv += g[k] * c, gl += g[k] * l[k];
       }
-      if (jj <= 1e-12) return false;
-      const double step = je / jj;
+      sr = std::sqrt(sr / n);
+      if (sr <= 1e-9 || gg <= 1e-12 * sr * sr) return false;
+      const double step = (grv - sr * gl) / gg;
       *d += std::clamp(step, -0.5, 0.5);
       if (std::abs(step) < 1e-3) break;
     }
     return true;
   }
+
+ private:
+  const cv::Mat &L8_, &R8_, &L_, &R_;
+  int r_;
+  WindowSums wl_, wr_;
+  mutable std::vector<double> l_, rv_, g_;  // Lucas-Kanade's window buffers
 };
 
 }  // namespace
@@ -173,28 +227,34 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
 
   // OpenCV leaves the first min_disparity + num_disparities columns of its output
   // invalid: where the strip reaches the image's side, pad it by the search range
-  // (edge pixels repeated) so every column of the image is matched. A pixel whose match
-  // would lie in the padding is not seen by the other camera; the left-right check and
-  // the uniqueness test drop it.
+  // (edge pixels repeated) so every column of the image is matched. The left view's
+  // pass needs the padding on the left only, the mirrored right view's on the right
+  // only. A pixel whose match would lie in the padding is not seen by the other camera;
+  // the left-right check and the uniqueness test drop it.
   const int pad_l = x0 == 0 ? dmax : 0, pad_r = x1 == W ? dmax : 0;
   cv::Mat pl, pr;
-  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
-  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
-  const cv::Rect inner(pad_l, 0, strip.width, strip.height);
+  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, 0, cv::BORDER_REPLICATE);
+  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, 0, cv::BORDER_REPLICATE);
 
   auto sgbm = MakeSgbm(options);
   cv::Mat d16l_pad;
+  StageTimer step;
   sgbm->compute(pl, pr, d16l_pad);
-  const cv::Mat d16l = d16l_pad(inner);
+  res.left_ms = step.ms();
+  const cv::Mat d16l = d16l_pad(cv::Rect(pad_l, 0, strip.width, strip.height));
   cv::Mat d16r;
   if (options.lr_check) {
     // The right view's disparity: match the mirrored pair with the roles swapped.
     cv::Mat fl, fr, d16rf, d16r_pad;
+    step = StageTimer();
+    cv::copyMakeBorder(cl, pl, 0, 0, 0, pad_r, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(cr, pr, 0, 0, 0, pad_r, cv::BORDER_REPLICATE);
     cv::flip(pr, fr, 1);
     cv::flip(pl, fl, 1);
     sgbm->compute(fr, fl, d16rf);
     cv::flip(d16rf, d16r_pad, 1);
-    d16r = d16r_pad(inner);
+    d16r = d16r_pad(cv::Rect(0, 0, strip.width, strip.height));
+    res.right_ms = step.ms();
   }
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
 
@@ -239,10 +299,11 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
 
   // Sub-pixel refinement on the grey images (see SgbmOptions::refine_radius).
   if (options.refine_radius > 0) {
+    step = StageTimer();
     cv::Mat fl, fr;
     cl.convertTo(fl, CV_32F);
     cr.convertTo(fr, CV_32F);
-    const Matcher mt{fl, fr, options.refine_radius};
+    const Matcher mt(cl, cr, fl, fr, options.refine_radius);
     const int r = options.refine_radius, s = options.refine_search;
     double shift_sum = 0;
     for (int y = 0; y < strip.height; ++y) {
@@ -259,7 +320,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
         if (ok) {
           double z[2 * SgbmOptions::kMaxRefineSearch + 3];  // Check() bounds s
           const int n = 2 * s + 3;  // di - s - 1 .. di + s + 1
-          for (int k = 0; k < n; ++k) z[k] = mt.Zncc(x, y, di - s - 1 + k);
+          mt.ZnccRange(x, y, di - s - 1, n, z);
           for (int k = 1; k + 1 < n; ++k)
             if (z[k] > best) best = z[k], bd = di - s - 1 + k, zm = z[k - 1], zp = z[k + 1];
           ok = best >= options.refine_min_zncc && best >= zm && best >= zp;
@@ -280,6 +341,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
       }
     }
     res.mean_refine_shift = res.refined ? shift_sum / res.refined : 0;
+    res.refine_ms = step.ms();
   }
 
   // Drop pixels next to disparity jumps: their windows straddle two surfaces.

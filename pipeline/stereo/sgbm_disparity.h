@@ -57,6 +57,9 @@ struct SgbmResult {
   int refine_rejected = 0;   // dropped by the refinement (low ZNCC, flat window, no peak)
   double mean_refine_shift = 0;  // mean |refined - SGBM| (px)
   double ms = 0;
+  // Where the time went (ms): the left-view SGBM, the right-view SGBM of the left-right
+  // check, the sub-pixel refinement, the rest (checks, edges, copies).
+  double left_ms = 0, right_ms = 0, refine_ms = 0;
   nlohmann::json Figures() const;
 };
 
