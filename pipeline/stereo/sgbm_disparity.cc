@@ -227,33 +227,33 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
 
   // OpenCV leaves the first min_disparity + num_disparities columns of its output
   // invalid: where the strip reaches the image's side, pad it by the search range
-  // (edge pixels repeated) so every column of the image is matched. The left view's
-  // pass needs the padding on the left only, the mirrored right view's on the right
-  // only. A pixel whose match would lie in the padding is not seen by the other camera;
-  // the left-right check and the uniqueness test drop it.
+  // (edge pixels repeated) so every column of the image is matched. A pixel whose match
+  // would lie in the padding is not seen by the other camera; the left-right check and
+  // the uniqueness test drop it. (Each pass needs the padding on one side only, but
+  // SGBM's right-to-left path runs through the other side's: dropping it moves results,
+  // 9 tune pairs worse by > 3 mm and 5 better, for 15 % of the two passes.)
   const int pad_l = x0 == 0 ? dmax : 0, pad_r = x1 == W ? dmax : 0;
   cv::Mat pl, pr;
-  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, 0, cv::BORDER_REPLICATE);
-  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, 0, cv::BORDER_REPLICATE);
+  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+  const cv::Rect inner(pad_l, 0, strip.width, strip.height);
 
   auto sgbm = MakeSgbm(options);
   cv::Mat d16l_pad;
   StageTimer step;
   sgbm->compute(pl, pr, d16l_pad);
   res.left_ms = step.ms();
-  const cv::Mat d16l = d16l_pad(cv::Rect(pad_l, 0, strip.width, strip.height));
+  const cv::Mat d16l = d16l_pad(inner);
   cv::Mat d16r;
   if (options.lr_check) {
     // The right view's disparity: match the mirrored pair with the roles swapped.
     cv::Mat fl, fr, d16rf, d16r_pad;
     step = StageTimer();
-    cv::copyMakeBorder(cl, pl, 0, 0, 0, pad_r, cv::BORDER_REPLICATE);
-    cv::copyMakeBorder(cr, pr, 0, 0, 0, pad_r, cv::BORDER_REPLICATE);
     cv::flip(pr, fr, 1);
     cv::flip(pl, fl, 1);
     sgbm->compute(fr, fl, d16rf);
     cv::flip(d16rf, d16r_pad, 1);
-    d16r = d16r_pad(cv::Rect(0, 0, strip.width, strip.height));
+    d16r = d16r_pad(inner);
     res.right_ms = step.ms();
   }
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
