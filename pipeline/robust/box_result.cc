@@ -238,6 +238,31 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
   return r;
 }
 
+nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
+                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob) {
+  STEPOVER_CHECK(sigmas > 0 && ob->sigma_length && ob->sigma_width);
+  const double room_l = x_is_length ? room.along_x() : room.along_y();
+  const double room_w = x_is_length ? room.along_y() : room.along_x();
+  nlohmann::json fig = {{"room", room.room}, {"seen", room.seen},
+                        {"sigma_before", {*ob->sigma_length, *ob->sigma_width}}};
+  ob->sigma_length = std::max(*ob->sigma_length, room_l / sigmas);
+  ob->sigma_width = std::max(*ob->sigma_width, room_w / sigmas);
+  const double ms = options.min_seen;
+  const bool bounded_l = x_is_length ? room.bounds_x(ms) : room.bounds_y(ms);
+  const bool bounded_w = x_is_length ? room.bounds_y(ms) : room.bounds_x(ms);
+  const bool collapsed_l = ob->length < collapsed_extent && !bounded_l;
+  const bool collapsed_w = ob->width < collapsed_extent && !bounded_w;
+  const double unknown = options.max_room / sigmas;
+  if (collapsed_l) ob->sigma_length = std::max(*ob->sigma_length, unknown);
+  if (collapsed_w) ob->sigma_width = std::max(*ob->sigma_width, unknown);
+  fig["collapsed"] = {collapsed_l, collapsed_w};
+  if (height && ob->sigma_height) {
+    fig["sigma_height_before"] = *ob->sigma_height;
+    ob->sigma_height = std::max(*ob->sigma_height, room.above() / sigmas);
+  }
+  return fig;
+}
+
 StageReport DecideOnUpperBound(const RobotSpec& robot, double k, Obstacle* ob) {
   StageTimer t;
   const double margin_h = k * ob->sigma_height.value_or(0.0);

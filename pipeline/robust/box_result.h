@@ -72,6 +72,10 @@ struct FreeSpaceRoom {
   double along_x() const { return room[0] + room[1]; }  // along size_x
   double along_y() const { return room[2] + room[3]; }
   double above() const { return room[4]; }               // over the top
+  // Both faces across size_x (size_y) show at least `min_seen` of their far floor: the
+  // room bounds that extent.
+  bool bounds_x(double min_seen) const { return seen[0] >= min_seen && seen[1] >= min_seen; }
+  bool bounds_y(double min_seen) const { return seen[2] >= min_seen && seen[3] >= min_seen; }
 };
 // `label` (CV_8U, the left image's size): 1 where the pixel's point lies on the floor,
 // anything else where it does not or it has none; `frame` and the left camera's
@@ -80,6 +84,16 @@ struct FreeSpaceRoom {
 // right camera still sees its floor.
 FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorFrame& frame, double fx, double fy,
                               double cx, double cy, double baseline, const FreeSpaceOptions& options);
+
+// The free space as a bound on the obstacle's 1-sigma: each extent's at least the room
+// its two faces leave divided by `sigmas` (the height's from the room over the top, with
+// `height`). A length or width under `collapsed_extent` (m) is a fit collapsed onto one
+// face; unless the floor beside both of its faces bounds it (FreeSpaceRoom::bounds_x / y
+// at options.min_seen), it is unknown up to options.max_room: its 1-sigma at least
+// max_room / sigmas. `x_is_length`: the box's size_x is the obstacle's length. Returns the
+// figures: room, seen, the sigmas before, which extents collapsed.
+nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
+                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob);
 
 // The crossing decision on the obstacle's upper bound: its height and its extent along
 // the walk plus `sigmas` times their 1-sigma (where it has one); the "decision" stage.

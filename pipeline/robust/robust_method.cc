@@ -38,6 +38,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(decision_sigmas, 0);
   STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
   STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
+  STEPOVER_CHECK_GE(collapsed_extent, 0.0);
   free_space.Check();
   STEPOVER_CHECK_GE(prior_height_sigma, 0.0);
   STEPOVER_CHECK_GE(prior_tilt_sigma_deg, 0.0);
@@ -565,17 +566,8 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
         FreeSpaceAround(D.box.box, FloorSeen(raw, D.frame, in.left.size(), o.free_space_floor_tol), D.frame,
                         in.calib.f(), in.calib.P1(1, 1), in.calib.cx(), in.calib.cy(), in.calib.baseline(),
                         o.free_space);
-    const bool x_is_length = D.box.box.size_x >= D.box.box.size_y;
-    const double room_l = x_is_length ? room.along_x() : room.along_y();
-    const double room_w = x_is_length ? room.along_y() : room.along_x();
-    free_figures = {{"room", room.room}, {"seen", room.seen},
-                    {"sigma_before", {*ob.sigma_length, *ob.sigma_width}}};
-    ob.sigma_length = std::max(*ob.sigma_length, room_l / o.free_space_sigmas);
-    ob.sigma_width = std::max(*ob.sigma_width, room_w / o.free_space_sigmas);
-    if (o.free_space_height && ob.sigma_height) {
-      free_figures["sigma_height_before"] = *ob.sigma_height;
-      ob.sigma_height = std::max(*ob.sigma_height, room.above() / o.free_space_sigmas);
-    }
+    free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
+                                          o.free_space_height, o.collapsed_extent, o.free_space, &ob);
   }
   const double free_ms = free_timer.ms();
   m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));

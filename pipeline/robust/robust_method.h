@@ -177,6 +177,13 @@ struct RobustOptions {
   bool free_space_height = true;  // the height's sigma too, from the room over the top
   double free_space_floor_tol = 0.015;
   FreeSpaceOptions free_space;
+  // A fitted length or width under collapsed_extent (m) is a fit collapsed onto one face:
+  // the depth behind that face was not measured (its top and far side gave no points), so
+  // the extent is unknown up to what the free space bounds. Its 1-sigma is then at least
+  // free_space.max_room / free_space_sigmas unless the free space itself bounds it
+  // (0: off). On the broad sweep's tune half: W 1 / 2-sigma coverage 72 / 83 -> 74 / 85 %,
+  // decisions unchanged (its six collapsed fits were already called not crossable).
+  double collapsed_extent = 0.005;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

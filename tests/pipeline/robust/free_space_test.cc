@@ -135,5 +135,45 @@ TEST(FreeSpace, SparseFloorStillBoundsAndNoFloorTellsNothing) {
   EXPECT_NEAR(FreeSpaceAround(fit, sparse, frame, kF, kF, kCx, kCy, kB, o).room[0], 0.10, 0.011);
 }
 
+// The room as a bound on the sigmas, then the decision on the upper bound. A fit 1 mm
+// wide has collapsed onto one face: where the floor beside that extent's faces shows no
+// disparity, the width is unknown up to max_room and the box is not crossable; where the
+// floor bounds it, the room does; an extent of real size keeps the room's bound alone.
+TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
+  FreeSpaceOptions fo;  // max_room 0.5 m, min_seen 0.3
+  Obstacle collapsed;
+  collapsed.length = 0.20, collapsed.width = 0.001, collapsed.height = 0.10;
+  collapsed.sigma_length = 0.002, collapsed.sigma_width = 0.001, collapsed.sigma_height = 0.001;
+  collapsed.extent_along_walk = 0.001;
+  FreeSpaceRoom unseen;  // no face's far floor shows disparity
+  unseen.seen = {0.9, 0.9, 0.05, 0.05, 0.9};
+  Obstacle ob = collapsed;
+  const nlohmann::json fig = BoundSigmasByFreeSpace(unseen, /*x_is_length=*/true, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.5 / 3.0);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.002);
+  EXPECT_EQ(fig.at("collapsed"), nlohmann::json({false, true}));
+  RobotSpec robot;
+  DecideOnUpperBound(robot, 3.0, &ob);
+  EXPECT_FALSE(ob.decision.crossable);
+  Obstacle right = collapsed;  // the same fit, sure of itself: crossable
+  DecideOnUpperBound(robot, 3.0, &right);
+  EXPECT_TRUE(right.decision.crossable);
+
+  FreeSpaceRoom seen = unseen;  // the floor beside both y faces is seen: 4 cm of room in all
+  seen.seen = {0.9, 0.9, 0.8, 0.7, 0.9};
+  seen.room = {0, 0, 0.03, 0.01, 0};
+  ob = collapsed;
+  BoundSigmasByFreeSpace(seen, true, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.04 / 3.0);
+
+  ob = collapsed;  // 5 cm wide: measured, whatever the floor shows
+  ob.width = 0.05;
+  BoundSigmasByFreeSpace(unseen, true, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.001);
+  ob = collapsed;  // the same with the box's axes swapped: size_y is the length
+  BoundSigmasByFreeSpace(unseen, /*x_is_length=*/false, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.001);  // along x, whose faces' floor is seen
+}
+
 }  // namespace
 }  // namespace stepover::pipeline
