@@ -13,7 +13,7 @@ endif()
 option(STEPOVER_SANITIZE "Build with AddressSanitizer (+ LeakSanitizer) and UBSan, every error fatal" OFF)
 option(STEPOVER_FUZZ "Also build the libFuzzer targets (clang; with STEPOVER_SANITIZE: one tree for both)" OFF)
 option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
-option(STEPOVER_PCH "Precompile the common third-party headers (cmake/StepoverHelpers.cmake)" ON)
+option(STEPOVER_PCH "Precompile the third-party headers the tests include (cmake/StepoverHelpers.cmake)" ON)
 option(STEPOVER_TESTS "Build the test suite (needs the real stereo data, see STEPOVER_REAL_DATA)" ON)
 
 add_compile_options(-Wall -Wextra)

@@ -4,20 +4,16 @@ function(stepover_add_library name)
   add_library(${name} STATIC ${ARG_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
-  stepover_precompile(${name})
 endfunction()
 
-# The third-party headers nearly every file includes, precompiled once per library (a
-# library's flags are its own: render's floating-point options, the fuzz tree's coverage
-# instrumentation of core and eval) and once for all the tests: about a fifth of the
-# build (CI builds everything twice). PCL and Ceres stay out: they reach few files.
-set(STEPOVER_PCH_HEADERS <algorithm> <cmath> <filesystem> <map> <memory> <optional> <string> <vector>
-    <Eigen/Core> <Eigen/Geometry> <nlohmann/json.hpp> <opencv2/core.hpp> <opencv2/imgproc.hpp>)
-function(stepover_precompile target)
-  if(STEPOVER_PCH)
-    target_precompile_headers(${target} PRIVATE ${STEPOVER_PCH_HEADERS})
-  endif()
-endfunction()
+# The third-party headers every test includes, precompiled once for all the tests (their
+# flags are all the same): a test file spends most of its compile time parsing them, so
+# this takes a fifth to a third off the tests' compile time (gcc and clang). The libraries
+# compile at -O3 (or under the sanitizers), where optimisation, not parsing, dominates:
+# headers precompiled per library gained nothing there (eval/sweep.cc: 29.1 s with, 29.0 s
+# without, gcc) and cost 8-10 s and 160 MB per library.
+set(STEPOVER_TEST_PCH_HEADERS <algorithm> <cmath> <filesystem> <map> <memory> <optional> <string> <vector>
+    <Eigen/Core> <Eigen/Geometry> <gtest/gtest.h> <nlohmann/json.hpp> <opencv2/core.hpp> <opencv2/imgproc.hpp>)
 
 # The compile flags of test code.
 function(stepover_test_flags target)
@@ -42,13 +38,12 @@ function(stepover_add_test test_name)
   stepover_test_flags(${target})
   add_dependencies(${target} stepover)
   if(STEPOVER_PCH)
-    # One precompiled header for every test (the tests' flags are all the same).
     if(NOT TARGET stepover_test_pch)
       add_library(stepover_test_pch OBJECT ${CMAKE_SOURCE_DIR}/tests/test_pch.cc)
       target_link_libraries(stepover_test_pch PRIVATE GTest::gtest opencv_core opencv_imgproc Eigen3::Eigen
                             nlohmann_json::nlohmann_json)
       stepover_test_flags(stepover_test_pch)
-      target_precompile_headers(stepover_test_pch PRIVATE ${STEPOVER_PCH_HEADERS} <gtest/gtest.h>)
+      target_precompile_headers(stepover_test_pch PRIVATE ${STEPOVER_TEST_PCH_HEADERS})
     endif()
     target_precompile_headers(${target} REUSE_FROM stepover_test_pch)
   endif()

@@ -17,13 +17,12 @@ function(stepover_add_fuzzer name source)
   endif()
 endfunction()
 
-# Coverage for the readers: every source of core and eval, and the scene parser (whole
-# targets, so that their precompiled headers carry the same instrumentation flag).
+# Coverage for the readers: every source of core and eval, and the scene parser.
 foreach(lib stepover_core stepover_eval)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
 endforeach()
 set_source_files_properties(${CMAKE_SOURCE_DIR}/render/scene.cc TARGET_DIRECTORY stepover_render
-  PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
+  PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 add_custom_target(fuzz)
 # One target per reader of user input (issue 14).
