@@ -78,17 +78,18 @@ cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
 // integral images in O(1) per window; the products at the 2 s + 3 disparities of a pixel
 // in one pass over its window, in integers.
 struct WindowSums {
-  cv::Mat sum, sq;  // integral images, CV_32S and CV_64F, one row and column larger
+  // Integral images, one row and column larger, in double: exact below 2^53, where an
+  // int sum would overflow past 8 Mpx.
+  cv::Mat sum, sq;
   int r = 0;
-  WindowSums(const cv::Mat& grey8, int radius) : r(radius) { cv::integral(grey8, sum, sq, CV_32S, CV_64F); }
-  template <typename T>
-  double Box(const cv::Mat& I, int x, int y) const {
-    const T* top = I.ptr<T>(y - r);
-    const T* bottom = I.ptr<T>(y + r + 1);
-    return static_cast<double>(bottom[x + r + 1] - top[x + r + 1] - bottom[x - r] + top[x - r]);
+  WindowSums(const cv::Mat& grey8, int radius) : r(radius) { cv::integral(grey8, sum, sq, CV_64F, CV_64F); }
+  static double Box(const cv::Mat& I, int x, int y, int r) {
+    const double* top = I.ptr<double>(y - r);
+    const double* bottom = I.ptr<double>(y + r + 1);
+    return bottom[x + r + 1] - top[x + r + 1] - bottom[x - r] + top[x - r];
   }
-  double Sum(int x, int y) const { return Box<int>(sum, x, y); }
-  double SumSq(int x, int y) const { return Box<double>(sq, x, y); }
+  double Sum(int x, int y) const { return Box(sum, x, y, r); }
+  double SumSq(int x, int y) const { return Box(sq, x, y, r); }
 };
 
 // Sub-pixel matching along a row, on the grey images (8-bit for the integer sums, float
@@ -110,7 +111,10 @@ class Matcher {
 
   // ZNCC between the left window at (x, y) and the right windows at x - d, y for the
   // integer d = lo .. lo + count - 1 (zncc.h's Zncc on the window sums; -1 where a
-  // window is flat). Every window must lie inside its image (the caller checks).
+  // window is flat: with 8-bit grey levels a window's centred sum of squares is either
+  // exactly 0 or at least 1/n, so the kernel's flat test, on the product of the two,
+  // refuses exactly the windows where either one is 0). Every window must lie inside its
+  // image (the caller checks).
   void ZnccRange(int x, int y, int lo, int count, double* out) const {
     int cross[2 * SgbmOptions::kMaxRefineSearch + 3] = {};
     for (int dy = -r_; dy <= r_; ++dy) {
