@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <type_traits>
 
 #include <ceres/ceres.h>
 #include <opencv2/imgproc.hpp>
@@ -150,6 +151,13 @@ struct FreeSpaceCost {
 
 // Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
 // of the projected box: the convex hull of its 8 projected corners.
+// The value of a double or of a Ceres Jet.
+inline double ValueOf(double x) { return x; }
+template <typename J>
+double ValueOf(const J& x) {
+  return x.a;
+}
+
 struct SilhouetteCost {
   // `right`: project into the right view (centre `baseline` along the left camera's +x).
   SilhouetteCost(const Eigen::Vector2d& px, const BoxFitContext& ctx, double scale, bool right = false)
@@ -175,40 +183,56 @@ struct SilhouetteCost {
       u[k] = T(fx_) * xc[0] / xc[2] + T(cx_);
       v[k] = T(fy_) * xc[1] / xc[2] + T(cy_);
     }
+    // The hull and the nearest edge depend on the corners' values only (a Jet compares by
+    // its value): find them in double, mirroring the Jet arithmetic's value exactly (its
+    // quotient is a * (1 / b)), then take the residual of that one edge in T. The result
+    // is bit-identical to doing it all in T, at a fraction of the Jet operations.
+    double uu[8], vv[8];
+    for (int k = 0; k < 8; ++k) uu[k] = ValueOf(u[k]), vv[k] = ValueOf(v[k]);
     // Convex hull (monotone chain) of the 8 projected corners.
     int idx[8] = {0, 1, 2, 3, 4, 5, 6, 7};
-    std::sort(idx, idx + 8, [&](int a, int b) { return u[a] < u[b] || (!(u[b] < u[a]) && v[a] < v[b]); });
-    auto cross = [&](int o, int a, int b) { return (u[a] - u[o]) * (v[b] - v[o]) - (v[a] - v[o]) * (u[b] - u[o]); };
+    std::sort(idx, idx + 8, [&](int a, int b) { return uu[a] < uu[b] || (!(uu[b] < uu[a]) && vv[a] < vv[b]); });
+    auto cross = [&](int o, int a, int b) {
+      return (uu[a] - uu[o]) * (vv[b] - vv[o]) - (vv[a] - vv[o]) * (uu[b] - uu[o]);
+    };
     int hull[16], h = 0;
     for (int i = 0; i < 8; ++i) {
-      while (h >= 2 && !(cross(hull[h - 2], hull[h - 1], idx[i]) > T(0))) --h;
+      while (h >= 2 && !(cross(hull[h - 2], hull[h - 1], idx[i]) > 0)) --h;
       hull[h++] = idx[i];
     }
     for (int i = 6, lo = h + 1; i >= 0; --i) {
-      while (h >= lo && !(cross(hull[h - 2], hull[h - 1], idx[i]) > T(0))) --h;
+      while (h >= lo && !(cross(hull[h - 2], hull[h - 1], idx[i]) > 0)) --h;
       hull[h++] = idx[i];
     }
     // Nearest point on the hull's edges.
-    bool first = true;
-    T best(0);
+    const double qx = px_.x(), qy = px_.y();
+    int best_edge = -1;
+    double best = 0;
     for (int e = 0; e + 1 < h; ++e) {
       const int a = hull[e], b = hull[e + 1];
-      const T ex = u[b] - u[a], ey = v[b] - v[a];
-      const T len2 = ex * ex + ey * ey;
-      if (!(len2 > T(1e-12))) continue;
-      T t = ((T(px_.x()) - u[a]) * ex + (T(px_.y()) - v[a]) * ey) / len2;
-      if (t < T(0)) t = T(0);
-      if (t > T(1)) t = T(1);
-      const T dx = T(px_.x()) - (u[a] + t * ex), dy = T(px_.y()) - (v[a] + t * ey);
-      const T d2 = dx * dx + dy * dy;
-      if (first || d2 < best) {
-        first = false;
-        best = d2;
-        r[0] = T(scale_) * dx;
-        r[1] = T(scale_) * dy;
-      }
+      const double ex = uu[b] - uu[a], ey = vv[b] - vv[a];
+      const double len2 = ex * ex + ey * ey;
+      if (!(len2 > 1e-12)) continue;
+      const double num = (qx - uu[a]) * ex + (qy - vv[a]) * ey;
+      double t = std::is_same_v<T, double> ? num / len2 : num * (1.0 / len2);
+      if (t < 0) t = 0;
+      if (t > 1) t = 1;
+      const double dx = qx - (uu[a] + t * ex), dy = qy - (vv[a] + t * ey);
+      const double d2 = dx * dx + dy * dy;
+      if (best_edge < 0 || d2 < best) best_edge = e, best = d2;
     }
-    if (first) r[0] = r[1] = T(0);
+    if (best_edge < 0) {
+      r[0] = r[1] = T(0);
+      return true;
+    }
+    const int a = hull[best_edge], b = hull[best_edge + 1];
+    const T ex = u[b] - u[a], ey = v[b] - v[a];
+    const T len2 = ex * ex + ey * ey;
+    T t = ((T(qx) - u[a]) * ex + (T(qy) - v[a]) * ey) / len2;
+    if (t < T(0)) t = T(0);
+    if (t > T(1)) t = T(1);
+    r[0] = T(scale_) * (T(qx) - (u[a] + t * ex));
+    r[1] = T(scale_) * (T(qy) - (v[a] + t * ey));
     return true;
   }
   Eigen::Vector2d px_;

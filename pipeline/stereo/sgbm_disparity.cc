@@ -66,7 +66,9 @@ cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
                    : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
                                       : cv::StereoSGBM::MODE_SGBM;
   const int area = o.block_size * o.block_size;
-  // disp12MaxDiff = -1: the consistency check below is our own, on both full maps.
+  // disp12MaxDiff = -1: the consistency check below is our own, on both full maps
+  // (OpenCV's own check, from the left pass's costs, would save the right pass; on the
+  // broad tune half it made 33 pairs worse by > 3 mm and 20 better).
   return cv::StereoSGBM::create(o.min_disparity, o.num_disparities, o.block_size, o.p1_factor * area,
                                 o.p2_factor * area, -1, o.pre_filter_cap, o.uniqueness_ratio, o.speckle_window,
                                 o.speckle_range, mode);
@@ -94,9 +96,9 @@ struct WindowSums {
 
 // Sub-pixel matching along a row, on the grey images (8-bit for the integer sums, float
 // for the interpolated Lucas-Kanade samples).
-class Matcher {
+class RefineMatcher {
  public:
-  Matcher(const cv::Mat& L8, const cv::Mat& R8, const cv::Mat& L, const cv::Mat& R, int r)
+  RefineMatcher(const cv::Mat& L8, const cv::Mat& R8, const cv::Mat& L, const cv::Mat& R, int r)
       : L8_(L8), R8_(R8), L_(L), R_(R), r_(r), wl_(L8, r), wr_(R8, r) {
     const int n = (2 * r + 1) * (2 * r + 1);
     l_.resize(n), rv_.resize(n), g_.resize(n);
@@ -307,7 +309,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
     cv::Mat fl, fr;
     cl.convertTo(fl, CV_32F);
     cr.convertTo(fr, CV_32F);
-    const Matcher mt(cl, cr, fl, fr, options.refine_radius);
+    const RefineMatcher mt(cl, cr, fl, fr, options.refine_radius);
     const int r = options.refine_radius, s = options.refine_search;
     double shift_sum = 0;
     for (int y = 0; y < strip.height; ++y) {

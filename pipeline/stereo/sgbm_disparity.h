@@ -19,7 +19,9 @@ struct SgbmOptions {
   int speckle_window = 100;    // speckle filter: max blob size (px) treated as noise, 0 = off
   int speckle_range = 2;       // speckle filter: max disparity variation inside a blob (px)
   int pre_filter_cap = 31;     // x-gradient pre-filter clip
-  std::string mode = "sgbm";   // "sgbm" (5 paths), "hh" (8 paths, full), "3way" (fast)
+  // "sgbm" (5 paths), "hh" (8 paths, full), "3way" (fast: 27 % less per pass; on the broad
+  // tune half 19 pairs worse by > 3 mm, 24 better, but one more unsafe decision).
+  std::string mode = "sgbm";
   bool lr_check = true;        // left-right consistency check
   double lr_tolerance = 1.0;   // |d_left(x) - d_right(x - d)| allowed (px)
   // Drop pixels within this many pixels of a disparity jump > edge_jump px (SGBM fattens
