@@ -14,9 +14,27 @@ option(STEPOVER_SANITIZE "Build with AddressSanitizer (+ LeakSanitizer) and UBSa
 option(STEPOVER_FUZZ "Also build the libFuzzer targets (clang; with STEPOVER_SANITIZE: one tree for both)" OFF)
 option(STEPOVER_BENCH "Build the Google Benchmark targets" ON)
 option(STEPOVER_PCH "Precompile the third-party headers the tests include (cmake/StepoverHelpers.cmake)" ON)
+# A library's sources compile in batches of STEPOVER_UNITY_BATCH, one translation unit
+# each (CMake's unity build): the third-party headers (OpenCV, Eigen, PCL, Ceres) are
+# parsed once per batch, not once per file. A fresh release build of the libraries: 198 s
+# -> 116 s wall on 2 cores. Names in a file's anonymous namespace must therefore be unique
+# within its library.
+option(STEPOVER_UNITY "Compile each library's sources in batches (unity build)" ON)
+set(STEPOVER_UNITY_BATCH 4 CACHE STRING "Sources per unity batch (STEPOVER_UNITY)")
 option(STEPOVER_TESTS "Build the test suite (needs the real stereo data, see STEPOVER_REAL_DATA)" ON)
 
 add_compile_options(-Wall -Wextra)
+# Link with lld where the compiler can (Debian's `lld`, scripts/setup.sh): the test binaries
+# pull in OpenCV, PCL, VTK and Ceres, and ld.bfd spent 100 of a sanitizer build's 500 s
+# wall linking them (lld: 20 s). STEPOVER_LLD=OFF keeps the default linker.
+option(STEPOVER_LLD "Link with lld (-fuse-ld=lld) when the compiler accepts it" ON)
+if(STEPOVER_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX -fuse-ld=lld STEPOVER_HAVE_LLD)
+  if(STEPOVER_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
 # No path of the building machine in the binaries: __FILE__ (OpenCV's CV_Assert, the check
 # macros) and debug info name the sources relative to the project root.
 add_compile_options(-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=)

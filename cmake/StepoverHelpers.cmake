@@ -4,6 +4,9 @@ function(stepover_add_library name)
   add_library(${name} STATIC ${ARG_SOURCES})
   target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  if(STEPOVER_UNITY)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${STEPOVER_UNITY_BATCH})
+  endif()
 endfunction()
 
 # The third-party headers every test includes, precompiled once for all the tests (their

@@ -3,6 +3,9 @@ stepover_add_library(stepover_eval
     eval_benchmark.cc
   DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core
   PRIVATE_DEPS opencv_ximgproc opencv_stereo)
+# SceneLock::Impl holds a type of dataset.cc's anonymous namespace: fine in its own
+# translation unit, a -Wsubobject-linkage warning inside a unity batch.
+set_source_files_properties(dataset.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 # Real data (issue 6).
 stepover_add_test(eval/disparity_metrics SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/disparity_metrics_test.cc

@@ -15,8 +15,8 @@ namespace {
 STEPOVER_VECTORISE void DisparityRow(int n, double fb, const float* __restrict z, float* __restrict d) {
   constexpr float kMax = std::numeric_limits<float>::max();
   for (int x = 0; x < n; ++x)
-    d[x] = (z[x] > 0) & (z[x] <= kMax) ? static_cast<float>(fb / static_cast<double>(z[x]))
-                                        : std::numeric_limits<float>::infinity();
+    d[x] = ((z[x] > 0) & (z[x] <= kMax)) ? static_cast<float>(fb / static_cast<double>(z[x]))
+                                          : std::numeric_limits<float>::infinity();
 }
 }  // namespace
 

@@ -8,6 +8,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build git pkg-config
   clang-14 libclang-rt-14-dev         # libFuzzer target and sanitizers
+  lld                                 # LLVM's linker: links the ~70 test binaries 5x faster than ld.bfd
   libembree-dev                       # Embree 3 ray tracing
   libopencv-dev                       # OpenCV 4 (SIFT in features2d, calib3d, SGBM)
   libopencv-contrib-dev               # OpenCV contrib (ximgproc WLS filter, QuasiDenseStereo: eval-real peers)

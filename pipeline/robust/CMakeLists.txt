@@ -10,6 +10,10 @@ target_link_libraries(stepover_robust_pcl PUBLIC stepover_pipeline stepover_core
 add_library(stepover_robust_ceres OBJECT box_fit.cc refine_triangulation.cc floor_model.cc)
 target_include_directories(stepover_robust_ceres PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(stepover_robust_ceres PUBLIC stepover_paper stepover_core PRIVATE Ceres::ceres)
+if(STEPOVER_UNITY)
+  set_target_properties(stepover_robust_pcl stepover_robust_ceres PROPERTIES UNITY_BUILD ON
+                        UNITY_BUILD_BATCH_SIZE ${STEPOVER_UNITY_BATCH})
+endif()
 
 stepover_add_library(stepover_robust
   SOURCES robust_method.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc
