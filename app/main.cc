@@ -1,9 +1,6 @@
 // stepover: one program, subcommands per the contract (render, measure, dataset,
 // eval, check, ...). Exit codes: 0 success, 1 failed check, 2 bad usage or input.
 #include <cstdio>
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
 #include <map>
 #include <memory>
 
@@ -37,13 +34,7 @@ void AddThreadsOption(CLI::App& sub, int& threads) {
 
 int main(int argc, char** argv) {
   using namespace stepover::app;
-#if defined(__GLIBC__)
-  // Images and ray buffers (megabytes each) are allocated and freed for every pair: keep
-  // them on the heap instead of mmap/munmap per allocation (fresh pages fault in again
-  // each time: ~10 % of the CPU of `stepover dataset`, issue 10).
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-#endif
+  stepover::ConfigureProcessAllocator();
   CLI::App app{"stepover: measure obstacles from stereo vision, render ground-truth datasets, evaluate accuracy"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("stepover 0.1.0 (git ") + stepover::BuildRevision() + ")");

@@ -27,6 +27,7 @@ using namespace stepover;
 using namespace stepover::pipeline;
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   int reps = 7;
   std::string out;
   for (int i = 1; i < argc; ++i) {

@@ -113,6 +113,7 @@ struct Region {
 }  // namespace
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   std::string dataset, sweep_path, split, only, by = "floor,box_texture";
   int first = 0, threads = 0;
   for (int i = 1; i < argc; ++i) {

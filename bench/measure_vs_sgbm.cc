@@ -31,6 +31,7 @@ using namespace stepover;
 using namespace stepover::pipeline;
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   int reps = 7, width = 640, height = 480;
   std::string out, scene_name = "paper_box";
   for (int i = 1; i < argc; ++i) {

@@ -47,6 +47,7 @@ std::string Tag(const Config& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   int seeds = 24, shadow_rays = 0;
   std::string save, compare;
   for (int i = 1; i < argc; ++i) {

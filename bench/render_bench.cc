@@ -152,6 +152,7 @@ struct Config {
 }  // namespace stepover::render
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   using namespace stepover;
   using namespace stepover::render;
   int threads = 0;

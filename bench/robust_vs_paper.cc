@@ -53,6 +53,7 @@ struct Row {
 }  // namespace
 
 int main(int argc, char** argv) {
+  stepover::ConfigureProcessAllocator();  // as the stepover program does
   std::string out = std::string(STEPOVER_SOURCE_DIR) + "/results/robust_vs_paper.md";
   std::vector<std::string> scenes = {"paper_box",        "tiles_red_box",   "wood_blue_box_yawed", "small_box_near",
                                      "large_box_far",    "low_sun_shadow",  "dim_light",           "overexposed",

@@ -1,5 +1,9 @@
 #include "core/environment.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -124,6 +128,17 @@ std::string DataDir() {
   throw InputError(ec ? std::string("/proc/self/exe") : exe.string(), "data folder",
                    "an installed stepover (<prefix>/bin/stepover beside <prefix>/share/stepover/scenes) or a "
                    "binary in its CMake build tree; or set STEPOVER_DATA_DIR");
+}
+
+void ConfigureProcessAllocator() {
+#if defined(__GLIBC__)
+  // Images and ray buffers (megabytes each) are allocated and freed for every pair: keep
+  // them on the heap (~10 % of the CPU of `stepover dataset` went to page faults, issue
+  // 10). Setting the trim threshold switches glibc's adaptive mmap threshold off, so both
+  // are set.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
 }
 
 }  // namespace stepover

@@ -26,6 +26,12 @@ std::string ToMarkdown(const Environment& env);
 // "-dirty" when tracked sources outside results/ differed from HEAD; "unknown" outside git).
 const char* BuildRevision();
 
+// The allocator settings of every stepover process (the program and the benchmarks,
+// called first in main): glibc keeps freed blocks up to 256 MB on the heap instead of
+// returning each to the kernel (mmap/munmap per image buffer makes every page fault in
+// again on the next pair). No effect under another C library or a sanitizer's allocator.
+void ConfigureProcessAllocator();
+
 // The folder holding the data the program ships (scenes/, scenes/sweeps/, eval/bounds/),
 // found at run time from the executable's own path (/proc/self/exe): $STEPOVER_DATA_DIR if
 // set; else <prefix>/share/stepover for an installed <prefix>/bin/stepover; else, for a
