@@ -30,7 +30,12 @@ struct BoxFitOptions {
   // obstacle's mask should lie on the outline of the projected box (the convex hull of
   // its 8 projected corners). Residuals in px, times mean depth / f (metres), times this.
   double silhouette_weight = 10.0;
-  int max_silhouette_points = 4000;
+  // At most this many outline points per view (evenly subsampled): a box's outline at
+  // 640x480 has 200-450 (every 2 px), a floor area taken for the obstacle thousands, and
+  // its fits then ran to the iteration limit. On the broad tune half, 4000 -> 1000 took
+  // the robust method's CPU from 461 to 329 s (box fits 228 -> 100 s), moved no pair
+  // worse by > 3 mm and 2 better.
+  int max_silhouette_points = 1000;
   // Weight of a point's in-plane excess (how far beyond a face's edge it lies) against
   // its distance to the face's plane: with a silhouette the outline places the edges
   // and points near edges (SGBM's fattened borders) should not; 1 = plain point-to-face.
