@@ -149,8 +149,6 @@ struct FreeSpaceCost {
   double w_;
 };
 
-// Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
-// of the projected box: the convex hull of its 8 projected corners.
 // The value of a double or of a Ceres Jet.
 inline double ValueOf(double x) { return x; }
 template <typename J>
@@ -158,6 +156,8 @@ double ValueOf(const J& x) {
   return x.a;
 }
 
+// Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
+// of the projected box: the convex hull of its 8 projected corners.
 struct SilhouetteCost {
   // `right`: project into the right view (centre `baseline` along the left camera's +x).
   SilhouetteCost(const Eigen::Vector2d& px, const BoxFitContext& ctx, double scale, bool right = false)
