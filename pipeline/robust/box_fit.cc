@@ -46,12 +46,14 @@ nlohmann::json BoxFitResult::Figures() const {
                           {"size", {b.size_x, b.size_y, b.size_z}}};
   };
   nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
-                      {"silhouette_rms_px", silhouette_rms_px}, {"visible_faces", visible_faces},
+                      {"silhouette_rms_px", silhouette_rms_px}, {"silhouette_scale_px", silhouette_scale_px},
+                      {"visible_faces", visible_faces},
                       {"restarts", restarts}, {"restarted", restarted},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
                       {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
                       {"edge_targets", edge_targets}, {"edge_rounds", edge_rounds}, {"edge_rms_px", edge_rms_px},
                       {"sigma_height_floor", sigma_height_floor}, {"sigma_scale_rel", sigma_scale_rel},
+                      {"sigma_outline", sigma_outline},
                       {"covariance_ok", covariance_ok}, {"initial", box_json(initial)}, {"fitted", box_json(box)},
                       {"sigma_cov", {sigma_length_cov, sigma_width_cov, sigma_height_cov}},
                       {"sigma", {sigma_length, sigma_width, sigma_height}}};
@@ -371,7 +373,7 @@ struct Attempt {
   double* p = storage.get();
   std::unique_ptr<ceres::Problem> problem;
   int faces = 0, rays = 0, silhouette_points = 0, iterations = 0;
-  double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0;
+  double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0, silhouette_scale_px = 0;
   bool finite = false;
 };
 
@@ -459,13 +461,17 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
   if (a->finite && a->silhouette_points > 0) {
     double ss = 0;
     int n = 0;
+    std::vector<double> dist;
     const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
     for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
       double r[2];
       if (!SilhouetteCost(ctx.silhouette[i], ctx, 1.0)(p, r)) continue;
-      ss += r[0] * r[0] + r[1] * r[1], ++n;
+      const double d2 = r[0] * r[0] + r[1] * r[1];
+      ss += d2, ++n;
+      dist.push_back(std::sqrt(d2));
     }
     a->silhouette_rms_px = n ? std::sqrt(ss / n) : 0;
+    a->silhouette_scale_px = n ? QuantileNearest(dist, 0.5) / 0.6745 : 0;
   }
 }
 
@@ -594,6 +600,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   res.initial_cost = best->initial_cost;
   res.final_cost = best->final_cost;
   res.silhouette_rms_px = best->silhouette_rms_px;
+  res.silhouette_scale_px = best->silhouette_scale_px;
   if (!best->finite) {
     res.reason = "box fit diverged";
     res.ms = timer.ms();
@@ -649,6 +656,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       res.iterations += best->iterations;
       res.final_cost = best->final_cost;
       res.silhouette_rms_px = best->silhouette_rms_px;
+  res.silhouette_scale_px = best->silhouette_scale_px;
       res.edge_targets = static_cast<int>(edges.size());
       res.edge_rms_px = EdgeSigma(edges, ctx.views, p);
     }
@@ -695,8 +703,13 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         edge_x = std::max(edge, ExtentEdgeSigma(p, 3, ctx, options.edge_sigma_px, options.max_edge_sigma));
         edge_y = std::max(edge, ExtentEdgeSigma(p, 4, ctx, options.edge_sigma_px, options.max_edge_sigma));
       }
-      res.sigma_length = total(res.sigma_length_cov, edge_x, p[3], 0.0);
-      res.sigma_width = total(res.sigma_width_cov, edge_y, p[4], 0.0);
+      if (options.outline_sigma && !whitened && res.silhouette_points > 0) {
+        const double excess2 = res.silhouette_scale_px * res.silhouette_scale_px -
+                               options.silhouette_sigma_px * options.silhouette_sigma_px;
+        res.sigma_outline = std::sqrt(std::max(0.0, excess2)) * res.mean_depth / ctx.focal;
+      }
+      res.sigma_length = std::hypot(total(res.sigma_length_cov, edge_x, p[3], 0.0), res.sigma_outline);
+      res.sigma_width = std::hypot(total(res.sigma_width_cov, edge_y, p[4], 0.0), res.sigma_outline);
       res.sigma_height = total(res.sigma_height_cov, bias, p[5], res.sigma_height_floor);
       res.covariance_ok = std::isfinite(res.sigma_length) && std::isfinite(res.sigma_width) &&
                           std::isfinite(res.sigma_height);

@@ -63,6 +63,15 @@ struct BoxFitOptions {
   // never less than the frontal term above.
   bool projected_edge_sigma = true;
   double max_edge_sigma = 0.5;
+  // The outline the fit leaves unexplained: a fit placed by the silhouette alone (no image
+  // edges) whose outline's robust scale (silhouette_scale_px, 1.4826 x the median
+  // distance) exceeds silhouette_sigma_px does not explain its evidence, and each extent,
+  // bounded by two outline edges, is uncertain by that excess at the box's depth
+  // (sqrt(scale^2 - silhouette_sigma_px^2) Z / f, in quadrature). The median, not the RMS:
+  // a shadow along one side leaves a good fit's RMS 13-21 px (default sweep) while most of
+  // its outline fits. A fit placed by image edges is judged by them instead (its outline
+  // is the region's, weighted down).
+  bool outline_sigma = true;
   // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
   // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
   // restart from the silhouette's own box, at the initial yaw and turned 90 deg, and keep
@@ -120,6 +129,7 @@ struct BoxFitResult {
   double sigma_length_cov = 0, sigma_width_cov = 0, sigma_height_cov = 0;  // the covariance part alone
   int points = 0, rays = 0, silhouette_points = 0, visible_faces = 0, iterations = 0;
   double silhouette_rms_px = 0;  // RMS distance of the mask outline to the fitted box's (px)
+  double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
   bool restarted = false;        // a restart gave the kept fit
   double initial_cost = 0, final_cost = 0;
@@ -129,6 +139,7 @@ struct BoxFitResult {
   // The 1-sigma's parts (m): the fit's covariance is sigma_*_cov; then the floor, the
   // calibration and the systematic edge/disparity terms.
   double sigma_height_floor = 0, sigma_scale_rel = 0;
+  double sigma_outline = 0;   // the unexplained outline's term (outline_sigma; m)
   double mean_depth = 0;      // of the obstacle points from the left camera (m)
   double ms = 0;
   nlohmann::json Figures() const;

@@ -94,6 +94,22 @@ TEST(RobustBox, SilhouetteRestartRecoversPartialCluster) {
   const Measurement m0 = MeasureRobust(InputFromPair(pair), no_restart, &d0);
   EXPECT_EQ(d0.box.restarts, 0);
   EXPECT_GT(d0.box.silhouette_rms_px, 10.0);
+  // That fit leaves its outline unexplained: each extent's sigma carries the excess of the
+  // outline's robust scale over its own noise, at the box's depth (outline_sigma); the
+  // restart's next to none.
+  const double excess =
+      std::sqrt(std::pow(d0.box.silhouette_scale_px, 2) - std::pow(no_restart.box.silhouette_sigma_px, 2));
+  EXPECT_NEAR(d0.box.sigma_outline, excess * d0.box.mean_depth / pair.calib.f(), 1e-9);
+  EXPECT_GT(d0.box.sigma_outline, 0.01);
+  ASSERT_EQ(m0.obstacles.size(), 1u) << m0.reason;
+  EXPECT_GE(*m0.obstacles[0].sigma_width, d0.box.sigma_outline);
+  EXPECT_LT(d.box.sigma_outline, 0.003);
+  RobustOptions no_term = no_restart;
+  no_term.box.outline_sigma = false;
+  RobustDetails d1;
+  MeasureRobust(InputFromPair(pair), no_term, &d1);
+  EXPECT_EQ(d1.box.sigma_outline, 0.0);
+  EXPECT_LT(d1.box.sigma_width, d0.box.sigma_width);
 }
 
 }  // namespace
