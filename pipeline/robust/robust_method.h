@@ -86,6 +86,10 @@ struct RobustOptions {
   // px) may not be a box's (good fits sit under 1-2 px; a mask with a shadow, 15-20 px;
   // a floor area, 35-210 px): the geometric region replaces it when the box fitted to
   // that leaves its own outline less than half as far.
+  // Rejected: keeping the geometric fit also when image edges confirm it (>= 100 edge
+  // samples, robust scale <= 0.5 px; its region's ragged outline keeps its own RMS high):
+  // the tune half's three such pairs were 1-443 mm better, the default sweep's three
+  // 27-30 mm worse.
   double seg_max_rms_px = 15.0;
   double seg_min_cover = 0.3;
   double roi_margin_frac = 0.6;
