@@ -89,7 +89,9 @@ struct RobustOptions {
   // Rejected: keeping the geometric fit also when image edges confirm it (>= 100 edge
   // samples, robust scale <= 0.5 px; its region's ragged outline keeps its own RMS high):
   // the tune half's three such pairs were 1-443 mm better, the default sweep's three
-  // 27-30 mm worse.
+  // 27-30 mm worse. Also rejected: comparing the two fits by their outlines' robust scales
+  // (BoxFitResult::silhouette_scale_px) instead of RMS: default 5 better, 0 worse; tune 1
+  // better, 3 worse (r097 by 204 mm) and one more crossable box called not.
   double seg_max_rms_px = 15.0;
   double seg_min_cover = 0.3;
   double roi_margin_frac = 0.6;
