@@ -253,8 +253,11 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
   const bool collapsed_l = ob->length < collapsed_extent && !bounded_l;
   const bool collapsed_w = ob->width < collapsed_extent && !bounded_w;
   const double unknown = options.max_room / sigmas;
-  if (collapsed_l) ob->sigma_length = std::max(*ob->sigma_length, unknown);
-  if (collapsed_w) ob->sigma_width = std::max(*ob->sigma_width, unknown);
+  // A collapsed fit did not find the box (it took an edge, a face's fragment): the other
+  // extent is no better known, unless its own faces' floor bounds it.
+  const bool collapsed = collapsed_l || collapsed_w;
+  if (collapsed && !bounded_l) ob->sigma_length = std::max(*ob->sigma_length, unknown);
+  if (collapsed && !bounded_w) ob->sigma_width = std::max(*ob->sigma_width, unknown);
   fig["collapsed"] = {collapsed_l, collapsed_w};
   if (height && ob->sigma_height) {
     fig["sigma_height_before"] = *ob->sigma_height;

@@ -189,6 +189,10 @@ struct RobustOptions {
   // free_space.max_room / free_space_sigmas unless the free space itself bounds it
   // (0: off). On the broad sweep's tune half: W 1 / 2-sigma coverage 72 / 83 -> 74 / 85 %,
   // decisions unchanged (its six collapsed fits were already called not crossable).
+  // The other extent of a collapsed fit is unknown too unless the free space bounds it
+  // (the fit took an edge or a fragment: of the tune half's four, three were 134-151 mm
+  // off there with a 1-5 mm sigma): L 1 / 2-sigma 76 / 85 -> 77 / 86 % on tune, 67 / 81 ->
+  // 70 / 84 % on test, decisions and measurements unchanged on both and on default.
   double collapsed_extent = 0.005;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.

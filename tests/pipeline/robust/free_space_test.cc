@@ -137,8 +137,9 @@ TEST(FreeSpace, SparseFloorStillBoundsAndNoFloorTellsNothing) {
 
 // The room as a bound on the sigmas, then the decision on the upper bound. A fit 1 mm
 // wide has collapsed onto one face: where the floor beside that extent's faces shows no
-// disparity, the width is unknown up to max_room and the box is not crossable; where the
-// floor bounds it, the room does; an extent of real size keeps the room's bound alone.
+// disparity, the width is unknown up to max_room and the box is not crossable, and so is
+// the length unless its own faces' floor bounds it; where the floor bounds the width, the
+// room does; an extent of real size keeps the room's bound alone.
 TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   FreeSpaceOptions fo;  // max_room 0.5 m, min_seen 0.3
   Obstacle collapsed;
@@ -158,6 +159,19 @@ TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   Obstacle right = collapsed;  // the same fit, sure of itself: crossable
   DecideOnUpperBound(robot, 3.0, &right);
   EXPECT_TRUE(right.decision.crossable);
+
+  // Where no face's floor is seen, the collapse leaves the length unknown too: a fit that
+  // took one face's fragment or one edge did not find the box's other extent either.
+  FreeSpaceRoom nothing;
+  nothing.seen = {0.05, 0.05, 0.05, 0.05, 0.9};
+  ob = collapsed;
+  BoundSigmasByFreeSpace(nothing, true, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.5 / 3.0);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.5 / 3.0);
+  ob = collapsed;  // a length of real size with a width measured: nothing changes
+  ob.width = 0.05;
+  BoundSigmasByFreeSpace(nothing, true, 3.0, true, 0.005, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.002);
 
   FreeSpaceRoom seen = unseen;  // the floor beside both y faces is seen: 4 cm of room in all
   seen.seen = {0.9, 0.9, 0.8, 0.7, 0.9};
