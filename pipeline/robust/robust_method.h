@@ -193,6 +193,8 @@ struct RobustOptions {
   // (the fit took an edge or a fragment: of the tune half's four, three were 134-151 mm
   // off there with a 1-5 mm sigma): L 1 / 2-sigma 76 / 85 -> 77 / 86 % on tune, 67 / 81 ->
   // 70 / 84 % on test, decisions and measurements unchanged on both and on default.
+  // Rejected: 10 or 20 mm (fitted extents of 6-30 mm are all far off on both halves, but
+  // on tune: W 2-sigma 86 -> 87 % for one more crossable box called not, r075).
   double collapsed_extent = 0.005;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
