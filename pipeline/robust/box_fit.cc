@@ -19,7 +19,6 @@ void BoxFitOptions::Check() const {
   for (double r : edge_search_px) STEPOVER_CHECK_GT(r, 0.0);
   STEPOVER_CHECK_GT(edge_loss_sigmas, 0.0);
   STEPOVER_CHECK_GT(silhouette_sigma_px, 0.0);
-  STEPOVER_CHECK_GE(confirming_edge_rms_px, 0.0);
   STEPOVER_CHECK_GE(silhouette_weight_with_edges, 0.0);
   STEPOVER_CHECK_GE(min_edge_targets, 0);
   STEPOVER_CHECK_GT(height_percentile, 0.5);
@@ -704,8 +703,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         edge_x = std::max(edge, ExtentEdgeSigma(p, 3, ctx, options.edge_sigma_px, options.max_edge_sigma));
         edge_y = std::max(edge, ExtentEdgeSigma(p, 4, ctx, options.edge_sigma_px, options.max_edge_sigma));
       }
-      if (options.outline_sigma && res.silhouette_points > 0 &&
-          (!whitened || res.edge_rms_px > options.confirming_edge_rms_px)) {
+      if (options.outline_sigma && !whitened && res.silhouette_points > 0) {
         const double excess2 = res.silhouette_scale_px * res.silhouette_scale_px -
                                options.silhouette_sigma_px * options.silhouette_sigma_px;
         res.sigma_outline = std::sqrt(std::max(0.0, excess2)) * res.mean_depth / ctx.focal;

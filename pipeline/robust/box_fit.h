@@ -70,12 +70,8 @@ struct BoxFitOptions {
   // (sqrt(scale^2 - silhouette_sigma_px^2) Z / f, in quadrature). The median, not the RMS:
   // a shadow along one side leaves a good fit's RMS 13-21 px (default sweep) while most of
   // its outline fits. A fit placed by image edges is judged by them instead (its outline
-  // is the region's, weighted down) while they confirm it: their robust scale at most
-  // confirming_edge_rms_px. On the tune half, edge fits at 0-0.3 px were 0.4-1.4 mm off
-  // (median), at 0.4-0.8 px 10 mm, beyond 146 mm; the term for edge fits above 0.3 px:
-  // L / W within 2 sigma 85.9 / 86.3 -> 85.9 / 87.6 % there (offline, 33 fits).
+  // is the region's, weighted down).
   bool outline_sigma = true;
-  double confirming_edge_rms_px = 0.3;
   // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
   // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
   // restart from the silhouette's own box, at the initial yaw and turned 90 deg, and keep

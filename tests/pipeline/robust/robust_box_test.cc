@@ -112,31 +112,5 @@ TEST(RobustBox, SilhouetteRestartRecoversPartialCluster) {
   EXPECT_LT(d1.box.sigma_width, d0.box.sigma_width);
 }
 
-// Grey box on grey carpet: the geometric region's fit is placed by image edges, which
-// confirm it (robust scale under confirming_edge_rms_px): its ragged outline, several px
-// off, is not in its sigma. Where the edges are held not to confirm it, the outline's
-// excess is (outline_sigma).
-TEST(RobustBox, ConfirmingEdgesJudgeAnEdgeFitNotItsOutline) {
-  const render::StereoPair pair = Render(LoadRepoScene("carpet_grey_on_grey"));
-  RobustDetails d;
-  const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{}, &d);
-  ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
-  ASSERT_EQ(d.region_source, "geometry");
-  ASSERT_GT(d.box.edge_targets, 0);
-  EXPECT_LE(d.box.edge_rms_px, 0.3);
-  EXPECT_GT(d.box.silhouette_scale_px, 3.0);
-  EXPECT_EQ(d.box.sigma_outline, 0.0);
-
-  RobustOptions strict;
-  strict.box.confirming_edge_rms_px = 0.0;
-  RobustDetails ds;
-  const Measurement ms = MeasureRobust(InputFromPair(pair), strict, &ds);
-  ASSERT_EQ(ms.obstacles.size(), 1u) << ms.reason;
-  const double excess =
-      std::sqrt(std::pow(ds.box.silhouette_scale_px, 2) - std::pow(strict.box.silhouette_sigma_px, 2));
-  EXPECT_NEAR(ds.box.sigma_outline, excess * ds.box.mean_depth / pair.calib.f(), 1e-9);
-  EXPECT_GT(*ms.obstacles[0].sigma_width, *m.obstacles[0].sigma_width);
-}
-
 }  // namespace
 }  // namespace stepover::pipeline
