@@ -70,7 +70,11 @@ struct BoxFitOptions {
   // (sqrt(scale^2 - silhouette_sigma_px^2) Z / f, in quadrature). The median, not the RMS:
   // a shadow along one side leaves a good fit's RMS 13-21 px (default sweep) while most of
   // its outline fits. A fit placed by image edges is judged by them instead (its outline
-  // is the region's, weighted down).
+  // is the region's, weighted down). Rejected: the term also for edge fits whose edges'
+  // robust scale exceeds 0.3 px (on tune, edge fits at 0-0.3 px were 0.4-1.4 mm off, at
+  // 0.4-0.8 px 10 mm; W within 2 sigma 86 -> 88 % on tune, 80 -> 81 % on test, decisions
+  // unchanged), because it broke the CI gate: ci_broad's width 1-sigma coverage rose to 20
+  // of 24 runs, over the 80 % goal.
   bool outline_sigma = true;
   // When the fit leaves the silhouette further than this (RMS, px) from the projected box,
   // it is a local minimum (the cluster held only part of the box: an edge, one lit face):
