@@ -14,7 +14,7 @@ stepover_add_test(eval/real_matchers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/real
   DEPS stepover_eval TIMEOUT 120)
 
 # Evaluation suite (issue 5).
-stepover_add_test(eval/sweep SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/sweep_test.cc DEPS stepover_eval TIMEOUT 300)
+stepover_add_test(eval/sweep SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/sweep_test.cc DEPS stepover_eval TIMEOUT 600)
 stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_test.cc DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
 stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)

@@ -352,7 +352,8 @@ render::StereoPair RenderBroad(const std::string& name) {
 // segmentation takes the floor around the box, and the fit to it grows to 0.66 x 0.64 m
 // for 0.21 x 0.19 m. Its outline stays tens of px from most of the region's (a fit
 // that misses the evidence, not a shadow along one side): each extent's sigma must say so
-// (outline_sigma), about 5 cm here, where without that term it is a few mm.
+// (outline_sigma), about 5 cm here, where without that term it is a few mm. One
+// measurement (the option off is checked by RobustBox.SilhouetteRestartRecoversPartialCluster).
 TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
   const render::StereoPair pair = RenderBroad("broad_0_r286");
   ASSERT_FALSE(pair.left.empty());
@@ -371,13 +372,9 @@ TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
   EXPECT_GE(*o.sigma_length, d.box.sigma_outline);
   EXPECT_GE(*o.sigma_width, d.box.sigma_outline);
 
-  pipeline::RobustOptions without;
-  without.box.outline_sigma = false;
-  pipeline::RobustDetails d0;
-  const pipeline::Measurement m0 = pipeline::MeasureRobust(in, without, &d0);
-  ASSERT_EQ(m0.obstacles.size(), 1u) << m0.reason;
-  EXPECT_EQ(d0.box.sigma_outline, 0.0);
-  EXPECT_LT(*m0.obstacles[0].sigma_length, 0.01);
+  // Without that term its sigma would be the covariance's and the edges' alone: mm.
+  EXPECT_LT(d.box.sigma_length_cov, 0.01);
+  EXPECT_LT(d.box.sigma_width_cov, 0.01);
 }
 
 }  // namespace
