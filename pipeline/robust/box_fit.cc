@@ -461,8 +461,9 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
   if (a->finite && a->silhouette_points > 0) {
     double ss = 0;
     int n = 0;
-    std::vector<double> dist;
     const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    std::vector<double> dist;
+    dist.reserve(ctx.silhouette.size() / sstep + 1);
     for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
       double r[2];
       if (!SilhouetteCost(ctx.silhouette[i], ctx, 1.0)(p, r)) continue;
@@ -656,7 +657,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       res.iterations += best->iterations;
       res.final_cost = best->final_cost;
       res.silhouette_rms_px = best->silhouette_rms_px;
-  res.silhouette_scale_px = best->silhouette_scale_px;
+      res.silhouette_scale_px = best->silhouette_scale_px;
       res.edge_targets = static_cast<int>(edges.size());
       res.edge_rms_px = EdgeSigma(edges, ctx.views, p);
     }

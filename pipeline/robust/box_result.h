@@ -91,8 +91,9 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
 // face; unless the floor beside both of its faces bounds it (FreeSpaceRoom::bounds_x / y
 // at options.min_seen), it is unknown up to options.max_room: its 1-sigma at least
 // max_room / sigmas; and so is the other extent, unless its own faces' floor bounds it
-// (a collapsed fit did not find the box). `x_is_length`: the box's size_x is the obstacle's length. Returns the
-// figures: room, seen, the sigmas before, which extents collapsed.
+// (a collapsed fit did not find the box). `x_is_length`: the box's size_x is the
+// obstacle's length. Returns the figures: room, seen, the sigmas before, which extents
+// collapsed.
 nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
                                       double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob);
 

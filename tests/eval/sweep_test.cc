@@ -359,20 +359,22 @@ TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
   ASSERT_FALSE(pair.left.empty());
   const double length = pair.truth.at("boxes").at(0).at("length").get<double>();
   const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, "broad_0_r286");
+  const pipeline::RobustOptions options;
   pipeline::RobustDetails d;
-  const pipeline::Measurement m = pipeline::MeasureRobust(in, pipeline::RobustOptions{}, &d);
+  const pipeline::Measurement m = pipeline::MeasureRobust(in, options, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
   const pipeline::Obstacle& o = m.obstacles[0];
   EXPECT_EQ(d.region_source, "segmentation");
   EXPECT_GT(o.length - length, 0.2);
   EXPECT_GT(d.box.silhouette_scale_px, 20.0);
-  const double excess = std::sqrt(std::pow(d.box.silhouette_scale_px, 2) - std::pow(2.5, 2));
+  const double excess =
+      std::sqrt(std::pow(d.box.silhouette_scale_px, 2) - std::pow(options.box.silhouette_sigma_px, 2));
   EXPECT_NEAR(d.box.sigma_outline, excess * d.box.mean_depth / pair.calib.f(), 1e-9);
   EXPECT_GT(d.box.sigma_outline, 0.04);
   EXPECT_GE(*o.sigma_length, d.box.sigma_outline);
   EXPECT_GE(*o.sigma_width, d.box.sigma_outline);
 
-  // Without that term its sigma would be the covariance's and the edges' alone: mm.
+  // Its covariance alone puts it to a few mm.
   EXPECT_LT(d.box.sigma_length_cov, 0.01);
   EXPECT_LT(d.box.sigma_width_cov, 0.01);
 }
