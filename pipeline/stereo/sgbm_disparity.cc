@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "core/stats.h"
 #include "pipeline/stereo/subpixel.h"
 #include "pipeline/stereo/zncc.h"
 
@@ -40,6 +41,11 @@ void SgbmOptions::Check() const {
   STEPOVER_CHECK_GT(refine_min_zncc, -1);
   STEPOVER_CHECK_LT(refine_min_zncc, 1);
   STEPOVER_CHECK_GE(refine_min_std, 0);
+  STEPOVER_CHECK_GE(band_rows, 0);
+  STEPOVER_CHECK_GE(band_overlap, 0);
+  STEPOVER_CHECK_GE(band_margin, 0);
+  STEPOVER_CHECK_GE(band_low_quantile, 0);
+  STEPOVER_CHECK_LE(band_low_quantile, 1);
 }
 
 nlohmann::json SgbmResult::Figures() const {
@@ -47,8 +53,9 @@ nlohmann::json SgbmResult::Figures() const {
           {"lr_rejected", lr_rejected}, {"edge_rejected", edge_rejected},
           {"texture_rejected", texture_rejected}, {"refined", refined}, {"refine_rejected", refine_rejected},
           {"mean_refine_shift", mean_refine_shift},
-          {"ms_left", left_ms}, {"ms_right", right_ms}, {"ms_refine", refine_ms},
-          {"ms_other", ms - left_ms - right_ms - refine_ms}};
+          {"ms_left", left_ms}, {"ms_right", right_ms}, {"ms_refine", refine_ms}, {"ms_coarse", coarse_ms},
+          {"bands", bands}, {"mean_searched", mean_searched},
+          {"ms_other", ms - left_ms - right_ms - refine_ms - coarse_ms}};
 }
 
 namespace {
@@ -61,10 +68,14 @@ cv::Mat ToGray(const cv::Mat& img) {
   return g;
 }
 
+int SgbmMode(const std::string& mode) {
+  return mode == "hh" ? cv::StereoSGBM::MODE_HH
+         : mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
+                          : cv::StereoSGBM::MODE_SGBM;
+}
+
 cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
-  const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
-                   : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
-                                      : cv::StereoSGBM::MODE_SGBM;
+  const int mode = SgbmMode(o.mode);
   const int area = o.block_size * o.block_size;
   // disp12MaxDiff = -1: the consistency check below is our own, on both full maps
   // (OpenCV's own check, from the left pass's costs, would save the right pass; on the
@@ -201,6 +212,108 @@ class RefineMatcher {
   mutable std::vector<double> l_, rv_, g_;  // Lucas-Kanade's window buffers
 };
 
+// The left view's disparity (1/16 px) over `inner` of the padded pair, and the right
+// view's when lr (the mirrored pair matched with the roles swapped).
+void MatchBoth(const cv::Mat& pl, const cv::Mat& pr, const cv::Rect& inner, bool lr, cv::StereoSGBM* sgbm,
+               cv::Mat* d16l, cv::Mat* d16r, double* left_ms, double* right_ms) {
+  StageTimer step;
+  cv::Mat d16l_pad;
+  sgbm->compute(pl, pr, d16l_pad);
+  *left_ms += step.ms();
+  *d16l = d16l_pad(inner);
+  if (lr) {
+    step = StageTimer();
+    cv::Mat fl, fr, d16rf, d16r_pad;
+    cv::flip(pr, fr, 1);
+    cv::flip(pl, fl, 1);
+    sgbm->compute(fr, fl, d16rf);
+    cv::flip(d16rf, d16r_pad, 1);
+    *d16r = d16r_pad(inner);
+    *right_ms += step.ms();
+  }
+}
+
+// Coarse-to-fine (SgbmOptions::band_rows): the strip's rows in bands, each matched over
+// the range the half-resolution pass saw there. cl, cr: the strip; pl, pr: it padded
+// (pad_left, pad_right: it reaches the image's side there). Outputs as MatchBoth's, with
+// the whole range's invalid value.
+void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Mat& pl, const cv::Mat& pr, const cv::Rect& inner,
+                 bool pad_left, bool pad_right, const SgbmOptions& o, SgbmResult* res, cv::Mat* d16l,
+                 cv::Mat* d16r) {
+  const int dmin = o.min_disparity, dmax = o.min_disparity + o.num_disparities;
+  const short invalid16 = static_cast<short>((dmin - 1) * 16);
+  const int h = cl.rows;
+  // The coarse pass: half resolution, left view, SGBM_3WAY.
+  StageTimer step;
+  cv::Mat hl, hr, d16c;
+  cv::pyrDown(pl, hl);
+  cv::pyrDown(pr, hr);
+  const int cmin = dmin / 2, cnum = std::max(16, (dmax - dmin + 31) / 32 * 16);
+  const int area = o.block_size * o.block_size;
+  auto coarse = cv::StereoSGBM::create(cmin, cnum, o.block_size, o.p1_factor * area, o.p2_factor * area, -1,
+                                       o.pre_filter_cap, o.uniqueness_ratio, o.speckle_window / 4, o.speckle_range,
+                                       cv::StereoSGBM::MODE_SGBM_3WAY);
+  coarse->compute(hl, hr, d16c);
+  res->coarse_ms = step.ms();
+  const short cinvalid = static_cast<short>((cmin - 1) * 16);
+  const int cx0 = inner.x / 2, cx1 = std::min(d16c.cols, (inner.x + inner.width + 1) / 2);
+
+  *d16l = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
+  if (o.lr_check) *d16r = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
+  const bool both_ways = o.mode != "sgbm";
+  const int below = both_ways ? o.band_overlap : o.block_size / 2 + 2;
+  auto sgbm = MakeSgbm(o);
+  double searched = 0;
+  std::vector<float> v;
+  for (int y0 = 0; y0 < h; y0 += o.band_rows) {
+    const int y1 = std::min(h, y0 + o.band_rows);
+    const int c0 = std::max(0, y0 - o.band_overlap), c1 = std::min(h, y1 + below);
+    // The range: the coarse disparities of the band and its context rows.
+    v.clear();
+    for (int yc = c0 / 2; yc < std::min(d16c.rows, (c1 + 1) / 2); ++yc) {
+      const short* p = d16c.ptr<short>(yc);
+      for (int xc = cx0; xc < cx1; ++xc)
+        if (p[xc] > cinvalid && p[xc] > 0) v.push_back(p[xc] / 8.0f);  // full-resolution px
+    }
+    int lo = dmin, num = o.num_disparities;
+    if (!v.empty()) {
+      const float low = QuantileNearestInPlace(&v, o.band_low_quantile);
+      const float high = *std::max_element(v.begin(), v.end());
+      const int hi = std::min(dmax, static_cast<int>(std::ceil(high)) + o.band_margin);
+      lo = std::max(dmin, static_cast<int>(std::floor(low)) - o.band_margin);
+      num = std::max(16, (hi - lo + 15) / 16 * 16);
+      if (lo + num > dmax) lo = std::max(dmin, dmax - num);
+      num = std::min(num, dmax - lo);
+    }
+    searched += double(num) * (y1 - y0);
+    ++res->bands;
+    const int hi = lo + num;
+    const int padl = pad_left ? hi : 0, padr = pad_right ? hi : 0;
+    // The band's rows of the strip, padded by the band's own range where it reaches a side.
+    const cv::Rect src(0, c0, cl.cols, c1 - c0);
+    cv::Mat bl, br;
+    cv::copyMakeBorder(cl(src), bl, 0, 0, padl, padr, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(cr(src), br, 0, 0, padl, padr, cv::BORDER_REPLICATE);
+    sgbm->setMinDisparity(lo);
+    sgbm->setNumDisparities(num);
+    cv::Mat bdl, bdr;
+    MatchBoth(bl, br, cv::Rect(padl, 0, cl.cols, c1 - c0), o.lr_check, sgbm.get(), &bdl, &bdr, &res->left_ms,
+              &res->right_ms);
+    const short binvalid = static_cast<short>((lo - 1) * 16);
+    for (int y = y0; y < y1; ++y) {
+      const short* a = bdl.ptr<short>(y - c0);
+      short* out = d16l->ptr<short>(y);
+      for (int x = 0; x < inner.width; ++x) out[x] = a[x] <= binvalid ? invalid16 : a[x];
+      if (o.lr_check) {
+        const short* b = bdr.ptr<short>(y - c0);
+        short* outr = d16r->ptr<short>(y);
+        for (int x = 0; x < inner.width; ++x) outr[x] = b[x] <= binvalid ? invalid16 : b[x];
+      }
+    }
+  }
+  res->mean_searched = searched / h;
+}
+
 }  // namespace
 
 SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const cv::Mat& roi_mask,
@@ -244,25 +357,15 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
   cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
   const cv::Rect inner(pad_l, 0, strip.width, strip.height);
 
-  auto sgbm = MakeSgbm(options);
-  cv::Mat d16l_pad;
-  StageTimer step;
-  sgbm->compute(pl, pr, d16l_pad);
-  res.left_ms = step.ms();
-  const cv::Mat d16l = d16l_pad(inner);
-  cv::Mat d16r;
-  if (options.lr_check) {
-    // The right view's disparity: match the mirrored pair with the roles swapped.
-    cv::Mat fl, fr, d16rf, d16r_pad;
-    step = StageTimer();
-    cv::flip(pr, fr, 1);
-    cv::flip(pl, fl, 1);
-    sgbm->compute(fr, fl, d16rf);
-    cv::flip(d16rf, d16r_pad, 1);
-    d16r = d16r_pad(inner);
-    res.right_ms = step.ms();
-  }
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
+  cv::Mat d16l, d16r;
+  if (options.band_rows <= 0) {
+    auto sgbm = MakeSgbm(options);
+    MatchBoth(pl, pr, inner, options.lr_check, sgbm.get(), &d16l, &d16r, &res.left_ms, &res.right_ms);
+    res.mean_searched = options.num_disparities;
+  } else {
+    MatchBanded(cl, cr, pl, pr, inner, x0 == 0, x1 == W, options, &res, &d16l, &d16r);
+  }
 
   // Local grey-level standard deviation over the matching window (textureless test).
   cv::Mat texture;
@@ -305,7 +408,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
 
   // Sub-pixel refinement on the grey images (see SgbmOptions::refine_radius).
   if (options.refine_radius > 0) {
-    step = StageTimer();
+    StageTimer step;
     cv::Mat fl, fr;
     cl.convertTo(fl, CV_32F);
     cr.convertTo(fr, CV_32F);

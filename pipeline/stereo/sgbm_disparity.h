@@ -44,6 +44,27 @@ struct SgbmOptions {
   double refine_min_zncc = 0.7;
   double refine_min_std = 1.0;
   int refine_lk_iterations = 3;
+  // Coarse-to-fine search ranges (issue 10): SGBM's cost grows with the disparities it
+  // searches, and a row sees far fewer than the ROI's whole range (the floor at that row
+  // and what stands on it). With band_rows > 0, a half-resolution SGBM_3WAY pass over
+  // the strip (left view only) gives each band of band_rows rows its range: from its
+  // coarse disparities' band_low_quantile to their maximum, both doubled, widened by
+  // band_margin px and rounded up to a multiple of 16; a band the coarse pass leaves
+  // empty searches the whole range. Both full-resolution passes then run band by band,
+  // each with band_overlap rows of context above it (MODE_SGBM's paths come from above,
+  // its window from both sides; "hh" and "3way" take the overlap below too). 0 = one
+  // pass over the whole range.
+  // Off in the robust method. Measured there with band_rows 128 and band_overlap 48
+  // (chosen on the broad tune half over 64/16, 128/16 and 128 with whole ranges): the
+  // measure CPU fell 16 % on tune and 22 % on test, but 3 % on the default sweep (its
+  // noisy pairs' coarse outliers widen the ranges); test W p95 115 -> 81 mm, in 5 mm
+  // unchanged; but unsafe decisions 1 -> 3 on the test half and on the default sweep
+  // (gross fits flipping sides), so it stays opt-in. Bands alone, each over the whole
+  // range, were worse (tune L p95 52 -> 73 mm): the narrow ranges are what helps.
+  int band_rows = 0;
+  int band_overlap = 16;
+  int band_margin = 6;
+  double band_low_quantile = 0.01;
   void Check() const;
 };
 
@@ -62,6 +83,11 @@ struct SgbmResult {
   // Where the time went (ms): the left-view SGBM, the right-view SGBM of the left-right
   // check, the sub-pixel refinement, the rest (checks, edges, copies).
   double left_ms = 0, right_ms = 0, refine_ms = 0;
+  // Coarse-to-fine (band_rows > 0): the coarse pass's time, the bands, and the mean
+  // disparities searched per row (the whole range's num_disparities without bands).
+  double coarse_ms = 0;
+  int bands = 0;
+  double mean_searched = 0;
   nlohmann::json Figures() const;
 };
 

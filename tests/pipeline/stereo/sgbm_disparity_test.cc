@@ -132,5 +132,59 @@ TEST(ComputeSgbmDisparity, WidestRefineSearch) {
   EXPECT_NEAR(UpperMedian(Finite(r.disparity)), 12.0, 0.02);
 }
 
+// A floor-like pair: the disparity grows down the image, 10 px on the top row to 58 on
+// the bottom one, so each row sees a few of the 96 disparities searched. Coarse-to-fine
+// bands (SgbmOptions::band_rows) search at most half of them and find the same
+// disparities as the one pass over the whole range, as densely.
+TEST(ComputeSgbmDisparity, BandsSearchWhatEachRowSees) {
+  constexpr int kWide = 240, kTall = 192;
+  cv::Mat t(kTall, kWide + 80, CV_32F);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  for (int y = 0; y < t.rows; ++y)
+    for (int x = 0; x < t.cols; ++x) t.at<float>(y, x) = n(rng);
+  cv::GaussianBlur(t, t, cv::Size(0, 0), 1.2);
+  cv::normalize(t, t, 30, 220, cv::NORM_MINMAX);
+  auto truth = [](int y) { return 10.0 + 0.25 * y; };
+  cv::Mat mx(kTall, kWide, CV_32F), my(kTall, kWide, CV_32F), r, left, right;
+  for (int y = 0; y < kTall; ++y)
+    for (int x = 0; x < kWide; ++x)
+      mx.at<float>(y, x) = static_cast<float>(x + 40 + truth(y)), my.at<float>(y, x) = static_cast<float>(y);
+  cv::remap(t, r, mx, my, cv::INTER_LINEAR);
+  t(cv::Rect(40, 0, kWide, kTall)).convertTo(left, CV_8U);
+  r.convertTo(right, CV_8U);
+
+  SgbmOptions whole;
+  whole.num_disparities = 96;
+  SgbmOptions banded = whole;
+  banded.band_rows = 48;
+  banded.band_overlap = 16;
+  const SgbmResult a = ComputeSgbmDisparity(left, right, cv::Mat(), whole);
+  const SgbmResult b = ComputeSgbmDisparity(left, right, cv::Mat(), banded);
+  EXPECT_EQ(a.bands, 0);
+  EXPECT_DOUBLE_EQ(a.mean_searched, 96.0);
+  EXPECT_EQ(b.bands, 4);  // rows 0-47, 48-95, 96-143, 144-191
+  // Each band's range: the 17 px its rows and their context see, both margins, rounded
+  // up to a multiple of 16.
+  EXPECT_LE(b.mean_searched, 48.0);
+  EXPECT_GE(b.mean_searched, 16.0);
+  // Both on the truth (the rows' shear, 1/4 px per row, leaves a few tenths of a pixel).
+  auto on_truth = [&](const SgbmResult& s) {
+    int near = 0, valid = 0;
+    for (int y = 0; y < kTall; ++y)
+      for (int x = 0; x < kWide; ++x) {
+        const float d = s.disparity.at<float>(y, x);
+        if (!std::isfinite(d)) continue;
+        ++valid;
+        near += std::abs(d - truth(y)) < 0.5 ? 1 : 0;
+      }
+    EXPECT_GT(near, 0.97 * valid);
+    return valid;
+  };
+  const int va = on_truth(a), vb = on_truth(b);
+  EXPECT_GT(va, kWide * kTall / 2);
+  EXPECT_GT(vb, 0.97 * va);
+}
+
 }  // namespace
 }  // namespace stepover::pipeline
