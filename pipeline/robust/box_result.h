@@ -97,8 +97,9 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
 nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
                                       double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob);
 
-// The crossing decision on the obstacle's upper bound: its height and its extent along
-// the walk plus `sigmas` times their 1-sigma (where it has one); the "decision" stage.
-StageReport DecideOnUpperBound(const RobotSpec& robot, double sigmas, Obstacle* ob);
+// The crossing decision on the obstacle's upper bound: its extent along the walk plus
+// `sigmas` times its 1-sigma, its height plus `height_sigmas` times its own (where they
+// have one); the "decision" stage.
+StageReport DecideOnUpperBound(const RobotSpec& robot, double sigmas, double height_sigmas, Obstacle* ob);
 
 }  // namespace stepover::pipeline

@@ -257,7 +257,7 @@ Measurement MeasureGeometry(const StereoInput& in, const GeometryOptions& o, Geo
   if (!AllFinite({ob.length, ob.width, ob.height, ob.distance, ob.extent_along_walk}))
     return finish("box_fit: the fit gave a non-finite value");
   // 6. Decision.
-  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
+  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, o.decision_sigmas, &ob));
   m.obstacles.push_back(ob);
   return finish("");
 }

@@ -36,6 +36,7 @@ void RobustOptions::Check() const {
   cluster.Check();
   box.Check();
   STEPOVER_CHECK_GE(decision_sigmas, 0);
+  STEPOVER_CHECK_GE(decision_sigmas_height, 0);
   STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
   STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
   STEPOVER_CHECK_GE(collapsed_extent, 0.0);
@@ -570,7 +571,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
                                           o.free_space_height, o.collapsed_extent, o.free_space, &ob);
   }
   const double free_ms = free_timer.ms();
-  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, &ob));
+  m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, o.decision_sigmas_height, &ob));
   if (!free_figures.is_null()) {
     m.stages.back().figures["free_space"] = free_figures;
     m.stages.back().ms += free_ms;

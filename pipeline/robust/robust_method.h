@@ -162,13 +162,21 @@ struct RobustOptions {
   double prior_height_sigma = 0.005;
   double prior_tilt_sigma_deg = 0.5;
   double floor_correlated_points = 9.0;
-  // The crossing decision plans for the obstacle's upper bound: its height and its
-  // extent along the walk plus this many 1-sigma (where the fit gives a sigma), so an
-  // underestimate within the method's own uncertainty does not make the step too low.
-  // 3, as the geometry method's: on the broad sweep's tune half, height + k sigma fell
-  // below the true height in 12 / 8 / 5 / 5 / 3 detected runs at k = 2 / 2.5 / 3 / 3.5 / 4,
-  // and called 1 / 1 / 2 / 2 / 2 of its 25 crossable boxes too high.
+  // The crossing decision plans for the obstacle's upper bound: its extent along the
+  // walk plus decision_sigmas 1-sigma, its height plus decision_sigmas_height (where the
+  // fit gives a sigma), so an underestimate within the method's own uncertainty does not
+  // make the step too low or too short.
+  // The height's errors have heavier tails than a Gaussian's. On the broad sweep's tune
+  // half (234 detected runs), error / sigma fell below -2 / -3 / -3.5 / -4 / -4.5 in
+  // 10 / 5 / 4 / 2 / 2 runs (a Gaussian: 5 / 0.3 / 0.05 / 0 / 0), the last two gross fits
+  // (-11.4, -7.1 sigma) no margin covers: 4.5 covers every other, and calls none of its
+  // 25 crossable boxes too high that 3 did not (6 either way; 5 sigma: 7). The extent's
+  // margin stays at 3: 3.5 and 4 change nothing on tune (unsafe 2, 6 of 25 not crossable),
+  // 5 calls one more crossable box not crossable there.
+  // (Was 3 for both: with the method then, height + k sigma fell below the true height in
+  // 12 / 8 / 5 / 5 / 3 tune runs at k = 2 / 2.5 / 3 / 3.5 / 4.)
   double decision_sigmas = 3.0;
+  double decision_sigmas_height = 4.5;
   // Free space (box_result.h FreeSpaceAround): each extent's 1-sigma is at least the room
   // its two faces have before the box would hide floor both cameras see, divided by
   // free_space_sigmas (0: off). A pixel sees the floor when its point lies within

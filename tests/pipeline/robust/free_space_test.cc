@@ -154,10 +154,10 @@ TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.002);
   EXPECT_EQ(fig.at("collapsed"), nlohmann::json({false, true}));
   RobotSpec robot;
-  DecideOnUpperBound(robot, 3.0, &ob);
+  DecideOnUpperBound(robot, 3.0, 3.0, &ob);
   EXPECT_FALSE(ob.decision.crossable);
   Obstacle right = collapsed;  // the same fit, sure of itself: crossable
-  DecideOnUpperBound(robot, 3.0, &right);
+  DecideOnUpperBound(robot, 3.0, 3.0, &right);
   EXPECT_TRUE(right.decision.crossable);
 
   // Where no face's floor is seen, the collapse leaves the length unknown too: a fit that

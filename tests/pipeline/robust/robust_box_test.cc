@@ -48,11 +48,13 @@ TEST(RobustBox, CleanPaperBoxWithin2mm) {
   }
   EXPECT_GT(details.box.silhouette_points, 100);
   // The decision is the core rule applied to the measured box's upper bound
-  // (decision_sigmas x its 1-sigma), and that bound covers the true height.
+  // (decision_sigmas_height x the height's 1-sigma, decision_sigmas x the extent's), and
+  // that bound covers the true height.
   const Obstacle& o = m.obstacles[0];
   ASSERT_TRUE(o.sigma_height.has_value());
-  const double k = options.decision_sigmas;
-  const Decision d = Decide(options.robot, o.height + k * *o.sigma_height,
+  const double k = options.decision_sigmas, kh = options.decision_sigmas_height;
+  EXPECT_GT(kh, k);
+  const Decision d = Decide(options.robot, o.height + kh * *o.sigma_height,
                             o.extent_along_walk + k * std::max(*o.sigma_length, *o.sigma_width));
   EXPECT_EQ(o.decision.crossable, d.crossable);
   EXPECT_NEAR(o.decision.step_height, d.step_height, 1e-12);
