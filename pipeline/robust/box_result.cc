@@ -266,10 +266,10 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
   return fig;
 }
 
-StageReport DecideOnUpperBound(const RobotSpec& robot, double k, double k_height, Obstacle* ob) {
+StageReport DecideOnUpperBound(const RobotSpec& robot, double sigmas, double height_sigmas, Obstacle* ob) {
   StageTimer t;
-  const double margin_h = k_height * ob->sigma_height.value_or(0.0);
-  const double margin_x = k * std::max(ob->sigma_length.value_or(0.0), ob->sigma_width.value_or(0.0));
+  const double margin_h = height_sigmas * ob->sigma_height.value_or(0.0);
+  const double margin_x = sigmas * std::max(ob->sigma_length.value_or(0.0), ob->sigma_width.value_or(0.0));
   ob->decision = Decide(robot, ob->height + margin_h, ob->extent_along_walk + margin_x);
   return {"decision", t.ms(),
           {{"crossable", ob->decision.crossable}, {"step_height", ob->decision.step_height},

@@ -17,7 +17,8 @@
 //                                                       obstacle_cluster.h
 //   6. "box_fit": a box fitted with a robust loss and the mask's outline, 1-sigma per
 //      dimension                                        box_fit.h
-//   7. "decision": on the upper bound (decision_sigmas)  core/decision.h
+//   7. "decision": on the upper bound (decision_sigmas, decision_sigmas_height)
+//                                                       core/decision.h
 // When the refined disparities leave no obstacle, the method runs again on SGBM's own
 // (unrefined_fallback) and reports the first attempt as "refined_attempt".
 // Same input, segmentation and output as the paper method. This header is PCL- and

@@ -45,7 +45,8 @@ void SgbmOptions::Check() const {
   STEPOVER_CHECK_GE(band_overlap, 0);
   STEPOVER_CHECK_GE(band_margin, 0);
   STEPOVER_CHECK_GE(band_low_quantile, 0);
-  STEPOVER_CHECK_LE(band_low_quantile, 1);
+  STEPOVER_CHECK_LE(band_low_quantile, band_high_quantile);
+  STEPOVER_CHECK_LE(band_high_quantile, 1);
 }
 
 nlohmann::json SgbmResult::Figures() const {
@@ -234,51 +235,63 @@ void MatchBoth(const cv::Mat& pl, const cv::Mat& pr, const cv::Rect& inner, bool
 }
 
 // Coarse-to-fine (SgbmOptions::band_rows): the strip's rows in bands, each matched over
-// the range the half-resolution pass saw there. cl, cr: the strip; pl, pr: it padded
-// (pad_left, pad_right: it reaches the image's side there). Outputs as MatchBoth's, with
-// the whole range's invalid value.
-void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Mat& pl, const cv::Mat& pr, const cv::Rect& inner,
-                 bool pad_left, bool pad_right, const SgbmOptions& o, SgbmResult* res, cv::Mat* d16l,
-                 cv::Mat* d16r) {
+// the range the half-resolution pass saw there. cl, cr: the strip; inner: the strip in
+// its padded copy (pad_left, pad_right: it reaches the image's side there); roi_cols: the
+// ROI's columns in the strip. Outputs as MatchBoth's, with the whole range's invalid value.
+void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Rect& inner, bool pad_left, bool pad_right,
+                 const cv::Range& roi_cols, const SgbmOptions& o, SgbmResult* res, cv::Mat* d16l, cv::Mat* d16r) {
   const int dmin = o.min_disparity, dmax = o.min_disparity + o.num_disparities;
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
   const int h = cl.rows;
-  // The coarse pass: half resolution, left view, SGBM_3WAY.
+  // The coarse pass: half resolution, left view, SGBM_3WAY, its strip padded by its own
+  // range where the strip reaches a side (OpenCV leaves min + num columns unmatched).
   StageTimer step;
+  SgbmOptions co = o;
+  co.mode = "3way";
+  co.min_disparity = dmin >= 0 ? dmin / 2 : (dmin - 1) / 2;
+  co.num_disparities = std::max(16, (dmax - dmin + 31) / 32 * 16);
+  co.speckle_window = o.speckle_window / 4;
+  const int cpad = std::max(0, co.min_disparity + co.num_disparities);
+  const int cpl = pad_left ? cpad : 0, cpr = pad_right ? cpad : 0;
   cv::Mat hl, hr, d16c;
-  cv::pyrDown(pl, hl);
-  cv::pyrDown(pr, hr);
-  const int cmin = dmin / 2, cnum = std::max(16, (dmax - dmin + 31) / 32 * 16);
-  const int area = o.block_size * o.block_size;
-  auto coarse = cv::StereoSGBM::create(cmin, cnum, o.block_size, o.p1_factor * area, o.p2_factor * area, -1,
-                                       o.pre_filter_cap, o.uniqueness_ratio, o.speckle_window / 4, o.speckle_range,
-                                       cv::StereoSGBM::MODE_SGBM_3WAY);
-  coarse->compute(hl, hr, d16c);
+  cv::pyrDown(cl, hl);
+  cv::pyrDown(cr, hr);
+  cv::copyMakeBorder(hl, hl, 0, 0, cpl, cpr, cv::BORDER_REPLICATE);
+  cv::copyMakeBorder(hr, hr, 0, 0, cpl, cpr, cv::BORDER_REPLICATE);
+  MakeSgbm(co)->compute(hl, hr, d16c);
   res->coarse_ms = step.ms();
-  const short cinvalid = static_cast<short>((cmin - 1) * 16);
-  const int cx0 = inner.x / 2, cx1 = std::min(d16c.cols, (inner.x + inner.width + 1) / 2);
+  const short cinvalid = static_cast<short>((co.min_disparity - 1) * 16);
+  const int cx0 = cpl + roi_cols.start / 2, cx1 = std::min(d16c.cols, cpl + (roi_cols.end + 1) / 2);
 
   *d16l = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
   if (o.lr_check) *d16r = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
-  const bool both_ways = o.mode != "sgbm";
-  const int below = both_ways ? o.band_overlap : o.block_size / 2 + 2;
-  auto sgbm = MakeSgbm(o);
+  // MODE_SGBM and MODE_SGBM_3WAY aggregate along paths from above and along the row;
+  // MODE_HH from below too. The window (and the pre-filter) reach a few rows either way.
+  const int below = std::max(o.block_size / 2 + 2, o.mode == "hh" ? o.band_overlap : 0);
+  // The bands' passes leave the speckle filter to the assembled maps (a band would cut
+  // the blobs that cross its edges).
+  SgbmOptions bo = o;
+  bo.speckle_window = 0;
+  auto sgbm = MakeSgbm(bo);
   double searched = 0;
   std::vector<float> v;
   for (int y0 = 0; y0 < h; y0 += o.band_rows) {
     const int y1 = std::min(h, y0 + o.band_rows);
     const int c0 = std::max(0, y0 - o.band_overlap), c1 = std::min(h, y1 + below);
-    // The range: the coarse disparities of the band and its context rows.
+    // The range: the coarse disparities of the band and its context rows, in the ROI.
     v.clear();
     for (int yc = c0 / 2; yc < std::min(d16c.rows, (c1 + 1) / 2); ++yc) {
       const short* p = d16c.ptr<short>(yc);
+      // A match in the padding is to a column the right camera does not see (the padding
+      // repeats the edge pixels: the coarse pass has no left-right check to drop it).
       for (int xc = cx0; xc < cx1; ++xc)
-        if (p[xc] > cinvalid && p[xc] > 0) v.push_back(p[xc] / 8.0f);  // full-resolution px
+        if (p[xc] > cinvalid && p[xc] > 0 && (!pad_left || p[xc] <= 16 * (xc - cpl)))
+          v.push_back(p[xc] / 8.0f);  // full-resolution px
     }
     int lo = dmin, num = o.num_disparities;
     if (!v.empty()) {
       const float low = QuantileNearestInPlace(&v, o.band_low_quantile);
-      const float high = *std::max_element(v.begin(), v.end());
+      const float high = QuantileNearestInPlace(&v, o.band_high_quantile);
       const int hi = std::min(dmax, static_cast<int>(std::ceil(high)) + o.band_margin);
       lo = std::max(dmin, static_cast<int>(std::floor(low)) - o.band_margin);
       num = std::max(16, (hi - lo + 15) / 16 * 16);
@@ -299,17 +312,25 @@ void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Mat& pl, const 
     cv::Mat bdl, bdr;
     MatchBoth(bl, br, cv::Rect(padl, 0, cl.cols, c1 - c0), o.lr_check, sgbm.get(), &bdl, &bdr, &res->left_ms,
               &res->right_ms);
-    const short binvalid = static_cast<short>((lo - 1) * 16);
+    // Invalid, and a band's end disparity where the whole range goes on past it: there the
+    // range cut a match off, and both views, cut alike, could agree on the wrong one.
+    const short low16 = lo > dmin ? static_cast<short>(lo * 16) : static_cast<short>((lo - 1) * 16);
+    const short high16 = hi < dmax ? static_cast<short>((hi - 1) * 16) : std::numeric_limits<short>::max();
+    auto keep = [&](short d) { return d > low16 && d < high16 ? d : invalid16; };
     for (int y = y0; y < y1; ++y) {
       const short* a = bdl.ptr<short>(y - c0);
       short* out = d16l->ptr<short>(y);
-      for (int x = 0; x < inner.width; ++x) out[x] = a[x] <= binvalid ? invalid16 : a[x];
+      for (int x = 0; x < inner.width; ++x) out[x] = keep(a[x]);
       if (o.lr_check) {
         const short* b = bdr.ptr<short>(y - c0);
         short* outr = d16r->ptr<short>(y);
-        for (int x = 0; x < inner.width; ++x) outr[x] = b[x] <= binvalid ? invalid16 : b[x];
+        for (int x = 0; x < inner.width; ++x) outr[x] = keep(b[x]);
       }
     }
+  }
+  if (o.speckle_window > 0) {
+    cv::filterSpeckles(*d16l, invalid16, o.speckle_window, 16 * o.speckle_range);
+    if (o.lr_check) cv::filterSpeckles(*d16r, invalid16, o.speckle_window, 16 * o.speckle_range);
   }
   res->mean_searched = searched / h;
 }
@@ -364,7 +385,8 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
     MatchBoth(pl, pr, inner, options.lr_check, sgbm.get(), &d16l, &d16r, &res.left_ms, &res.right_ms);
     res.mean_searched = options.num_disparities;
   } else {
-    MatchBanded(cl, cr, pl, pr, inner, x0 == 0, x1 == W, options, &res, &d16l, &d16r);
+    const cv::Range roi_cols(res.roi.x - x0, res.roi.x + res.roi.width - x0);
+    MatchBanded(cl, cr, inner, x0 == 0, x1 == W, roi_cols, options, &res, &d16l, &d16r);
   }
 
   // Local grey-level standard deviation over the matching window (textureless test).

@@ -47,24 +47,28 @@ struct SgbmOptions {
   // Coarse-to-fine search ranges (issue 10): SGBM's cost grows with the disparities it
   // searches, and a row sees far fewer than the ROI's whole range (the floor at that row
   // and what stands on it). With band_rows > 0, a half-resolution SGBM_3WAY pass over
-  // the strip (left view only) gives each band of band_rows rows its range: from its
-  // coarse disparities' band_low_quantile to their maximum, both doubled, widened by
-  // band_margin px and rounded up to a multiple of 16; a band the coarse pass leaves
-  // empty searches the whole range. Both full-resolution passes then run band by band,
-  // each with band_overlap rows of context above it (MODE_SGBM's paths come from above,
-  // its window from both sides; "hh" and "3way" take the overlap below too). 0 = one
-  // pass over the whole range.
-  // Off in the robust method. Measured there with band_rows 128 and band_overlap 48
-  // (chosen on the broad tune half over 64/16, 128/16 and 128 with whole ranges): the
-  // measure CPU fell 16 % on tune and 22 % on test, but 3 % on the default sweep (its
-  // noisy pairs' coarse outliers widen the ranges); test W p95 115 -> 81 mm, in 5 mm
-  // unchanged; but unsafe decisions 1 -> 3 on the test half and on the default sweep
-  // (gross fits flipping sides), so it stays opt-in. Bands alone, each over the whole
-  // range, were worse (tune L p95 52 -> 73 mm): the narrow ranges are what helps.
-  int band_rows = 0;
-  int band_overlap = 16;
-  int band_margin = 6;
+  // the strip (left view only) gives each band of band_rows rows its range: from the
+  // band_low_quantile to the band_high_quantile of its coarse disparities in the ROI,
+  // both doubled, widened by band_margin px and rounded up to a multiple of 16; a band
+  // the coarse pass leaves empty searches the whole range. Both full-resolution passes
+  // then run band by band, each with band_overlap rows of context above it ("sgbm" and
+  // "3way" aggregate from above and along the row, "hh" from below too, which takes the
+  // overlap below as well); a band's end disparity, where the whole range goes on past
+  // it, is dropped (the range cut that match off); the speckle filter runs on the
+  // assembled maps. 0 = one pass over the whole range.
+  // Off in the robust method. There (band_rows 128, band_overlap 48, chosen on the broad
+  // tune half over 64/16, 128/16 and bands over the whole range; results/accuracy.md):
+  // this version moved 25-35 axis-runs by > 3 mm each way on tune, test and the default
+  // sweep and cut the tails (test W max 1190 -> 725 mm); unsafe runs went 2 -> 1 on tune
+  // but 1 -> 3 on test. It saved 18 % of the SGBM time on test, 4-6 % on tune and on the
+  // default sweep: on 1280x720 pairs and noisy ones the coarse pass's outliers widen the
+  // ranges to most of the whole (tune r103: 313 of 400 disparities; 222 with 0.99 as the
+  // high quantile).
+  int band_rows = 0;              // rows per band (px)
+  int band_overlap = 48;          // context rows above each band (px)
+  int band_margin = 6;            // px added below and above each band's coarse range
   double band_low_quantile = 0.01;
+  double band_high_quantile = 1.0;
   void Check() const;
 };
 
@@ -84,7 +88,8 @@ struct SgbmResult {
   // check, the sub-pixel refinement, the rest (checks, edges, copies).
   double left_ms = 0, right_ms = 0, refine_ms = 0;
   // Coarse-to-fine (band_rows > 0): the coarse pass's time, the bands, and the mean
-  // disparities searched per row (the whole range's num_disparities without bands).
+  // disparities searched per output row (the whole range's num_disparities without
+  // bands; the bands' context rows, matched too, are not counted).
   double coarse_ms = 0;
   int bands = 0;
   double mean_searched = 0;

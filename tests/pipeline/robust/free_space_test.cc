@@ -189,5 +189,27 @@ TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.001);  // along x, whose faces' floor is seen
 }
 
+// The decision's upper bound: the extent along the walk plus `sigmas` times the larger
+// of the length's and width's 1-sigma, the height plus `height_sigmas` times its own.
+TEST(FreeSpace, DecisionMarginsPerAxis) {
+  Obstacle ob;
+  ob.height = 0.10, ob.extent_along_walk = 0.12;
+  ob.sigma_length = 0.004, ob.sigma_width = 0.002, ob.sigma_height = 0.001;
+  RobotSpec robot;
+  const StageReport r = DecideOnUpperBound(robot, 3.0, 4.5, &ob);
+  EXPECT_EQ(r.name, "decision");
+  EXPECT_DOUBLE_EQ(r.figures.at("height_margin").get<double>(), 4.5 * 0.001);
+  EXPECT_DOUBLE_EQ(r.figures.at("extent_margin").get<double>(), 3.0 * 0.004);
+  EXPECT_DOUBLE_EQ(ob.decision.step_height, 0.10 + 4.5 * 0.001 + robot.clearance);
+  EXPECT_DOUBLE_EQ(ob.decision.step_length, 0.12 + 3.0 * 0.004 + robot.foot_length + 2 * robot.clearance);
+  // A height near the robot's limit: crossable on 3 of its sigmas, not on 4.5.
+  Obstacle near = ob;
+  near.height = robot.max_step_height - robot.clearance - 0.004;
+  DecideOnUpperBound(robot, 3.0, 3.0, &near);
+  EXPECT_TRUE(near.decision.crossable);
+  DecideOnUpperBound(robot, 3.0, 4.5, &near);
+  EXPECT_FALSE(near.decision.crossable);
+}
+
 }  // namespace
 }  // namespace stepover::pipeline

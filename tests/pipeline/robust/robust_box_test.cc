@@ -53,7 +53,6 @@ TEST(RobustBox, CleanPaperBoxWithin2mm) {
   const Obstacle& o = m.obstacles[0];
   ASSERT_TRUE(o.sigma_height.has_value());
   const double k = options.decision_sigmas, kh = options.decision_sigmas_height;
-  EXPECT_GT(kh, k);
   const Decision d = Decide(options.robot, o.height + kh * *o.sigma_height,
                             o.extent_along_walk + k * std::max(*o.sigma_length, *o.sigma_width));
   EXPECT_EQ(o.decision.crossable, d.crossable);

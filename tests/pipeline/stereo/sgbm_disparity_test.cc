@@ -132,28 +132,50 @@ TEST(ComputeSgbmDisparity, WidestRefineSearch) {
   EXPECT_NEAR(UpperMedian(Finite(r.disparity)), 12.0, 0.02);
 }
 
-// A floor-like pair: the disparity grows down the image, 10 px on the top row to 58 on
-// the bottom one, so each row sees a few of the 96 disparities searched. Coarse-to-fine
-// bands (SgbmOptions::band_rows) search at most half of them and find the same
-// disparities as the one pass over the whole range, as densely.
-TEST(ComputeSgbmDisparity, BandsSearchWhatEachRowSees) {
-  constexpr int kWide = 240, kTall = 192;
-  cv::Mat t(kTall, kWide + 80, CV_32F);
+// A floor-like pair: the disparity grows down the image by 1/4 px per row from `d0` on
+// the top row, over a smooth random texture.
+constexpr int kWide = 240, kTall = 192;
+double FloorTruth(double d0, int y) { return d0 + 0.25 * y; }
+void FloorPair(double d0, cv::Mat* left, cv::Mat* right) {
+  cv::Mat t(kTall, kWide + 160, CV_32F);
   std::mt19937 rng(5);
   std::normal_distribution<float> n(0.0f, 1.0f);
   for (int y = 0; y < t.rows; ++y)
     for (int x = 0; x < t.cols; ++x) t.at<float>(y, x) = n(rng);
   cv::GaussianBlur(t, t, cv::Size(0, 0), 1.2);
   cv::normalize(t, t, 30, 220, cv::NORM_MINMAX);
-  auto truth = [](int y) { return 10.0 + 0.25 * y; };
-  cv::Mat mx(kTall, kWide, CV_32F), my(kTall, kWide, CV_32F), r, left, right;
+  cv::Mat mx(kTall, kWide, CV_32F), my(kTall, kWide, CV_32F), r;
   for (int y = 0; y < kTall; ++y)
     for (int x = 0; x < kWide; ++x)
-      mx.at<float>(y, x) = static_cast<float>(x + 40 + truth(y)), my.at<float>(y, x) = static_cast<float>(y);
+      mx.at<float>(y, x) = static_cast<float>(x + 120 + FloorTruth(d0, y)), my.at<float>(y, x) = static_cast<float>(y);
   cv::remap(t, r, mx, my, cv::INTER_LINEAR);
-  t(cv::Rect(40, 0, kWide, kTall)).convertTo(left, CV_8U);
-  r.convertTo(right, CV_8U);
+  t(cv::Rect(120, 0, kWide, kTall)).convertTo(*left, CV_8U);
+  r.convertTo(*right, CV_8U);
+}
 
+// Valid pixels of `s`; `near`: those within tol of the truth; `both`: valid in `other` too.
+struct Agreement {
+  int valid = 0, near = 0, both = 0;
+};
+Agreement Agree(const SgbmResult& s, const SgbmResult& other, double d0, double tol) {
+  Agreement a;
+  for (int y = 0; y < kTall; ++y)
+    for (int x = 0; x < kWide; ++x) {
+      const float d = s.disparity.at<float>(y, x);
+      if (!std::isfinite(d)) continue;
+      ++a.valid;
+      a.near += std::abs(d - FloorTruth(d0, y)) < tol ? 1 : 0;
+      a.both += std::isfinite(other.disparity.at<float>(y, x)) ? 1 : 0;
+    }
+  return a;
+}
+
+// Each row sees a few of the 96 disparities searched. Coarse-to-fine bands
+// (SgbmOptions::band_rows) search at most half of them and find the same disparities
+// as the one pass over the whole range, at the same pixels.
+TEST(ComputeSgbmDisparity, BandsSearchWhatEachRowSees) {
+  cv::Mat left, right;
+  FloorPair(10, &left, &right);  // 10 .. 58 px
   SgbmOptions whole;
   whole.num_disparities = 96;
   SgbmOptions banded = whole;
@@ -164,26 +186,46 @@ TEST(ComputeSgbmDisparity, BandsSearchWhatEachRowSees) {
   EXPECT_EQ(a.bands, 0);
   EXPECT_DOUBLE_EQ(a.mean_searched, 96.0);
   EXPECT_EQ(b.bands, 4);  // rows 0-47, 48-95, 96-143, 144-191
-  // Each band's range: the 17 px its rows and their context see, both margins, rounded
-  // up to a multiple of 16.
+  // A band's range: the 17 px its rows and context see, the coarse pass's spread, both
+  // margins, rounded up to a multiple of 16: 32 or 48.
   EXPECT_LE(b.mean_searched, 48.0);
-  EXPECT_GE(b.mean_searched, 16.0);
-  // Both on the truth (the rows' shear, 1/4 px per row, leaves a few tenths of a pixel).
-  auto on_truth = [&](const SgbmResult& s) {
-    int near = 0, valid = 0;
-    for (int y = 0; y < kTall; ++y)
-      for (int x = 0; x < kWide; ++x) {
-        const float d = s.disparity.at<float>(y, x);
-        if (!std::isfinite(d)) continue;
-        ++valid;
-        near += std::abs(d - truth(y)) < 0.5 ? 1 : 0;
+  EXPECT_GE(b.mean_searched, 32.0);
+  // On the truth (the rows' shear, 1/4 px per row, leaves a few tenths of a pixel).
+  const Agreement pa = Agree(a, b, 10, 0.5), pb = Agree(b, a, 10, 0.5);
+  EXPECT_GT(pa.valid, kWide * kTall / 2);
+  EXPECT_GT(pa.near, 0.97 * pa.valid);
+  EXPECT_GT(pb.near, 0.97 * pb.valid);
+  EXPECT_GT(pb.both, 0.97 * pa.valid);
+}
+
+// The same away from the image's sides, SGBM's own disparities (no refinement, no edge
+// erosion), with the truth up to the top of the range (40 .. 88 of 96: the last band's
+// range is clamped to it).
+TEST(ComputeSgbmDisparity, BandsInsideTheImageUpToTheRange) {
+  cv::Mat left, right;
+  FloorPair(40, &left, &right);
+  cv::Mat roi(kTall, kWide, CV_8U, cv::Scalar(0));
+  roi(cv::Rect(100, 0, 120, kTall)).setTo(255);
+  SgbmOptions whole;
+  whole.num_disparities = 96;
+  whole.refine_radius = 0;
+  whole.edge_erode = 0;
+  SgbmOptions banded = whole;
+  banded.band_rows = 64;
+  const SgbmResult a = ComputeSgbmDisparity(left, right, roi, whole);
+  const SgbmResult b = ComputeSgbmDisparity(left, right, roi, banded);
+  EXPECT_EQ(b.bands, 3);
+  EXPECT_LT(b.mean_searched, 60.0);
+  const Agreement pa = Agree(a, b, 40, 0.75), pb = Agree(b, a, 40, 0.75);
+  EXPECT_GT(pa.valid, 120 * kTall / 2);
+  EXPECT_GT(pb.near, 0.97 * pb.valid);
+  EXPECT_GT(pb.both, 0.97 * pa.valid);
+  // Nothing outside the ROI.
+  for (int y = 0; y < kTall; ++y)
+    for (int x = 0; x < kWide; ++x)
+      if (!roi.at<uchar>(y, x)) {
+        ASSERT_FALSE(std::isfinite(b.disparity.at<float>(y, x))) << x << "," << y;
       }
-    EXPECT_GT(near, 0.97 * valid);
-    return valid;
-  };
-  const int va = on_truth(a), vb = on_truth(b);
-  EXPECT_GT(va, kWide * kTall / 2);
-  EXPECT_GT(vb, 0.97 * va);
 }
 
 }  // namespace
