@@ -69,14 +69,10 @@ cv::Mat ToGray(const cv::Mat& img) {
   return g;
 }
 
-int SgbmMode(const std::string& mode) {
-  return mode == "hh" ? cv::StereoSGBM::MODE_HH
-         : mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
-                          : cv::StereoSGBM::MODE_SGBM;
-}
-
 cv::Ptr<cv::StereoSGBM> MakeSgbm(const SgbmOptions& o) {
-  const int mode = SgbmMode(o.mode);
+  const int mode = o.mode == "hh" ? cv::StereoSGBM::MODE_HH
+                   : o.mode == "3way" ? cv::StereoSGBM::MODE_SGBM_3WAY
+                                      : cv::StereoSGBM::MODE_SGBM;
   const int area = o.block_size * o.block_size;
   // disp12MaxDiff = -1: the consistency check below is our own, on both full maps
   // (OpenCV's own check, from the left pass's costs, would save the right pass; on the
@@ -235,14 +231,14 @@ void MatchBoth(const cv::Mat& pl, const cv::Mat& pr, const cv::Rect& inner, bool
 }
 
 // Coarse-to-fine (SgbmOptions::band_rows): the strip's rows in bands, each matched over
-// the range the half-resolution pass saw there. cl, cr: the strip; inner: the strip in
-// its padded copy (pad_left, pad_right: it reaches the image's side there); roi_cols: the
-// ROI's columns in the strip. Outputs as MatchBoth's, with the whole range's invalid value.
-void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Rect& inner, bool pad_left, bool pad_right,
-                 const cv::Range& roi_cols, const SgbmOptions& o, SgbmResult* res, cv::Mat* d16l, cv::Mat* d16r) {
+// the range the half-resolution pass saw there. cl, cr: the strip (pad_left, pad_right:
+// it reaches the image's side there); roi_cols: the ROI's columns in the strip. Outputs as
+// MatchBoth's, with the whole range's invalid value.
+void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, bool pad_left, bool pad_right, const cv::Range& roi_cols,
+                 const SgbmOptions& o, SgbmResult* res, cv::Mat* d16l, cv::Mat* d16r) {
   const int dmin = o.min_disparity, dmax = o.min_disparity + o.num_disparities;
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
-  const int h = cl.rows;
+  const int h = cl.rows, w = cl.cols;
   // The coarse pass: half resolution, left view, SGBM_3WAY, its strip padded by its own
   // range where the strip reaches a side (OpenCV leaves min + num columns unmatched).
   StageTimer step;
@@ -263,8 +259,8 @@ void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Rect& inner, bo
   const short cinvalid = static_cast<short>((co.min_disparity - 1) * 16);
   const int cx0 = cpl + roi_cols.start / 2, cx1 = std::min(d16c.cols, cpl + (roi_cols.end + 1) / 2);
 
-  *d16l = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
-  if (o.lr_check) *d16r = cv::Mat(h, inner.width, CV_16S, cv::Scalar(invalid16));
+  *d16l = cv::Mat(h, w, CV_16S, cv::Scalar(invalid16));
+  if (o.lr_check) *d16r = cv::Mat(h, w, CV_16S, cv::Scalar(invalid16));
   // MODE_SGBM and MODE_SGBM_3WAY aggregate along paths from above and along the row;
   // MODE_HH from below too. The window (and the pre-filter) reach a few rows either way.
   const int below = std::max(o.block_size / 2 + 2, o.mode == "hh" ? o.band_overlap : 0);
@@ -303,14 +299,14 @@ void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Rect& inner, bo
     const int hi = lo + num;
     const int padl = pad_left ? hi : 0, padr = pad_right ? hi : 0;
     // The band's rows of the strip, padded by the band's own range where it reaches a side.
-    const cv::Rect src(0, c0, cl.cols, c1 - c0);
+    const cv::Rect src(0, c0, w, c1 - c0);
     cv::Mat bl, br;
     cv::copyMakeBorder(cl(src), bl, 0, 0, padl, padr, cv::BORDER_REPLICATE);
     cv::copyMakeBorder(cr(src), br, 0, 0, padl, padr, cv::BORDER_REPLICATE);
     sgbm->setMinDisparity(lo);
     sgbm->setNumDisparities(num);
     cv::Mat bdl, bdr;
-    MatchBoth(bl, br, cv::Rect(padl, 0, cl.cols, c1 - c0), o.lr_check, sgbm.get(), &bdl, &bdr, &res->left_ms,
+    MatchBoth(bl, br, cv::Rect(padl, 0, w, c1 - c0), o.lr_check, sgbm.get(), &bdl, &bdr, &res->left_ms,
               &res->right_ms);
     // Invalid, and a band's end disparity where the whole range goes on past it: there the
     // range cut a match off, and both views, cut alike, could agree on the wrong one.
@@ -320,11 +316,11 @@ void MatchBanded(const cv::Mat& cl, const cv::Mat& cr, const cv::Rect& inner, bo
     for (int y = y0; y < y1; ++y) {
       const short* a = bdl.ptr<short>(y - c0);
       short* out = d16l->ptr<short>(y);
-      for (int x = 0; x < inner.width; ++x) out[x] = keep(a[x]);
+      for (int x = 0; x < w; ++x) out[x] = keep(a[x]);
       if (o.lr_check) {
         const short* b = bdr.ptr<short>(y - c0);
         short* outr = d16r->ptr<short>(y);
-        for (int x = 0; x < inner.width; ++x) outr[x] = keep(b[x]);
+        for (int x = 0; x < w; ++x) outr[x] = keep(b[x]);
       }
     }
   }
@@ -371,22 +367,22 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
   // would lie in the padding is not seen by the other camera; the left-right check and
   // the uniqueness test drop it. (Each pass needs the padding on one side only, but
   // SGBM's right-to-left path runs through the other side's: dropping it moves results,
-  // 9 tune pairs worse by > 3 mm and 5 better, for 15 % of the two passes.)
-  const int pad_l = x0 == 0 ? dmax : 0, pad_r = x1 == W ? dmax : 0;
-  cv::Mat pl, pr;
-  cv::copyMakeBorder(cl, pl, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
-  cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
-  const cv::Rect inner(pad_l, 0, strip.width, strip.height);
-
+  // 9 tune pairs worse by > 3 mm and 5 better, for 15 % of the two passes.) The bands pad
+  // each band by its own range (MatchBanded).
   const short invalid16 = static_cast<short>((dmin - 1) * 16);
   cv::Mat d16l, d16r;
   if (options.band_rows <= 0) {
+    const int pad_l = x0 == 0 ? dmax : 0, pad_r = x1 == W ? dmax : 0;
+    cv::Mat pl, pr;
+    cv::copyMakeBorder(cl, pl, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+    cv::copyMakeBorder(cr, pr, 0, 0, pad_l, pad_r, cv::BORDER_REPLICATE);
+    const cv::Rect inner(pad_l, 0, strip.width, strip.height);
     auto sgbm = MakeSgbm(options);
     MatchBoth(pl, pr, inner, options.lr_check, sgbm.get(), &d16l, &d16r, &res.left_ms, &res.right_ms);
     res.mean_searched = options.num_disparities;
   } else {
     const cv::Range roi_cols(res.roi.x - x0, res.roi.x + res.roi.width - x0);
-    MatchBanded(cl, cr, inner, x0 == 0, x1 == W, roi_cols, options, &res, &d16l, &d16r);
+    MatchBanded(cl, cr, x0 == 0, x1 == W, roi_cols, options, &res, &d16l, &d16r);
   }
 
   // Local grey-level standard deviation over the matching window (textureless test).
