@@ -202,9 +202,15 @@ struct RobustOptions {
   // (the fit took an edge or a fragment: of the tune half's four, three were 134-151 mm
   // off there with a 1-5 mm sigma): L 1 / 2-sigma 76 / 85 -> 77 / 86 % on tune, 67 / 81 ->
   // 70 / 84 % on test, decisions and measurements unchanged on both and on default.
-  // Rejected: 10 or 20 mm (fitted extents of 6-30 mm are all far off on both halves, but
-  // on tune: W 2-sigma 86 -> 87 % for one more crossable box called not, r075).
-  double collapsed_extent = 0.005;
+  // 30 mm (was 5), below the broad sweep's thinnest box (40 mm): a fit of 5-30 mm took an
+  // edge or a fragment. Every such fit was far off in its largest extent: 10 on the tune
+  // half by 31-187 mm, 8 on the test half by 36-254 mm, 3 on the default sweep by 23-97
+  // mm, mostly with a sigma of 1-10 mm. On tune, against 5 mm: L / W 2-sigma coverage
+  // 86 / 86 -> 88 / 89 %, unsafe 2 -> 1 (r189: 44 x 30 mm fitted for 173 x 63), one more
+  // crossable box called not (r075: 10 mm wide for 40); 10 and 20 mm gained less (W 87 %)
+  // and kept both unsafe runs. Test: 84 / 80 -> 86 / 83 %, one more crossable box called
+  // not (r266: 39 x 29 mm for 293 x 47); default: one (default_171: 37 x 21 for 60 x 40).
+  double collapsed_extent = 0.03;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

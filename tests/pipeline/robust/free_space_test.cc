@@ -9,6 +9,7 @@
 #include "core/calib.h"
 #include "core/geometry.h"
 #include "pipeline/robust/box_result.h"
+#include "pipeline/robust/robust_method.h"
 
 namespace stepover::pipeline {
 namespace {
@@ -187,6 +188,29 @@ TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   ob = collapsed;  // the same with the box's axes swapped: size_y is the length
   BoundSigmasByFreeSpace(unseen, /*x_is_length=*/false, 3.0, true, 0.005, fo, &ob);
   EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.001);  // along x, whose faces' floor is seen
+}
+
+// The robust method's own threshold: a fitted extent of 5-30 mm took an edge or a
+// fragment of the box (thinner than any box it measures), so it is unknown too, and so
+// is the other extent; 30 mm and more is measured.
+TEST(FreeSpace, DefaultCollapseThresholdIsThirtyMillimetres) {
+  const RobustOptions ro;
+  FreeSpaceOptions fo = ro.free_space;
+  FreeSpaceRoom nothing;  // no face's far floor shows disparity
+  nothing.seen = {0.05, 0.05, 0.05, 0.05, 0.9};
+  for (const double width : {0.006, 0.029, 0.031}) {
+    Obstacle ob;
+    ob.length = 0.20, ob.width = width, ob.height = 0.10, ob.extent_along_walk = width;
+    ob.sigma_length = 0.002, ob.sigma_width = 0.001, ob.sigma_height = 0.001;
+    const nlohmann::json fig =
+        BoundSigmasByFreeSpace(nothing, true, ro.free_space_sigmas, true, ro.collapsed_extent, fo, &ob);
+    const bool collapsed = width < 0.03;
+    EXPECT_EQ(fig.at("collapsed"), nlohmann::json({false, collapsed})) << width;
+    EXPECT_DOUBLE_EQ(*ob.sigma_width, collapsed ? fo.max_room / ro.free_space_sigmas : 0.001) << width;
+    EXPECT_DOUBLE_EQ(*ob.sigma_length, collapsed ? fo.max_room / ro.free_space_sigmas : 0.002) << width;
+    DecideOnUpperBound(ro.robot, ro.decision_sigmas, ro.decision_sigmas_height, &ob);
+    EXPECT_EQ(ob.decision.crossable, !collapsed) << width;
+  }
 }
 
 // The decision's upper bound: the extent along the walk plus `sigmas` times the larger
