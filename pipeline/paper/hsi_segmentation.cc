@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -52,25 +56,65 @@ nlohmann::json HsiSegmentationResult::Figures() const {
           {"hue_undefined_pixels", hue_undefined_pixels}};
 }
 
+namespace {
+
+// A direct-mapped cache of a function of one 32-bit key (a colour, a hue's bits): an image
+// holds far fewer distinct colours than pixels, and its trigonometry (acos, cos, sin) is
+// most of the HSI's cost. The value is the function's own, bit for bit: a hit returns what
+// a miss computed for the same key.
+template <typename Value>
+class KeyCache {
+ public:
+  template <typename F>
+  const Value& Get(uint32_t key, F&& compute) {
+    const uint32_t slot = (key * 2654435761u) >> (32 - kBits);
+    if (keys_[slot] != key || !filled_[slot]) {
+      keys_[slot] = key;
+      filled_[slot] = 1;
+      values_[slot] = compute();
+    }
+    return values_[slot];
+  }
+
+ private:
+  static constexpr int kBits = 16;
+  std::vector<uint32_t> keys_ = std::vector<uint32_t>(size_t{1} << kBits, 0);
+  std::vector<uint8_t> filled_ = std::vector<uint8_t>(size_t{1} << kBits, 0);
+  std::vector<Value> values_ = std::vector<Value>(size_t{1} << kBits);
+};
+
+uint32_t FloatBits(float f) {
+  uint32_t u;
+  std::memcpy(&u, &f, sizeof u);
+  return u;
+}
+
+}  // namespace
+
 cv::Mat BgrToHsi(const cv::Mat& bgr) {
   STEPOVER_CHECK(bgr.type() == CV_8UC3);
   cv::Mat hsi(bgr.size(), CV_32FC3);
+  KeyCache<float> hues;
   for (int y = 0; y < bgr.rows; ++y) {
     const cv::Vec3b* in = bgr.ptr<cv::Vec3b>(y);
     cv::Vec3f* out = hsi.ptr<cv::Vec3f>(y);
     for (int x = 0; x < bgr.cols; ++x) {
       const double B = in[x][0] / 255.0, G = in[x][1] / 255.0, R = in[x][2] / 255.0;
       const double sum = R + G + B;
-      // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
-      const double num = 0.5 * ((R - G) + (R - B));
-      const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
-      double h = 0;
-      if (den > 1e-12) {
-        h = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
-        if (B > G) h = 360.0 - h;
-      }
+      const uint32_t colour = uint32_t{in[x][0]} | uint32_t{in[x][1]} << 8 | uint32_t{in[x][2]} << 16;
+      const float h = hues.Get(colour, [&] {
+        // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
+        const double num = 0.5 * ((R - G) + (R - B));
+        const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
+        double hd = 0;
+        if (den > 1e-12) {
+          hd = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
+          if (B > G) hd = 360.0 - hd;
+        }
+        return static_cast<float>(hd);
+      });
       const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
-      out[x] = cv::Vec3f(static_cast<float>(h), static_cast<float>(s), static_cast<float>(sum / 3.0));
+      out[x] = cv::Vec3f(h, static_cast<float>(s), static_cast<float>(sum / 3.0));
     }
   }
   return hsi;
@@ -92,11 +136,16 @@ Means NeighbourhoodMeans(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmen
   cv::blur(ch[2], m.i, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   if (o.circular_hue) {
     cv::Mat c(hsi.size(), CV_32F), s(hsi.size(), CV_32F);
+    KeyCache<std::pair<float, float>> unit;  // a hue's (cos, sin), per distinct hue
     for (int y = 0; y < hsi.rows; ++y)
       for (int x = 0; x < hsi.cols; ++x) {
-        const float a = static_cast<float>(Deg2Rad(ch[0].at<float>(y, x)));
-        c.at<float>(y, x) = std::cos(a);
-        s.at<float>(y, x) = std::sin(a);
+        const float h = ch[0].at<float>(y, x);
+        const std::pair<float, float>& cs = unit.Get(FloatBits(h), [h] {
+          const float a = static_cast<float>(Deg2Rad(h));
+          return std::pair<float, float>(std::cos(a), std::sin(a));
+        });
+        c.at<float>(y, x) = cs.first;
+        s.at<float>(y, x) = cs.second;
       }
     cv::blur(c, c, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
     cv::blur(s, s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);

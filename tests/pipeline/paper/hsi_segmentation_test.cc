@@ -1,4 +1,9 @@
 // HSI segmentation (eqs. 1-4 + the open points) against the renderer's mask_left.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
@@ -23,6 +28,43 @@ TEST(HsiSegmentation, Eq1KnownColours) {
   EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 2)[0], 240.0, 1e-3);
   EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 3)[1], 0.0, 1e-6);
   EXPECT_NEAR(hsi.at<cv::Vec3f>(0, 3)[2], 128.0 / 255.0, 1e-6);
+}
+
+// Eq. 1 computed per pixel from scratch, as the paper writes it: BgrToHsi must give these
+// bits (it computes each distinct colour's hue once).
+cv::Vec3f HsiOfPixel(const cv::Vec3b& p) {
+  const double B = p[0] / 255.0, G = p[1] / 255.0, R = p[2] / 255.0;
+  const double num = 0.5 * ((R - G) + (R - B));
+  const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
+  double h = 0;
+  if (den > 1e-12) {
+    h = std::acos(std::clamp(num / den, -1.0, 1.0)) * 180.0 / 3.14159265358979323846;
+    if (B > G) h = 360.0 - h;
+  }
+  const double sum = R + G + B;
+  const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
+  return {static_cast<float>(h), static_cast<float>(s), static_cast<float>(sum / 3.0)};
+}
+
+// Every colour at its own bits: 200 000 pixels drawn from 70 000 colours (so most repeat,
+// and more colours than the hue cache has slots), greys and black among them.
+TEST(HsiSegmentation, Eq1BitExactOverManyColours) {
+  cv::RNG rng(12345);
+  std::vector<cv::Vec3b> palette(70000);
+  for (cv::Vec3b& c : palette) c = cv::Vec3b(rng.uniform(0, 256), rng.uniform(0, 256), rng.uniform(0, 256));
+  palette[0] = {0, 0, 0}, palette[1] = {255, 255, 255}, palette[2] = {7, 7, 7};
+  cv::Mat bgr(400, 500, CV_8UC3);
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x) bgr.at<cv::Vec3b>(y, x) = palette[rng.uniform(0, (int)palette.size())];
+  const cv::Mat hsi = BgrToHsi(bgr);
+  int differ = 0;
+  for (int y = 0; y < bgr.rows; ++y)
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3f want = HsiOfPixel(bgr.at<cv::Vec3b>(y, x)), got = hsi.at<cv::Vec3f>(y, x);
+      differ += std::memcmp(&want, &got, sizeof want) != 0;
+    }
+  EXPECT_EQ(differ, 0);
+  EXPECT_EQ(BgrToHsi(bgr.rowRange(0, 1)).at<cv::Vec3f>(0, 3)[0], hsi.at<cv::Vec3f>(0, 3)[0]);
 }
 
 // A floor of hue ~355 deg and a patch of hue ~5 deg: 10 deg apart on the circle, 350
