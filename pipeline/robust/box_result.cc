@@ -266,6 +266,36 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
   return fig;
 }
 
+FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector3d>& points, double margin,
+                                 double floor_tol) {
+  const auto c = box.Corners();
+  const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]).head<2>();
+  const Eigen::Vector2d ax = (c[1] - c[0]).head<2>().normalized(), ay = (c[3] - c[0]).head<2>().normalized();
+  const double hx = box.size_x / 2 - margin, hy = box.size_y / 2 - margin;
+  FloorUnderBox r;
+  if (!(hx > 0 && hy > 0)) return r;
+  for (const Eigen::Vector3d& q : points) {
+    const Eigen::Vector2d a = q.head<2>() - centre;
+    if (std::abs(a.dot(ax)) >= hx || std::abs(a.dot(ay)) >= hy) continue;
+    ++r.inside;
+    r.floor += std::abs(q.z()) <= floor_tol;
+  }
+  return r;
+}
+
+nlohmann::json BoundSigmasByFloorUnderBox(const FloorUnderBox& under, int min_points, double min_fraction,
+                                          Obstacle* ob) {
+  STEPOVER_CHECK(ob->sigma_length && ob->sigma_width);
+  const bool applies = under.floor >= min_points && under.floor >= min_fraction * under.inside;
+  nlohmann::json fig = {{"inside", under.inside}, {"floor", under.floor}, {"too_large", applies},
+                        {"sigma_before", {*ob->sigma_length, *ob->sigma_width}}};
+  if (applies) {
+    ob->sigma_length = std::max(*ob->sigma_length, ob->length / 2);
+    ob->sigma_width = std::max(*ob->sigma_width, ob->width / 2);
+  }
+  return fig;
+}
+
 StageReport DecideOnUpperBound(const RobotSpec& robot, double sigmas, double height_sigmas, Obstacle* ob) {
   StageTimer t;
   const double margin_h = height_sigmas * ob->sigma_height.value_or(0.0);

@@ -97,6 +97,25 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
 nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
                                       double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob);
 
+// Floor seen under the fitted box: no point of a solid box's footprint can be seen, so
+// floor points there (seen by both cameras: they have disparity) say the fitted footprint
+// is too large. Counted over `points` (floor frame, m) inside the footprint shrunk by
+// `margin` on every side (m; the faces' own points and their noise stay out): `inside`
+// points in all, `floor` of them within `floor_tol` of the floor.
+struct FloorUnderBox {
+  int inside = 0, floor = 0;
+};
+FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector3d>& points, double margin,
+                                 double floor_tol);
+
+// The fitted box stands on floor the cameras see when at least `min_points` of the points
+// inside its shrunk footprint, and at least `min_fraction` of them, lie on the floor: it
+// is too large by an unknown amount, which its own extents bound; each of the length's
+// and width's 1-sigma is then at least half its extent. Returns the figures (the counts,
+// whether it applied, the sigmas before).
+nlohmann::json BoundSigmasByFloorUnderBox(const FloorUnderBox& under, int min_points, double min_fraction,
+                                          Obstacle* ob);
+
 // The crossing decision on the obstacle's upper bound: its extent along the walk plus
 // `sigmas` times its 1-sigma, its height plus `height_sigmas` times its own (where they
 // have one); the "decision" stage.

@@ -40,6 +40,9 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
   STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
   STEPOVER_CHECK_GE(collapsed_extent, 0.0);
+  STEPOVER_CHECK_GE(floor_under_margin, 0.0);
+  STEPOVER_CHECK_GE(floor_under_min_points, 0);
+  STEPOVER_CHECK_GE(floor_under_min_fraction, 0.0);
   free_space.Check();
   STEPOVER_CHECK_GE(prior_height_sigma, 0.0);
   STEPOVER_CHECK_GE(prior_tilt_sigma_deg, 0.0);
@@ -569,6 +572,15 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
                         o.free_space);
     free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
                                           o.free_space_height, o.collapsed_extent, o.free_space, &ob);
+  }
+  if (o.floor_under_min_points > 0 && ob.sigma_length && ob.sigma_width) {
+    std::vector<Eigen::Vector3d> points(raw.size());
+    for (size_t i = 0; i < raw.size(); ++i) points[i] = D.frame.FromCamera(raw.xyz[i]);
+    const FloorUnderBox under = CountFloorUnderBox(D.box.box, points, o.floor_under_margin, o.free_space_floor_tol);
+    const nlohmann::json fig =
+        BoundSigmasByFloorUnderBox(under, o.floor_under_min_points, o.floor_under_min_fraction, &ob);
+    if (free_figures.is_null()) free_figures = nlohmann::json::object();
+    free_figures["floor_under_box"] = fig;
   }
   const double free_ms = free_timer.ms();
   m.stages.push_back(DecideOnUpperBound(o.robot, o.decision_sigmas, o.decision_sigmas_height, &ob));

@@ -211,6 +211,19 @@ struct RobustOptions {
   // and kept both unsafe runs. Test: 84 / 80 -> 86 / 83 %, one more crossable box called
   // not (r266: 39 x 29 mm for 293 x 47); default: one (default_171: 37 x 21 for 60 x 40).
   double collapsed_extent = 0.03;
+  // Floor under the fitted box (box_result.h CountFloorUnderBox): where at least
+  // floor_under_min_points of the cloud's points inside the footprint shrunk by
+  // floor_under_margin (m), and floor_under_min_fraction of them, lie within
+  // free_space_floor_tol of the floor, the box stands on floor both cameras see: it is too
+  // large, and its length's and width's 1-sigma are at least half of each (0 points: off).
+  // Chosen on the broad tune half: margins of 1-3 cm, 200-400 points and fractions of
+  // 0.2-0.5 all flag much the same fits; 1 cm with 100 points flags accurate ones too. There
+  // 8 fits are flagged, 7 of them 25-632 mm off (one 6 mm): L / W 2-sigma coverage 88 / 89
+  // -> 91 / 91 %, decisions unchanged. Test: 7 fits, all 15-634 mm off, 86 / 83 -> 88 /
+  // 85 %; default: 3, each 38 mm off; no decision changed on either.
+  double floor_under_margin = 0.02;
+  int floor_under_min_points = 200;
+  double floor_under_min_fraction = 0.2;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

@@ -213,6 +213,57 @@ TEST(FreeSpace, DefaultCollapseThresholdIsThirtyMillimetres) {
   }
 }
 
+// Floor under a fitted box: points inside its footprint shrunk by the margin, and those on
+// the floor. A box 0.2 x 0.1 m, yawed 30 deg: a grid of floor points over 0.6 x 0.6 m and
+// the box's own points (its top and its faces, up to 1 cm inside) count only inside.
+TEST(FreeSpace, FloorUnderTheBoxIsCountedInsideTheShrunkFootprint) {
+  Box box;
+  box.cx = 1.0, box.cy = 0.1, box.yaw_deg = 30;
+  box.size_x = 0.20, box.size_y = 0.10, box.size_z = 0.10;
+  const double yaw = 30 * kPi / 180;
+  const Eigen::Vector2d ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
+  std::vector<Eigen::Vector3d> floor, own;
+  int want_floor = 0, want_top = 0;
+  for (int i = 0; i < 120; ++i)  // cell centres, none on a boundary
+    for (int j = 0; j < 120; ++j) {
+      const double u = -0.3 + 0.005 * (i + 0.5), v = -0.3 + 0.005 * (j + 0.5);
+      const Eigen::Vector2d xy = Eigen::Vector2d(1.0, 0.1) + u * ax + v * ay;
+      floor.emplace_back(xy.x(), xy.y(), 0.002);
+      want_floor += std::abs(u) < 0.08 && std::abs(v) < 0.03;
+      if (std::abs(u) <= 0.1 && std::abs(v) <= 0.05) {
+        own.emplace_back(xy.x(), xy.y(), 0.10);  // the top
+        want_top += std::abs(u) < 0.08 && std::abs(v) < 0.03;
+        if (std::abs(u) > 0.09 || std::abs(v) > 0.04) own.emplace_back(xy.x(), xy.y(), 0.05);  // a face
+      }
+    }
+  const FloorUnderBox top = CountFloorUnderBox(box, own, 0.02, 0.015);
+  EXPECT_EQ(top.floor, 0);
+  EXPECT_EQ(top.inside, want_top);
+  std::vector<Eigen::Vector3d> all = own;
+  all.insert(all.end(), floor.begin(), floor.end());
+  const FloorUnderBox seen = CountFloorUnderBox(box, all, 0.02, 0.015);
+  EXPECT_EQ(seen.floor, want_floor);
+  EXPECT_EQ(seen.inside, want_floor + want_top);
+  EXPECT_GT(want_floor, 200);
+
+  // The bound: too large where enough of the footprint is floor, each sigma half its extent.
+  Obstacle ob;
+  ob.length = 0.20, ob.width = 0.10, ob.height = 0.10, ob.extent_along_walk = 0.15;
+  ob.sigma_length = 0.002, ob.sigma_width = 0.001, ob.sigma_height = 0.001;
+  Obstacle fine = ob;
+  nlohmann::json fig = BoundSigmasByFloorUnderBox(top, 200, 0.2, &fine);
+  EXPECT_FALSE(fig.at("too_large").get<bool>());
+  EXPECT_DOUBLE_EQ(*fine.sigma_length, 0.002);
+  fig = BoundSigmasByFloorUnderBox(seen, 200, 0.2, &ob);
+  EXPECT_TRUE(fig.at("too_large").get<bool>());
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.10);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.05);
+  EXPECT_DOUBLE_EQ(*ob.sigma_height, 0.001);
+  Obstacle few = fine;  // floor points under the box, but a small part of what is seen there
+  const FloorUnderBox mostly_top{10 * seen.floor, seen.floor};
+  EXPECT_FALSE(BoundSigmasByFloorUnderBox(mostly_top, 200, 0.2, &few).at("too_large").get<bool>());
+}
+
 // The decision's upper bound: the extent along the walk plus `sigmas` times the larger
 // of the length's and width's 1-sigma, the height plus `height_sigmas` times its own.
 TEST(FreeSpace, DecisionMarginsPerAxis) {
