@@ -62,15 +62,17 @@ namespace {
 // holds far fewer distinct colours than pixels, and its trigonometry (acos, cos, sin) is
 // most of the HSI's cost. The value is the function's own, bit for bit: a hit returns what
 // a miss computed for the same key.
+// An empty slot holds kEmpty, a key no colour (24 bits) takes and a NaN's bits, which no
+// hue has; a key equal to it is computed every time.
 template <typename Value>
 class KeyCache {
  public:
   template <typename F>
-  const Value& Get(uint32_t key, F&& compute) {
+  Value Get(uint32_t key, F&& compute) {
+    if (key == kEmpty) return compute();
     const uint32_t slot = (key * 2654435761u) >> (32 - kBits);
-    if (keys_[slot] != key || !filled_[slot]) {
+    if (keys_[slot] != key) {
       keys_[slot] = key;
-      filled_[slot] = 1;
       values_[slot] = compute();
     }
     return values_[slot];
@@ -78,8 +80,8 @@ class KeyCache {
 
  private:
   static constexpr int kBits = 16;
-  std::vector<uint32_t> keys_ = std::vector<uint32_t>(size_t{1} << kBits, 0);
-  std::vector<uint8_t> filled_ = std::vector<uint8_t>(size_t{1} << kBits, 0);
+  static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
+  std::vector<uint32_t> keys_ = std::vector<uint32_t>(size_t{1} << kBits, kEmpty);
   std::vector<Value> values_ = std::vector<Value>(size_t{1} << kBits);
 };
 
@@ -140,7 +142,7 @@ Means NeighbourhoodMeans(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmen
     for (int y = 0; y < hsi.rows; ++y)
       for (int x = 0; x < hsi.cols; ++x) {
         const float h = ch[0].at<float>(y, x);
-        const std::pair<float, float>& cs = unit.Get(FloatBits(h), [h] {
+        const std::pair<float, float> cs = unit.Get(FloatBits(h), [h] {
           const float a = static_cast<float>(Deg2Rad(h));
           return std::pair<float, float>(std::cos(a), std::sin(a));
         });

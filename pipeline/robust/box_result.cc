@@ -111,6 +111,17 @@ bool ClipToSlab(double a, double d, double lo, double hi, double* t0, double* t1
   return *t0 <= *t1;
 }
 
+// A fitted box's footprint on the floor: its centre and its two axes (along size_x and
+// size_y).
+struct Footprint {
+  Eigen::Vector2d centre, ax, ay;
+  explicit Footprint(const Box& box) {
+    const auto c = box.Corners();
+    centre = 0.25 * (c[0] + c[1] + c[2] + c[3]).head<2>();
+    ax = (c[1] - c[0]).head<2>().normalized(), ay = (c[3] - c[0]).head<2>().normalized();
+  }
+};
+
 // The smallest growth g >= 0 of the face u = hl (of the rectangle |u| <= hl, |v| <= hw)
 // at which the 2-D segment a -> b meets the grown rectangle; +inf when it never does, -1
 // when it already meets the rectangle itself.
@@ -139,9 +150,8 @@ void FreeSpaceOptions::Check() const {
 
 FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorFrame& frame, double fx, double fy,
                               double cx, double cy, double baseline, const FreeSpaceOptions& o) {
-  const auto c = box.Corners();
-  const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]).head<2>();
-  const Eigen::Vector2d ax = (c[1] - c[0]).head<2>().normalized(), ay = (c[3] - c[0]).head<2>().normalized();
+  const Footprint fp(box);
+  const Eigen::Vector2d &centre = fp.centre, &ax = fp.ax, &ay = fp.ay;
   const double hx = box.size_x / 2, hy = box.size_y / 2, h = box.size_z;
   const Eigen::Vector3d camera = frame.FromCamera(Eigen::Vector3d::Zero());
   const Eigen::Vector3d right = frame.FromCamera(Eigen::Vector3d(baseline, 0, 0));
@@ -268,15 +278,13 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
 
 FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector3d>& points, double margin,
                                  double floor_tol) {
-  const auto c = box.Corners();
-  const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]).head<2>();
-  const Eigen::Vector2d ax = (c[1] - c[0]).head<2>().normalized(), ay = (c[3] - c[0]).head<2>().normalized();
+  const Footprint fp(box);
   const double hx = box.size_x / 2 - margin, hy = box.size_y / 2 - margin;
   FloorUnderBox r;
   if (!(hx > 0 && hy > 0)) return r;
   for (const Eigen::Vector3d& q : points) {
-    const Eigen::Vector2d a = q.head<2>() - centre;
-    if (std::abs(a.dot(ax)) >= hx || std::abs(a.dot(ay)) >= hy) continue;
+    const Eigen::Vector2d a = q.head<2>() - fp.centre;
+    if (std::abs(a.dot(fp.ax)) >= hx || std::abs(a.dot(fp.ay)) >= hy) continue;
     ++r.inside;
     r.floor += std::abs(q.z()) <= floor_tol;
   }

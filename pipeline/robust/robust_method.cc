@@ -484,13 +484,14 @@ void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const RobustOp
   m->stages.push_back({"box_fit", D->box.ms, D->box.Figures()});
 }
 
-// Which left pixels see the floor (1): their point lies within tol of the floor.
-cv::Mat FloorSeen(const RawPoints& raw, const FloorFrame& frame, cv::Size size, double tol) {
+// Which left pixels see the floor (1): their point (`on_floor`: the raw points in the
+// floor frame) lies within tol of the floor.
+cv::Mat FloorSeen(const RawPoints& raw, const std::vector<Eigen::Vector3d>& on_floor, cv::Size size, double tol) {
   cv::Mat label(size, CV_8U, cv::Scalar(0));
   for (size_t i = 0; i < raw.size(); ++i) {
     const int u = static_cast<int>(std::lround(raw.uvd[i][0])), v = static_cast<int>(std::lround(raw.uvd[i][1]));
     if (u < 0 || v < 0 || u >= size.width || v >= size.height) continue;
-    if (std::abs(frame.FromCamera(raw.xyz[i]).z()) <= tol) label.at<uchar>(v, u) = 1;
+    if (std::abs(on_floor[i].z()) <= tol) label.at<uchar>(v, u) = 1;
   }
   return label;
 }
@@ -565,18 +566,19 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   // around the box leaves open.
   StageTimer free_timer;
   nlohmann::json free_figures;
+  std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
+  for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   if (o.free_space_sigmas > 0 && ob.sigma_length && ob.sigma_width) {
     const FreeSpaceRoom room =
-        FreeSpaceAround(D.box.box, FloorSeen(raw, D.frame, in.left.size(), o.free_space_floor_tol), D.frame,
+        FreeSpaceAround(D.box.box, FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol), D.frame,
                         in.calib.f(), in.calib.P1(1, 1), in.calib.cx(), in.calib.cy(), in.calib.baseline(),
                         o.free_space);
     free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
                                           o.free_space_height, o.collapsed_extent, o.free_space, &ob);
   }
   if (o.floor_under_min_points > 0 && ob.sigma_length && ob.sigma_width) {
-    std::vector<Eigen::Vector3d> points(raw.size());
-    for (size_t i = 0; i < raw.size(); ++i) points[i] = D.frame.FromCamera(raw.xyz[i]);
-    const FloorUnderBox under = CountFloorUnderBox(D.box.box, points, o.floor_under_margin, o.free_space_floor_tol);
+    const FloorUnderBox under =
+        CountFloorUnderBox(D.box.box, on_floor, o.floor_under_margin, o.free_space_floor_tol);
     const nlohmann::json fig =
         BoundSigmasByFloorUnderBox(under, o.floor_under_min_points, o.floor_under_min_fraction, &ob);
     if (free_figures.is_null()) free_figures = nlohmann::json::object();
