@@ -16,7 +16,7 @@ if(STEPOVER_UNITY)
 endif()
 
 stepover_add_library(stepover_robust
-  SOURCES robust_method.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc
+  SOURCES robust_method.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc collapsed_depth.cc
   DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
   PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
 

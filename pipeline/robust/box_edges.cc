@@ -92,6 +92,14 @@ float Bilinear(const cv::Mat& m, double x, double y) {
   return (1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) + ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]);
 }
 
+}  // namespace
+
+double DirectionalDerivative(const EdgeImage& im, const Eigen::Vector2d& q, const Eigen::Vector2d& n) {
+  return Bilinear(im.gx, q.x(), q.y()) * n.x() + Bilinear(im.gy, q.x(), q.y()) * n.y();
+}
+
+namespace {
+
 struct Probe {
   double t = 0;        // offset of the edge along the normal (px)
   double g = 0;        // directional derivative there (signed)
@@ -106,7 +114,7 @@ Probe Search(const EdgeImage& im, const Eigen::Vector2d& s, const Eigen::Vector2
   std::vector<double> g(2 * m + 1);
   for (int k = -m; k <= m; ++k) {
     const Eigen::Vector2d q = s + (k * step) * n;
-    g[k + m] = Bilinear(im.gx, q.x(), q.y()) * n.x() + Bilinear(im.gy, q.x(), q.y()) * n.y();
+    g[k + m] = DirectionalDerivative(im, q, n);
   }
   Probe best;
   double best_abs = 0;

@@ -63,6 +63,10 @@ struct EdgeImage {
   static EdgeImage From(const cv::Mat& bgr_or_grey, double smooth_sigma_px);
 };
 
+// The smoothed image's grey-level derivative at `at` (px, bilinear) along the unit
+// direction `n` (grey levels per px; 0 outside the image).
+double DirectionalDerivative(const EdgeImage& image, const Eigen::Vector2d& at, const Eigen::Vector2d& n);
+
 struct EdgeSearchResult {
   std::vector<EdgeTarget> targets;
   int samples = 0, edges_used = 0;

@@ -249,7 +249,8 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
 }
 
 nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
-                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob) {
+                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob,
+                                      bool collapsed_anyway) {
   STEPOVER_CHECK(sigmas > 0 && ob->sigma_length && ob->sigma_width);
   const double room_l = x_is_length ? room.along_x() : room.along_y();
   const double room_w = x_is_length ? room.along_y() : room.along_x();
@@ -265,10 +266,11 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
   const double unknown = options.max_room / sigmas;
   // A collapsed fit did not find the box (it took an edge, a face's fragment): the other
   // extent is no better known, unless its own faces' floor bounds it.
-  const bool collapsed = collapsed_l || collapsed_w;
+  const bool collapsed = collapsed_l || collapsed_w || collapsed_anyway;
   if (collapsed && !bounded_l) ob->sigma_length = std::max(*ob->sigma_length, unknown);
   if (collapsed && !bounded_w) ob->sigma_width = std::max(*ob->sigma_width, unknown);
   fig["collapsed"] = {collapsed_l, collapsed_w};
+  if (collapsed_anyway) fig["collapsed_unverified"] = true;
   if (height && ob->sigma_height) {
     fig["sigma_height_before"] = *ob->sigma_height;
     ob->sigma_height = std::max(*ob->sigma_height, room.above() / sigmas);

@@ -94,8 +94,11 @@ FreeSpaceRoom FreeSpaceAround(const Box& box, const cv::Mat& label, const FloorF
 // (a collapsed fit did not find the box). `x_is_length`: the box's size_x is the
 // obstacle's length. Returns the figures: room, seen, the sigmas before, which extents
 // collapsed.
+// `collapsed_anyway`: the fit collapsed, though its extents no longer say so (an
+// extension from the images that their edges did not verify, collapsed_depth.h).
 nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_length, double sigmas, bool height,
-                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob);
+                                      double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob,
+                                      bool collapsed_anyway = false);
 
 // Floor seen under the fitted box: no point of a solid box's footprint can be seen, so
 // floor points there (seen by both cameras: they have disparity) say the fitted footprint

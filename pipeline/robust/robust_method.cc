@@ -40,6 +40,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
   STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
   STEPOVER_CHECK_GE(collapsed_extent, 0.0);
+  if (collapsed_from_edges) collapsed_depth.Check();
   STEPOVER_CHECK_GE(floor_under_margin, 0.0);
   STEPOVER_CHECK_GE(floor_under_min_points, 0);
   STEPOVER_CHECK_GE(floor_under_min_fraction, 0.0);
@@ -496,10 +497,40 @@ cv::Mat FloorSeen(const RawPoints& raw, const std::vector<Eigen::Vector3d>& on_f
   return label;
 }
 
+// A fit collapsed onto one face: its depth from the top's far edge in both images
+// (collapsed_depth.h). The extended extent's 1-sigma is the edge's, with the face's own
+// in quadrature; the other extent keeps the fit's; an extension its side edges did not
+// verify stays a collapsed fit for the sigmas (collapsed_unverified). Figures under
+// box_fit.collapsed_depth.
+void ExtendCollapsedFit(const StereoInput& in, const cv::Mat& floor_seen, const RobustOptions& o, RobustDetails* D,
+                        Measurement* m) {
+  StageTimer t;
+  const std::array<EdgeImage, 2> images = {EdgeImage::From(in.left, o.edges.smooth_sigma_px),
+                                           EdgeImage::From(in.right, o.edges.smooth_sigma_px)};
+  const std::array<BoxView, 2> views = {ViewOf(D->frame, in.calib, false, in.left.cols, in.left.rows),
+                                        ViewOf(D->frame, in.calib, true, in.right.cols, in.right.rows)};
+  const CollapsedDepthResult cd =
+      ExtendCollapsedBox(D->box.box, o.collapsed_extent, views, {&images[0], &images[1]}, floor_seen, o.collapsed_depth);
+  if (cd.applied) {
+    D->collapsed_unverified = !cd.verified;
+    BoxFitResult& b = D->box;
+    const double sigma = std::hypot(cd.sigma, b.sigma_width);
+    if (cd.extent > b.box.size_x) b.sigma_width = b.sigma_length, b.sigma_length = sigma;
+    else b.sigma_width = sigma;
+    b.box = cd.box;
+  }
+  for (StageReport& st : m->stages)
+    if (st.name == "box_fit") {
+      st.figures["collapsed_depth"] = cd.Figures();
+      st.ms += t.ms();
+    }
+}
+
 Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
   StageTimer total;
   RobustDetails local;
   RobustDetails& D = details ? *details : local;
+  D.collapsed_unverified = false;
   Measurement m;
   m.method = "robust";
   auto finish = [&](const std::string& reason) {
@@ -554,6 +585,10 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
+  std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
+  for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
+  const cv::Mat floor_seen = FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol);
+  if (o.collapsed_from_edges && D.box.box.size_y < o.collapsed_extent) ExtendCollapsedFit(in, floor_seen, o, &D, &m);
   const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());
   if (!box_mask.empty()) m.mask = box_mask;
   Obstacle ob = ObstacleFromBox(D.box);
@@ -566,15 +601,14 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   // around the box leaves open.
   StageTimer free_timer;
   nlohmann::json free_figures;
-  std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
-  for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   if (o.free_space_sigmas > 0 && ob.sigma_length && ob.sigma_width) {
     const FreeSpaceRoom room =
-        FreeSpaceAround(D.box.box, FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol), D.frame,
+        FreeSpaceAround(D.box.box, floor_seen, D.frame,
                         in.calib.f(), in.calib.P1(1, 1), in.calib.cx(), in.calib.cy(), in.calib.baseline(),
                         o.free_space);
     free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
-                                          o.free_space_height, o.collapsed_extent, o.free_space, &ob);
+                                          o.free_space_height, o.collapsed_extent, o.free_space, &ob,
+                                          D.collapsed_unverified);
   }
   if (o.floor_under_min_points > 0 && ob.sigma_length && ob.sigma_width) {
     const FloorUnderBox under =

@@ -30,6 +30,7 @@
 #include "pipeline/measurement.h"
 #include "pipeline/paper/hsi_segmentation.h"
 #include "pipeline/robust/box_fit.h"
+#include "pipeline/robust/collapsed_depth.h"
 #include "pipeline/robust/box_result.h"
 #include "pipeline/robust/floor_fit.h"
 #include "pipeline/robust/obstacle_cluster.h"
@@ -211,6 +212,21 @@ struct RobustOptions {
   // and kept both unsafe runs. Test: 84 / 80 -> 86 / 83 %, one more crossable box called
   // not (r266: 39 x 29 mm for 293 x 47); default: one (default_171: 37 x 21 for 60 x 40).
   double collapsed_extent = 0.03;
+  // A fit collapsed onto one face has its depth from the images instead: the top's far
+  // edge behind that face (collapsed_depth.h), the extent's 1-sigma from that edge's peak
+  // (in quadrature with the face's). When the extended top's side edges do not show in
+  // the images, its extents stand but their sigmas stay a collapsed fit's (unknown unless
+  // the free space bounds them). Chosen on the broad tune half (min_strength 2 and
+  // min_contrast 3 over 0.5 / 3, max_floor_fraction 0.5 over 0.3): 10 of its 16 collapsed
+  // fits extended, 14 axis-runs better by > 3 mm (e.g. r448's width 178 -> 2 mm), none
+  // worse; L / W p95 52 / 129 -> 38 / 70 mm, 2-sigma coverage 91 / 91 -> 91 / 92 %, one
+  // crossable box no longer called not. Test half: 14 better, none worse, p95 90 / 115 ->
+  // 76 / 76 mm, 2-sigma 88 / 85 -> 89 / 84 %, decisions unchanged. Default sweep: 3 better,
+  // 1 worse (default_171: the far edge taken on a tile joint, length 23 -> 335 mm off,
+  // unverified, so its 1-sigma stays 167 mm and it is not crossable). Rejected on tune: the
+  // nearest peak of half the strongest instead of the strongest (r189's length 2 -> 113 mm).
+  bool collapsed_from_edges = true;
+  CollapsedDepthOptions collapsed_depth;
   // Floor under the fitted box (box_result.h CountFloorUnderBox): where at least
   // floor_under_min_points of the cloud's points inside the footprint shrunk by
   // floor_under_margin (m), and floor_under_min_fraction of them, lie within
@@ -238,6 +254,9 @@ struct RobustDetails {
   int num_disparities = 0;          // SGBM's search range (px)
   bool roi_from_prior = false;      // the ROI and range came from calib.yml's floor (geometric_roi)
   SgbmResult sgbm;
+  // A collapsed fit extended from the images whose top's side edges did not verify it
+  // (collapsed_depth.h): its extents stand, their sigmas stay a collapsed fit's.
+  bool collapsed_unverified = false;
   RefineTriangulationResult refine;
   PointCloudResult cloud;           // every point of the ROI (floor fit)
   PointCloudResult obstacle_cloud;  // the points inside the dilated mask (cluster), when a mask gates them

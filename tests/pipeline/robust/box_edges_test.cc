@@ -13,6 +13,7 @@
 #include "core/calib.h"
 #include "core/geometry.h"
 #include "pipeline/robust/box_edges.h"
+#include "pipeline/robust/collapsed_depth.h"
 
 namespace stepover::pipeline {
 namespace {
@@ -44,10 +45,12 @@ struct Rig {
 
 // The box's faces that look towards the view's camera (a convex solid's visible faces do
 // not overlap), painted at 8x and area-averaged down: exact coverage to 1/16 px. (OpenCV's
-// LINE_AA fill grows a polygon by about 0.7 px.)
-cv::Mat Paint(const BoxParams& p, const BoxView& view) {
+// LINE_AA fill grows a polygon by about 0.7 px.) Over `floor` (640x480 grey) when given,
+// else a plain grey 40.
+cv::Mat Paint(const BoxParams& p, const BoxView& view, const cv::Mat& floor = cv::Mat()) {
   constexpr int kS = 8;
   cv::Mat img(480 * kS, 640 * kS, CV_8UC1, cv::Scalar(40));
+  if (!floor.empty()) cv::resize(floor, img, img.size(), 0, 0, cv::INTER_NEAREST);
   const auto c = BoxCorners(p);
   const int faces[6][4] = {{0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}, {4, 5, 6, 7}, {0, 3, 2, 1}};
   const int grey[6] = {120, 160, 120, 160, 210, 0};
@@ -132,6 +135,95 @@ TEST(BoxEdges, PlainImageGivesNoTargets) {
   const EdgeSearchResult r =
       FindEdgeTargets({0.75, 0, 0, 0.2, 0.1, 0.1}, rig.views, {&ei, &ei}, EdgeSearchOptions{});
   EXPECT_TRUE(r.targets.empty());
+}
+
+// A floor textured in random 3 px blocks, grey 25-75 (640x480).
+cv::Mat BlockFloor(uint64_t seed) {
+  cv::Mat blocks(160, 214, CV_8UC1), floor;
+  cv::RNG rng(seed);
+  rng.fill(blocks, cv::RNG::UNIFORM, 25, 76);
+  cv::resize(blocks, floor, cv::Size(640, 480), 0, 0, cv::INTER_NEAREST);
+  return floor;
+}
+
+// A fit collapsed onto the face the camera sees (12 mm deep): the depth behind it comes
+// from the top's far edge in both views, over a floor textured in random 3 px blocks
+// (grey 25-75, the box's top 210) whose steps average out along the edge. Twice: the
+// found depth under the face's length, and over it (size_x and size_y then swap).
+TEST(CollapsedDepth, FarTopEdgeGivesTheDepthBehindTheSeenFace) {
+  Rig rig;
+  const cv::Mat floor = BlockFloor(7);
+  for (const double depth : {0.12, 0.26}) {
+    // Yawed 80 deg: a y face (size_y is the depth) looks at the camera.
+    const double yaw = 80 * kPi / 180;
+    const BoxParams truth = {0.8, 0.03, yaw, 0.20, depth, 0.10};
+    const std::array<cv::Mat, 2> img = {Paint(truth, rig.views[0], floor), Paint(truth, rig.views[1], floor)};
+    const std::array<EdgeImage, 2> ei = {EdgeImage::From(img[0], 1.0), EdgeImage::From(img[1], 1.0)};
+    // The floor is seen (with disparity) wherever the box is not.
+    const cv::Mat floor_seen = Paint(truth, rig.views[0], cv::Mat::zeros(480, 640, CV_8UC1)) == 0;
+    const Eigen::Vector3d c(truth[0], truth[1], 0), uy(-std::sin(yaw), std::cos(yaw), 0);
+    const double s = (rig.views[0].center - c).dot(uy) >= 0 ? 1 : -1;  // the face seen: +y
+    const Eigen::Vector3d slab = c + s * (depth / 2 - 0.006) * uy;  // 12 mm behind the seen face
+    Box fit;
+    fit.cx = slab.x(), fit.cy = slab.y(), fit.yaw_deg = 80, fit.size_x = 0.20, fit.size_y = 0.012, fit.size_z = 0.10;
+    const CollapsedDepthResult r =
+        ExtendCollapsedBox(fit, 0.03, rig.views, {&ei[0], &ei[1]}, floor_seen / 255, CollapsedDepthOptions{});
+    std::printf("depth %.3f: found %.4f +- %.4f (score %.1f, median %.2f, floor %.2f)\n", depth, r.extent, r.sigma,
+                r.score, r.median_score, r.floor_fraction);
+    ASSERT_TRUE(r.applied) << r.reason;
+    EXPECT_EQ(r.axis, 1);
+    EXPECT_NEAR(r.before, 0.012, 1e-12);
+    EXPECT_NEAR(r.extent, depth, 0.002);
+    EXPECT_GT(r.sigma, 0.0005);
+    EXPECT_LT(r.sigma, 0.006);
+    EXPECT_LE(std::abs(r.extent - depth), 3 * r.sigma);
+    EXPECT_GT(r.score, 3 * r.median_score);
+    EXPECT_LT(r.floor_fraction, 0.05);
+    // The box: its centre where the truth's is, the face's extent and the height kept,
+    // size_x the larger.
+    EXPECT_NEAR(r.box.cx, truth[0], 0.002);
+    EXPECT_NEAR(r.box.cy, truth[1], 0.002);
+    EXPECT_NEAR(r.box.size_z, 0.10, 1e-12);
+    EXPECT_NEAR(std::max(r.box.size_x, r.box.size_y), std::max(0.20, depth), 0.002);
+    EXPECT_NEAR(std::min(r.box.size_x, r.box.size_y), std::min(0.20, depth), 0.002);
+    EXPECT_GE(r.box.size_x, r.box.size_y);
+    EXPECT_NEAR(r.box.yaw_deg, depth > 0.20 ? 170.0 : 80.0, 1e-9);
+  }
+}
+
+// No top behind the face (the floor's texture alone, seen everywhere; its 3 px blocks
+// line up with the far edge's rows, and without the floor check one of them is taken), a
+// fit that is no slab, one that is an edge (both extents collapsed), and one out of view:
+// the box is left as it was, with the reason.
+TEST(CollapsedDepth, NoFarEdgeNoChange) {
+  Rig rig;
+  const cv::Mat floor = BlockFloor(11);
+  const EdgeImage ei = EdgeImage::From(floor, 1.0);
+  const cv::Mat seen(480, 640, CV_8UC1, cv::Scalar(1));
+  Box fit;
+  fit.cx = 0.8, fit.cy = 0.0, fit.yaw_deg = 80, fit.size_x = 0.20, fit.size_y = 0.012, fit.size_z = 0.10;
+  CollapsedDepthOptions unchecked;
+  unchecked.max_floor_fraction = 1;
+  EXPECT_TRUE(ExtendCollapsedBox(fit, 0.03, rig.views, {&ei, &ei}, seen, unchecked).applied);
+  const CollapsedDepthResult r = ExtendCollapsedBox(fit, 0.03, rig.views, {&ei, &ei}, seen, CollapsedDepthOptions{});
+  EXPECT_FALSE(r.applied);
+  EXPECT_NE(r.reason.find("no clear far edge"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.box.size_y, fit.size_y);
+  EXPECT_EQ(r.box.cx, fit.cx);
+  Box wide = fit;
+  wide.size_y = 0.05;
+  EXPECT_EQ(ExtendCollapsedBox(wide, 0.03, rig.views, {&ei, &ei}, seen, CollapsedDepthOptions{}).reason, "not collapsed");
+  Box edge = fit;
+  edge.size_x = 0.02;
+  const CollapsedDepthResult e = ExtendCollapsedBox(edge, 0.03, rig.views, {&ei, &ei}, seen, CollapsedDepthOptions{});
+  EXPECT_FALSE(e.applied);
+  EXPECT_NE(e.reason.find("both extents collapsed"), std::string::npos) << e.reason;
+  Box aside = fit;  // out of both views: no far edge to search
+  aside.cy = 5.0;
+  const CollapsedDepthResult a = ExtendCollapsedBox(aside, 0.03, rig.views, {&ei, &ei}, seen, CollapsedDepthOptions{});
+  EXPECT_FALSE(a.applied);
+  EXPECT_EQ(a.candidates, 0);
+  EXPECT_NE(a.reason.find("leaves the images"), std::string::npos) << a.reason;
 }
 
 }  // namespace
