@@ -219,9 +219,9 @@ struct RobustOptions {
   // the free space bounds them). Chosen on the broad tune half (min_strength 2 and
   // min_contrast 3 over 0.5 / 3, max_floor_fraction 0.5 over 0.3): 10 of its 16 collapsed
   // fits extended, 14 axis-runs better by > 3 mm (e.g. r448's width 178 -> 2 mm), none
-  // worse; L / W p95 52 / 129 -> 38 / 70 mm, 2-sigma coverage 91 / 91 -> 91 / 92 %, one
-  // crossable box no longer called not. Test half: 14 better, none worse, p95 90 / 115 ->
-  // 76 / 76 mm, 2-sigma 88 / 85 -> 89 / 84 %, decisions unchanged. Default sweep: 3 better,
+  // worse; L / W p95 60 / 135 -> 40 / 73 mm, 2-sigma coverage 91 / 91 -> 91 / 92 %, one
+  // crossable box no longer called not. Test half: 14 better, none worse, p95 89 / 115 ->
+  // 75 / 75 mm, 2-sigma 88 / 85 -> 89 / 84 %, decisions unchanged. Default sweep: 3 better,
   // 1 worse (default_171: the far edge taken on a tile joint, length 23 -> 335 mm off,
   // unverified, so its 1-sigma stays 167 mm and it is not crossable). Rejected on tune: the
   // nearest peak of half the strongest instead of the strongest (r189's length 2 -> 113 mm).
