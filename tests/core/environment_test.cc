@@ -14,6 +14,7 @@
 
 namespace stepover {
 namespace {
+namespace environment_test {
 namespace fs = std::filesystem;
 
 std::string RunCommand(const std::string& cmd) {
@@ -83,5 +84,6 @@ TEST(Environment, DataDirFromTheEnvironment) {
   ::unsetenv("STEPOVER_DATA_DIR");
 }
 
+}  // namespace environment_test
 }  // namespace
 }  // namespace stepover

@@ -8,6 +8,7 @@
 
 namespace stepover {
 namespace {
+namespace error_test {
 
 TEST(InputError, OneLineNamingFileKeyAndExpectation) {
   const InputError e("scene.json", "boxes[0].size", "three positive numbers\n(metres)");
@@ -49,5 +50,6 @@ TEST(Check, PassingChecksEvaluateEachOperandOnce) {
   EXPECT_EQ(calls, 2);
 }
 
+}  // namespace error_test
 }  // namespace
 }  // namespace stepover

@@ -8,6 +8,7 @@
 
 namespace stepover {
 namespace {
+namespace geometry_test {
 
 TEST(Geometry, CameraRotationConventions) {
   // Level camera looking along +X: right = -Y, down = -Z, forward = +X.
@@ -73,5 +74,6 @@ TEST(Decision, StepHeightAndLength) {
   EXPECT_FALSE(Decide(r, 0.05, 0.15).crossable);  // too long to stride over
 }
 
+}  // namespace geometry_test
 }  // namespace
 }  // namespace stepover

@@ -18,6 +18,7 @@
 
 namespace stepover {
 namespace {
+namespace io_test {
 namespace fs = std::filesystem;
 
 std::string Tmp(const std::string& name) {
@@ -222,5 +223,6 @@ TEST(Calib, MissingKeyNamesIt) {
   }
 }
 
+}  // namespace io_test
 }  // namespace
 }  // namespace stepover

@@ -10,6 +10,7 @@
 
 namespace stepover {
 namespace {
+namespace json_test {
 using nlohmann::json;
 
 TEST(ParseJsonText, SyntaxErrorNamesLine) {
@@ -51,5 +52,6 @@ TEST(SetJsonPath, NestedAndIndexed) {
   EXPECT_THROW(SetJsonPath(j, "name.x", 1.0, "s.json"), InputError);
 }
 
+}  // namespace json_test
 }  // namespace
 }  // namespace stepover

@@ -28,6 +28,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace rectify_test {
 
 // The unrectified rig: camera i's own frame is X_orig = Rot_i X_rect (X_rect the
 // rendered rectified frame), with intrinsics Ku and distortion D.
@@ -253,5 +254,6 @@ void ExpectSameMeasurement(const std::string& method) {
 TEST(Rectify, RobustMeasureIsTheSameOnTheDistortedPair) { ExpectSameMeasurement("robust"); }
 TEST(Rectify, PaperMeasureIsTheSameOnTheDistortedPair) { ExpectSameMeasurement("paper"); }
 
+}  // namespace rectify_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover {
 namespace {
+namespace robot_test {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -65,5 +66,6 @@ TEST(Robot, MeasureExitsTwoOnABadRobotFileBeforeReadingImages) {
   EXPECT_EQ(out, "stepover: " + robot + ": clearance: expected a number in [0, 10] (metres), got -1\n");
 }
 
+}  // namespace robot_test
 }  // namespace
 }  // namespace stepover

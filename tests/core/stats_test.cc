@@ -9,6 +9,7 @@
 
 namespace stepover {
 namespace {
+namespace stats_test {
 
 TEST(Stats, UpperMedianIsAnElement) {
   EXPECT_DOUBLE_EQ(UpperMedian(std::vector<double>{5, 1, 3}), 3);
@@ -65,5 +66,6 @@ TEST(Stats, PercentileInterpolates) {
   EXPECT_DOUBLE_EQ(Percentile({0, 10}, 95), 9.5);
 }
 
+}  // namespace stats_test
 }  // namespace
 }  // namespace stepover

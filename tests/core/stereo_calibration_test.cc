@@ -21,6 +21,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace stereo_calibration_test {
 
 std::vector<std::string> Glob(const std::string& pattern) {
   std::vector<cv::String> out;
@@ -114,5 +115,6 @@ TEST(StereoCalibration, CalibrateCommand) {
   EXPECT_EQ(WEXITSTATUS(std::system(none.c_str())), 2);
 }
 
+}  // namespace stereo_calibration_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -8,6 +8,7 @@
 
 namespace stepover {
 namespace {
+namespace threads_test {
 
 TEST(ThreadLimit, OpenCvFollowsAPositiveCountAndKeepsItsDefaultForZero) {
   const int before = cv::getNumThreads();
@@ -25,5 +26,6 @@ TEST(ThreadLimit, OpenCvFollowsAPositiveCountAndKeepsItsDefaultForZero) {
   EXPECT_EQ(cv::getNumThreads(), before);
 }
 
+}  // namespace threads_test
 }  // namespace
 }  // namespace stepover

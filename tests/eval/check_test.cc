@@ -17,6 +17,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace check_test {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
@@ -230,5 +231,6 @@ TEST(CheckBinary, ExitCodes) {
   EXPECT_EQ(RunStepover("check " + dir + "/missing.json --bounds " + dir + "/ok.json", &out), 2);
 }
 
+}  // namespace check_test
 }  // namespace
 }  // namespace stepover::eval

@@ -19,6 +19,7 @@
 #include "core/atomic_file.h"
 
 namespace {
+namespace ci_check_test {
 namespace fs = std::filesystem;
 
 // `stepover check` of DIR's summary against BOUNDS (relative to the source tree): exit 0.
@@ -88,4 +89,5 @@ TEST(CiBroad, BroadDrawsMeetTheGoalsOrTheirKnownGaps) {
   ExpectBoundsHold(dir, "eval/bounds/ci.json");
 }
 
+}  // namespace ci_check_test
 }  // namespace

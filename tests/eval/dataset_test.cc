@@ -19,6 +19,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace dataset_test {
 namespace fs = std::filesystem;
 
 std::string TmpDir(const std::string& name) {
@@ -166,5 +167,6 @@ TEST(Dataset, ShardsTogetherFillTheDataset) {
   EXPECT_TRUE(m["missing"].empty());
 }
 
+}  // namespace dataset_test
 }  // namespace
 }  // namespace stepover::eval

@@ -16,6 +16,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace disparity_metrics_test {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 const std::string kData = STEPOVER_REAL_DATA;
@@ -169,5 +170,6 @@ TEST(DisparityMetrics, EvaldispCommand) {
   EXPECT_EQ(rc, 2);
 }
 
+}  // namespace disparity_metrics_test
 }  // namespace
 }  // namespace stepover::eval

@@ -37,6 +37,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace faults_test {
 namespace fs = std::filesystem;
 using test_util::RunStepover;
 using test_util::Stderr;
@@ -427,5 +428,6 @@ TEST(TwoProcesses, OnOneDatasetFolderBothCompleteAndTheDatasetVerifies) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 runs
 }
 
+}  // namespace faults_test
 }  // namespace
 }  // namespace stepover::eval

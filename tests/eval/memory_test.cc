@@ -32,6 +32,7 @@
 
 namespace stepover {
 namespace {
+namespace memory_test {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
@@ -88,5 +89,6 @@ TEST(EvalMemory, PeakRssDoesNotGrowWithTheSweep) {
   fs::remove_all(dir);
 }
 
+}  // namespace memory_test
 }  // namespace
 }  // namespace stepover

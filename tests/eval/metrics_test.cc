@@ -10,6 +10,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace metrics_test {
 using json = nlohmann::json;
 
 render::StereoPair MakePair() {
@@ -138,5 +139,6 @@ TEST(Metrics, RunsJsonTextIsTheDocumentsDump) {
   EXPECT_EQ(RunsFromJson(nlohmann::json::parse(RunsJsonText(t)), "runs.json").runs.size(), 3u);
 }
 
+}  // namespace metrics_test
 }  // namespace
 }  // namespace stepover::eval

@@ -19,6 +19,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace readers_test {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -175,5 +176,6 @@ TEST(SweepFile, SizesAndIndicesThatOverflow) {
   EXPECT_EQ(SweepKey(R"({"name": "s", "base": "/dev/zero"})"), "base");
 }
 
+}  // namespace readers_test
 }  // namespace
 }  // namespace stepover::eval

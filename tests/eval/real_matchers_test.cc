@@ -21,6 +21,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace real_matchers_test {
 
 TEST(RealMatchers, GrowNoWorseThanSgbmOnMiddlebury2014Q) {
   const auto pairs = ListRealPairs(STEPOVER_REAL_DATA, "middlebury2014Q");
@@ -135,5 +136,6 @@ TEST(RealMatchers, StereoThenEvaldispCommands) {
   EXPECT_EQ(rc, 2);
 }
 
+}  // namespace real_matchers_test
 }  // namespace
 }  // namespace stepover::eval

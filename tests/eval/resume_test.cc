@@ -26,6 +26,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace resume_test {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
@@ -245,5 +246,6 @@ TEST(Resume, SecondEvalOnTheSameOutFailsAtOnce) {
   EXPECT_FALSE(fs::exists(out + "/runs.csv"));
 }
 
+}  // namespace resume_test
 }  // namespace
 }  // namespace stepover::eval

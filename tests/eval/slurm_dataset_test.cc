@@ -32,6 +32,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace slurm_dataset_test {
 namespace fs = std::filesystem;
 
 constexpr int kScenes = 12;  // 3 per shard
@@ -301,5 +302,6 @@ TEST_F(SlurmDataset, KilledShardIsResubmittedAndCompletes) {
   ExpectSameTree(dir, TestDir() / "one_process");
 }
 
+}  // namespace slurm_dataset_test
 }  // namespace
 }  // namespace stepover::eval

@@ -17,6 +17,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace sweep_test {
 namespace fs = std::filesystem;
 
 std::string TmpDir(const std::string& name) {
@@ -379,5 +380,6 @@ TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
   EXPECT_LT(d.box.sigma_width_cov, 0.01);
 }
 
+}  // namespace sweep_test
 }  // namespace
 }  // namespace stepover::eval

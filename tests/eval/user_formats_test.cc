@@ -22,6 +22,7 @@
 
 namespace stepover::eval {
 namespace {
+namespace user_formats_test {
 namespace fs = std::filesystem;
 
 class UserFormats : public ::testing::Test {
@@ -178,5 +179,6 @@ TEST_F(UserFormats, KittiPng16AsTheDevkitReadsIt) {
   EXPECT_EQ(left.depth(), CV_8U);
 }
 
+}  // namespace user_formats_test
 }  // namespace
 }  // namespace stepover::eval

@@ -8,6 +8,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace stereo_input_test {
 
 TEST(StereoInput, SixteenBitScalesFullRangeToFullRange) {
   cv::Mat m16(2, 3, CV_16UC3);
@@ -46,5 +47,6 @@ TEST(StereoInput, MakeStereoInputKeepsCalibrationAndName) {
   EXPECT_EQ(in.right.at<cv::Vec3b>(3, 3), cv::Vec3b(0, 255, 0));
 }
 
+}  // namespace stereo_input_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::render {
 namespace {
+namespace cli_test {
 
 // Runs a shell command; returns its exit code, stderr+stdout in *out.
 int RunStepover(const std::string& args, std::string* out) {
@@ -79,5 +80,6 @@ TEST(RenderCli, BadInputExitsTwoNamingTheKey) {
   EXPECT_FALSE(std::filesystem::exists(testing::TestDir("cli") + "/bad/truth.json"));
 }
 
+}  // namespace cli_test
 }  // namespace
 }  // namespace stepover::render

@@ -12,6 +12,7 @@
 
 namespace stepover::render {
 namespace {
+namespace determinism_test {
 
 const char* kFiles[] = {"left.png",      "right.png",     "calib.yml",      "calib.txt",
                         "depth_left.exr", "depth_right.exr", "disp0.pfm",     "disp1.pfm",
@@ -65,5 +66,6 @@ TEST(Determinism, SeedChangesTheImage) {
   EXPECT_EQ(cv::norm(a.depth_left, b.depth_left, cv::NORM_INF), 0.0);
 }
 
+}  // namespace determinism_test
 }  // namespace
 }  // namespace stepover::render

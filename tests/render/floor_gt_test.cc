@@ -10,6 +10,7 @@
 
 namespace stepover::render {
 namespace {
+namespace floor_gt_test {
 
 // Checks one view: mask 0 pixels against the floor plane in that camera's frame.
 void CheckFloor(const Scene& s, const Pose& pose, const cv::Mat& depth, const cv::Mat& disp, const cv::Mat& mask,
@@ -64,5 +65,6 @@ TEST(FloorGroundTruth, YawedRolledCameraOffOrigin) {
   CheckScene(s);
 }
 
+}  // namespace floor_gt_test
 }  // namespace
 }  // namespace stepover::render

@@ -15,6 +15,7 @@
 
 namespace stepover::render {
 namespace {
+namespace geometry_test {
 
 // True when corner `i` of the box lies on a face that faces the camera centre `c`
 // (a box is convex, so those are exactly its visible corners, other boxes aside).
@@ -116,5 +117,6 @@ TEST(Geometry, YawedBoxRolledCamera) {
 
 TEST(Geometry, TwoBoxes) { CheckCorners(testing::SmallScene("two_boxes", 0.5, 1), testing::TestDir("geometry_two")); }
 
+}  // namespace geometry_test
 }  // namespace
 }  // namespace stepover::render

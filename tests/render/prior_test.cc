@@ -16,6 +16,7 @@
 
 namespace stepover::render {
 namespace {
+namespace prior_test {
 
 bool SameBytes(const cv::Mat& a, const cv::Mat& b) {
   if (a.size() != b.size() || a.type() != b.type()) return false;
@@ -112,5 +113,6 @@ TEST(Prior, DrawsHaveTheSigmasAndDependOnTheSeedOnly) {
   EXPECT_EQ(*z.floor_plane, *truth.floor_plane);
 }
 
+}  // namespace prior_test
 }  // namespace
 }  // namespace stepover::render

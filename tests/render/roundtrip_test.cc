@@ -18,6 +18,7 @@
 
 namespace stepover::render {
 namespace {
+namespace roundtrip_test {
 
 // Bitwise equality of two float images (inf included).
 bool SameFloats(const cv::Mat& a, const cv::Mat& b) {
@@ -167,5 +168,6 @@ TEST(TruthJson, LargeBoxIsNotCrossable) {
   EXPECT_DOUBLE_EQ(p.truth["boxes"][0]["length"].get<double>(), 0.40);
 }
 
+}  // namespace roundtrip_test
 }  // namespace
 }  // namespace stepover::render

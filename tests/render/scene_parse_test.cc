@@ -15,6 +15,7 @@
 
 namespace stepover::render {
 namespace {
+namespace scene_parse_test {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -190,5 +191,6 @@ TEST(SceneParse, CliExitsTwoNamingTheKey) {
   EXPECT_FALSE(fs::exists(dir + "/out/truth.json"));
 }
 
+}  // namespace scene_parse_test
 }  // namespace
 }  // namespace stepover::render

@@ -10,6 +10,7 @@
 
 namespace stepover::render {
 namespace {
+namespace sensor_test {
 
 cv::Mat Flat(double v, int size = 256) { return cv::Mat(size, size, CV_32FC3, cv::Scalar::all(v)); }
 
@@ -154,5 +155,6 @@ TEST(Sensor, JpegChangesPixelsButNotTheMean) {
   EXPECT_NEAR(cv::mean(j)[0], cv::mean(p)[0], 1.0);
 }
 
+}  // namespace sensor_test
 }  // namespace
 }  // namespace stepover::render

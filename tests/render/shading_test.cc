@@ -10,6 +10,7 @@
 
 namespace stepover::render {
 namespace {
+namespace shading_test {
 
 Scene PlainScene(double angular_diameter) {
   Scene s = testing::SmallScene("low_sun_shadow", 0.5, 1);
@@ -84,5 +85,6 @@ TEST(Shading, NoSunIsAmbientOnly) {
   EXPECT_NEAR(L[2], 0.5 * s.ambient.radiance * s.ambient.color[0], 1e-6);
 }
 
+}  // namespace shading_test
 }  // namespace
 }  // namespace stepover::render

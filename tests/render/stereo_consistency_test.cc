@@ -13,6 +13,7 @@
 
 namespace stepover::render {
 namespace {
+namespace stereo_consistency_test {
 
 void InitRayHit(RTCRayHit& rh, const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
   rh.ray.org_x = float(o.x()), rh.ray.org_y = float(o.y()), rh.ray.org_z = float(o.z());
@@ -130,5 +131,6 @@ TEST(StereoConsistency, OcclusionBesideBoxes) {
 
 TEST(StereoConsistency, SmallBoxNear) { Check(testing::SmallScene("small_box_near", 0.5, 1)); }
 
+}  // namespace stereo_consistency_test
 }  // namespace
 }  // namespace stepover::render

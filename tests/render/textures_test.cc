@@ -16,6 +16,7 @@
 
 namespace stepover::render {
 namespace {
+namespace textures_test {
 
 struct Stats {
   double mean = 0, var = 0, lo = 1e9, hi = -1e9;
@@ -128,5 +129,6 @@ TEST(Textures, ImageTextureThroughTheSceneFile) {
   EXPECT_LT(px[1], 1e-6f);
 }
 
+}  // namespace textures_test
 }  // namespace
 }  // namespace stepover::render

@@ -12,6 +12,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace extents_test {
 
 constexpr double kL = 0.0985, kW = 0.0475, kH = 0.1198;
 
@@ -141,5 +142,6 @@ TEST(MeasureExtents, Refusals) {
   EXPECT_NE(flat.reason.find("no vertical extent"), std::string::npos) << flat.reason;
 }
 
+}  // namespace extents_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -15,6 +15,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace height_from_disparity_test {
 
 constexpr double kF = 600, kB = 0.06, kCx = 319.5, kCy = 239.5;
 
@@ -141,5 +142,6 @@ TEST(EstimateHeight, RefusesWithoutFloorOrPoints) {
   EXPECT_NE(b.reason.find("only 0 top-edge points"), std::string::npos) << b.reason;
 }
 
+}  // namespace height_from_disparity_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace hsi_segmentation_test {
 using namespace paper_testing;
 
 TEST(HsiSegmentation, Eq1KnownColours) {
@@ -141,5 +142,6 @@ TEST(HsiSegmentation, SweepMaskLeft) {
   EXPECT_EQ(s.at<uchar>(2, 14), 0);
 }
 
+}  // namespace hsi_segmentation_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace paper_method_test {
 using namespace paper_testing;
 
 void ExpectNoNan(const nlohmann::json& j) {
@@ -171,5 +172,6 @@ TEST(PaperMethod, MeasureCli) {
   EXPECT_EQ(WEXITSTATUS(rc), 2);
 }
 
+}  // namespace paper_method_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -12,6 +12,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace sparse_matching_test {
 using namespace paper_testing;
 
 TEST(SparseMatching, PaperBoxInliersAgreeWithGroundTruth) {
@@ -55,5 +56,6 @@ TEST(SparseMatching, FullFrameKnownShift) {
   for (const auto& s : m.inliers) EXPECT_NEAR(s.disparity, 7.0, 0.2);
 }
 
+}  // namespace sparse_matching_test
 }  // namespace
 }  // namespace stepover::pipeline

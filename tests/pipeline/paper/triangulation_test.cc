@@ -8,6 +8,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace triangulation_test {
 
 TEST(Triangulation, AgreesWithOpenCv) {
   const StereoCalib c = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
@@ -68,5 +69,6 @@ TEST(Triangulation, DisparityMapSkipsInf) {
   EXPECT_NEAR(t.points[0].x(), (20 - 31.5) / 600.0, 1e-12);
 }
 
+}  // namespace triangulation_test
 }  // namespace
 }  // namespace stepover::pipeline

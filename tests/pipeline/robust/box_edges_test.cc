@@ -17,6 +17,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace box_edges_test {
 
 constexpr double kPi = 3.14159265358979323846;
 
@@ -226,5 +227,6 @@ TEST(CollapsedDepth, NoFarEdgeNoChange) {
   EXPECT_NE(a.reason.find("leaves the images"), std::string::npos) << a.reason;
 }
 
+}  // namespace box_edges_test
 }  // namespace
 }  // namespace stepover::pipeline

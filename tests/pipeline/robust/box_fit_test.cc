@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace box_fit_test {
 
 const Box kTruth{0.45, 0.02, 20.0, 0.0985, 0.0475, 0.1198};
 
@@ -104,5 +105,6 @@ TEST(FitBox, TooFewPoints) {
   EXPECT_NE(r.reason.find("too few obstacle points"), std::string::npos) << r.reason;
 }
 
+}  // namespace box_fit_test
 }  // namespace
 }  // namespace stepover::pipeline

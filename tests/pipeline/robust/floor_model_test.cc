@@ -11,6 +11,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace floor_model_test {
 
 using testing::SynthRig;
 
@@ -109,5 +110,6 @@ TEST(FloorModel, TooFewFloorSamplesLeaveThePrior) {
   EXPECT_NEAR(r.model.CameraHeight(), 0.5, 1e-12);
 }
 
+}  // namespace floor_model_test
 }  // namespace
 }  // namespace stepover::pipeline

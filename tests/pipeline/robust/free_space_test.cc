@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace free_space_test {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kF = 600, kCx = 319.5, kCy = 239.5, kB = 0.06;
@@ -286,5 +287,6 @@ TEST(FreeSpace, DecisionMarginsPerAxis) {
   EXPECT_FALSE(near.decision.crossable);
 }
 
+}  // namespace free_space_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace geometry_test {
 
 TEST(Geometry, ExactDisparityGivesSubMillimetreBoxes) {
   for (const char* name : {"paper_box", "dim_light", "small_box_near"}) {
@@ -68,5 +69,6 @@ TEST(Geometry, FloorFromAWrongPriorAndWithout) {
   EXPECT_FALSE(m2.obstacles.empty()) << m2.reason;
 }
 
+}  // namespace geometry_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -11,6 +11,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace obstacle_cluster_test {
 
 struct World {
   Pose cam;
@@ -168,5 +169,6 @@ TEST(ClusterObstacle, NothingInThePath) {
   EXPECT_NE(beside.reason.find("no cluster in the walking path"), std::string::npos) << beside.reason;
 }
 
+}  // namespace obstacle_cluster_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -9,6 +9,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace obstacle_mask_test {
 
 using testing::SynthBox;
 using testing::SynthRig;
@@ -76,5 +77,6 @@ TEST(ObstacleMask, SplitFacesAreMerged) {
   EXPECT_GT(IoU(r.hull, truth), 0.9);
 }
 
+}  // namespace obstacle_mask_test
 }  // namespace
 }  // namespace stepover::pipeline

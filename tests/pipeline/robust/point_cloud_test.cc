@@ -12,6 +12,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace point_cloud_test {
 
 TEST(PointsFromDisparity, ClosedFormThroughTheRig) {
   const StereoCalib c = MakeParallelRig(64, 48, 60, 60, 31.5, 23.5, 0.1);  // f B = 6 px m
@@ -117,5 +118,6 @@ TEST(BuildPointCloud, VoxelGridOverMetres) {
   EXPECT_EQ(2 * r.after_voxel, r.input_points);
 }
 
+}  // namespace point_cloud_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -9,6 +9,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace robust_box_test {
 
 using testing::InputFromPair;
 using testing::LoadRepoScene;
@@ -113,5 +114,6 @@ TEST(RobustBox, SilhouetteRestartRecoversPartialCluster) {
   EXPECT_LT(d1.box.sigma_width, d0.box.sigma_width);
 }
 
+}  // namespace robust_box_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -8,6 +8,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace robust_floor_test {
 
 TEST(RobustFloor, FittedFloorMatchesTruth) {
   const render::StereoPair pair = testing::Render(testing::LoadRepoScene("paper_box", 4));
@@ -165,5 +166,6 @@ TEST(RobustFloor, WeaklyTexturedFloorHeldToThePrior) {
   EXPECT_NEAR(m.obstacles[0].width, t.width, 0.003);
 }
 
+}  // namespace robust_floor_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace robust_nobox_test {
 
 TEST(RobustNoBox, EmptyObstaclesWithReason) {
   const render::StereoPair pair = testing::Render(testing::LoadRepoScene("no_box", 2));
@@ -70,5 +71,6 @@ TEST(RobustRefineTriangulation, ExactMatchesStayPut) {
   EXPECT_LT(r.linear_vs_closed_form_mm, 1e-6);
 }
 
+}  // namespace robust_nobox_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -8,6 +8,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace robust_yaw_test {
 
 TEST(RobustYaw, Yawed30DegBoxWithin3mm) {
   render::Scene s = testing::LoadRepoScene("paper_box", 4);
@@ -25,5 +26,6 @@ TEST(RobustYaw, Yawed30DegBoxWithin3mm) {
   EXPECT_NEAR(o.extent_along_walk, pair.truth.at("boxes").at(0).at("extent_along_walk").get<double>(), 0.004);
 }
 
+}  // namespace robust_yaw_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace kernels_test {
 
 cv::Mat Noise(int w, int h, unsigned seed) {
   cv::Mat m(h, w, CV_32F);
@@ -101,5 +102,6 @@ TEST(ParabolaPeakOffset, FloatSamplesGiveTheFloatComputation) {
   }
 }
 
+}  // namespace kernels_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -11,6 +11,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace region_growing_test {
 using namespace paper_testing;
 
 TEST(RegionGrowing, PaperBoxDisparityInMask) {
@@ -89,5 +90,6 @@ TEST(RegionGrowing, FullFrameSlantedPlane) {
   EXPECT_LT(bad1, 0.005 * n);
 }
 
+}  // namespace region_growing_test
 }  // namespace
 }  // namespace stepover::pipeline

@@ -13,6 +13,7 @@
 
 namespace stepover::pipeline {
 namespace {
+namespace sgbm_disparity_test {
 
 constexpr int kW = 160, kH = 120;
 
@@ -228,5 +229,6 @@ TEST(ComputeSgbmDisparity, BandsInsideTheImageUpToTheRange) {
       }
 }
 
+}  // namespace sgbm_disparity_test
 }  // namespace
 }  // namespace stepover::pipeline
