@@ -21,6 +21,16 @@ option(STEPOVER_PCH "Precompile the third-party headers the tests include (cmake
 # within its library.
 option(STEPOVER_UNITY "Compile each library's sources in batches (unity build)" ON)
 set(STEPOVER_UNITY_BATCH 4 CACHE STRING "Sources per unity batch (STEPOVER_UNITY)")
+# The test files of a module (core, render, pipeline/robust, ...) compile into one
+# executable, in batches of STEPOVER_UNITY_TESTS_BATCH files per translation unit: gtest's,
+# OpenCV's and Eigen's templates are instantiated and compiled once per batch, not once
+# per file. Each file keeps its CTest test, which runs the module's executable with a
+# --gtest_filter of that file's suites (cmake/StepoverHelpers.cmake stepover_add_test): a
+# suite name must be unique within its module. A fresh release build's test objects at
+# -j1: 330 -> 117-136 CPU seconds (batches of 2: 226, of 4: 157), the test links 26 -> 7
+# s. OFF: one executable per test file.
+option(STEPOVER_UNITY_TESTS "Compile each module's test files into one executable, in batches (unity build)" ON)
+set(STEPOVER_UNITY_TESTS_BATCH 6 CACHE STRING "Test files per unity batch (STEPOVER_UNITY_TESTS)")
 option(STEPOVER_TESTS "Build the test suite (needs the real stereo data, see STEPOVER_REAL_DATA)" ON)
 
 add_compile_options(-Wall -Wextra)

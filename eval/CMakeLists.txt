@@ -17,13 +17,14 @@ stepover_add_test(eval/real_matchers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/real
 stepover_add_test(eval/sweep SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/sweep_test.cc DEPS stepover_eval TIMEOUT 600)
 stepover_add_test(eval/dataset SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/dataset_test.cc DEPS stepover_eval TIMEOUT 120)
 stepover_add_test(eval/check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/check_test.cc DEPS stepover_eval TIMEOUT 60)
-stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120)
+stepover_add_test(eval/ci_check SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/ci_check_test.cc DEPS stepover_core TIMEOUT 120
+  FILTER CiCheck.*)
 # The accuracy gate on 24 draws from the broad sweep (about 45 s on 2 cores here), label
 # `accuracy`: the sanitizer pass leaves it out (it checks numbers, not memory; the same
 # code runs in the other tests there).
 if(STEPOVER_TESTS)
-set_property(TEST eval/ci_check APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=CiCheck.*")
-add_test(NAME eval/ci_broad_check COMMAND test_eval_ci_check --gtest_filter=CiBroad.*)
+stepover_test_executable(eval/ci_check ci_check_exe)
+add_test(NAME eval/ci_broad_check COMMAND ${ci_check_exe} --gtest_filter=CiBroad.*)
 set_tests_properties(eval/ci_broad_check PROPERTIES TIMEOUT 600 LABELS accuracy
   ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
 endif()
@@ -37,14 +38,14 @@ stepover_add_test(eval/readers SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/readers_te
 # on one dataset folder; mounts tmpfs (root). One binary, a CTest test per fault (GTest
 # filter), so that each stays seconds long and they run in parallel.
 stepover_add_test(eval/faults_disk_full SOURCES ${CMAKE_SOURCE_DIR}/tests/eval/faults_test.cc DEPS stepover_eval
-  TIMEOUT 240)
+  TIMEOUT 240 FILTER DiskFull.*)
 if(STEPOVER_TESTS)
-set_property(TEST eval/faults_disk_full APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=DiskFull.*")
+stepover_test_executable(eval/faults_disk_full faults_exe)
 foreach(fault disk_full_eval:DiskFullEval read_only:ReadOnly vanish:Vanish two_processes:TwoProcesses)
   string(REPLACE ":" ";" fault "${fault}")
   list(GET fault 0 name)
   list(GET fault 1 suite)
-  add_test(NAME eval/faults_${name} COMMAND test_eval_faults_disk_full --gtest_filter=${suite}.*)
+  add_test(NAME eval/faults_${name} COMMAND ${faults_exe} --gtest_filter=${suite}.*)
   set_tests_properties(eval/faults_${name} PROPERTIES TIMEOUT 240 ENVIRONMENT "STEPOVER_TEST_TMP=${CMAKE_BINARY_DIR}/test_tmp")
 endforeach()
 endif()
