@@ -45,7 +45,7 @@ namespace {
 
 // The grey-level steps across the segment a-b (floor frame) in one view: their signed
 // sum, and how many samples it took (0: not seen).
-std::pair<double, int> MeanStep(const BoxView& view, const EdgeImage& image, const Eigen::Vector3d& a3,
+std::pair<double, int> StepSum(const BoxView& view, const EdgeImage& image, const Eigen::Vector3d& a3,
                                 const Eigen::Vector3d& b3, const CollapsedDepthOptions& o) {
   Eigen::Vector2d a, b;
   if (!view.Project(a3, &a) || !view.Project(b3, &b)) return {0.0, 0};
@@ -73,7 +73,7 @@ std::pair<double, int> BothViews(const std::array<BoxView, 2>& views, const std:
   int used = 0;
   for (int v = 0; v < 2; ++v) {
     if (!images[v]) continue;
-    const auto [vs, vn] = MeanStep(views[v], *images[v], a, b, o);
+    const auto [vs, vn] = StepSum(views[v], *images[v], a, b, o);
     sum += vs, used += vn;
   }
   return {sum, used};
@@ -133,12 +133,13 @@ CollapsedDepthResult ExtendCollapsedBox(const Box& box, double collapsed_extent,
   size_t start = 0;
   {
     Eigen::Vector2d near_mid, mid;
+    const bool near_seen = views[0].Project(face + up, &near_mid);
     Eigen::Vector3d a, b;
     size_t near = 0;
     for (size_t k = 0; k < depth.size(); ++k) {
       far_edge(depth[k], &a, &b);
-      const bool close = views[0].Project(face + up, &near_mid) && views[0].Project(0.5 * (a + b), &mid) &&
-                         (mid - near_mid).norm() < o.min_separation_px;
+      const bool close =
+          near_seen && views[0].Project(0.5 * (a + b), &mid) && (mid - near_mid).norm() < o.min_separation_px;
       if (depth[k] > box.size_y && !close) break;
       if (score[k] > score[near]) near = k;
     }

@@ -180,6 +180,9 @@ TEST(CollapsedDepth, FarTopEdgeGivesTheDepthBehindTheSeenFace) {
     EXPECT_LE(std::abs(r.extent - depth), 3 * r.sigma);
     EXPECT_GT(r.score, 3 * r.median_score);
     EXPECT_LT(r.floor_fraction, 0.05);
+    // Both of the top's side edges lie on the painted top's outline: verified.
+    EXPECT_TRUE(r.verified);
+    EXPECT_GT(std::min(r.side_scores[0], r.side_scores[1]), CollapsedDepthOptions{}.min_side_ratio * r.score);
     // The box: its centre where the truth's is, the face's extent and the height kept,
     // size_x the larger.
     EXPECT_NEAR(r.box.cx, truth[0], 0.002);

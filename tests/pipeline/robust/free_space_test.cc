@@ -191,6 +191,32 @@ TEST(FreeSpace, CollapsedExtentIsUnknownUnlessTheFloorBoundsIt) {
   EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.001);  // along x, whose faces' floor is seen
 }
 
+// An extension of a collapsed fit that the images did not verify (collapsed_depth.h):
+// its extents are of real size, yet both stay unknown where no face's floor bounds them,
+// and the box is not crossable; the same extents, verified, keep their sigmas.
+TEST(FreeSpace, UnverifiedExtensionStaysCollapsed) {
+  FreeSpaceOptions fo;
+  FreeSpaceRoom nothing;  // no face's far floor shows disparity
+  nothing.seen = {0.05, 0.05, 0.05, 0.05, 0.9};
+  Obstacle extended;
+  extended.length = 0.20, extended.width = 0.12, extended.height = 0.10, extended.extent_along_walk = 0.12;
+  extended.sigma_length = 0.002, extended.sigma_width = 0.004, extended.sigma_height = 0.001;
+  RobotSpec robot;
+  Obstacle ob = extended;
+  const nlohmann::json fig = BoundSigmasByFreeSpace(nothing, true, 3.0, true, 0.03, fo, &ob, /*collapsed_anyway=*/true);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, fo.max_room / 3.0);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, fo.max_room / 3.0);
+  EXPECT_EQ(fig.at("collapsed"), nlohmann::json({false, false}));
+  EXPECT_EQ(fig.at("collapsed_unverified"), true);
+  DecideOnUpperBound(robot, 3.0, 3.0, &ob);
+  EXPECT_FALSE(ob.decision.crossable);
+  ob = extended;
+  const nlohmann::json verified = BoundSigmasByFreeSpace(nothing, true, 3.0, true, 0.03, fo, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.002);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.004);
+  EXPECT_FALSE(verified.contains("collapsed_unverified"));
+}
+
 // The robust method's own threshold: a fitted extent of 5-30 mm took an edge or a
 // fragment of the box (thinner than any box it measures), so it is unknown too, and so
 // is the other extent; 30 mm and more is measured.
