@@ -278,6 +278,18 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
   return fig;
 }
 
+nlohmann::json WidenUnseenExtents(const FreeSpaceRoom& room, bool x_is_length, double max_seen, double sigma,
+                                  Obstacle* ob) {
+  STEPOVER_CHECK(ob->sigma_length && ob->sigma_width && sigma >= 0);
+  const bool unseen_x = room.seen[0] < max_seen && room.seen[1] < max_seen;
+  const bool unseen_y = room.seen[2] < max_seen && room.seen[3] < max_seen;
+  const bool unseen_l = x_is_length ? unseen_x : unseen_y;
+  const bool unseen_w = x_is_length ? unseen_y : unseen_x;
+  if (unseen_l) ob->sigma_length = std::hypot(*ob->sigma_length, sigma);
+  if (unseen_w) ob->sigma_width = std::hypot(*ob->sigma_width, sigma);
+  return {{"unseen", {unseen_l, unseen_w}}, {"sigma", sigma}};
+}
+
 FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector3d>& points, double margin,
                                  double floor_tol) {
   const Footprint fp(box);

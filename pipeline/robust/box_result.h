@@ -100,6 +100,15 @@ nlohmann::json BoundSigmasByFreeSpace(const FreeSpaceRoom& room, bool x_is_lengt
                                       double collapsed_extent, const FreeSpaceOptions& options, Obstacle* ob,
                                       bool collapsed_anyway = false);
 
+// An extent neither of whose two faces has floor beyond it that disparity shows (each
+// face's far floor seen, FreeSpaceRoom::seen, below `max_seen`): nothing but the box's own
+// points and edges places those faces, and where the floor around a box has no disparity
+// its outline's points thin out too. Its 1-sigma is combined in quadrature with `sigma`
+// (m; the caller gives sigma_px pixels at the box's depth). Returns the figures: which
+// extents were unseen, the term.
+nlohmann::json WidenUnseenExtents(const FreeSpaceRoom& room, bool x_is_length, double max_seen, double sigma,
+                                  Obstacle* ob);
+
 // Floor seen under the fitted box: no point of a solid box's footprint can be seen, so
 // floor points there (seen by both cameras: they have disparity) say the fitted footprint
 // is too large. Counted over `points` (floor frame, m) inside the footprint shrunk by

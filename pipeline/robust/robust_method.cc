@@ -39,6 +39,8 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(decision_sigmas_height, 0);
   STEPOVER_CHECK_GE(free_space_sigmas, 0.0);
   STEPOVER_CHECK_GE(free_space_floor_tol, 0.0);
+  STEPOVER_CHECK_GE(unseen_sigma_px, 0.0);
+  STEPOVER_CHECK_GE(unseen_max_seen, 0.0);
   STEPOVER_CHECK_GE(collapsed_extent, 0.0);
   if (collapsed_from_edges) collapsed_depth.Check();
   STEPOVER_CHECK_GE(floor_under_margin, 0.0);
@@ -609,6 +611,10 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
                                           o.free_space_height, o.collapsed_extent, o.free_space, &ob,
                                           D.collapsed_unverified);
+    if (o.unseen_sigma_px > 0)
+      free_figures["unseen"] =
+          WidenUnseenExtents(room, D.box.box.size_x >= D.box.box.size_y, o.unseen_max_seen,
+                             o.unseen_sigma_px * D.box.mean_depth / in.calib.f(), &ob);
   }
   if (o.floor_under_min_points > 0 && ob.sigma_length && ob.sigma_width) {
     const FloorUnderBox under =

@@ -193,6 +193,17 @@ struct RobustOptions {
   bool free_space_height = true;  // the height's sigma too, from the room over the top
   double free_space_floor_tol = 0.015;
   FreeSpaceOptions free_space;
+  // An extent neither of whose faces has floor beyond it that disparity shows (each
+  // face's far floor seen below unseen_max_seen, FreeSpaceRoom::seen) is placed by the
+  // box's own points and edges alone: its 1-sigma is combined in quadrature with
+  // unseen_sigma_px pixels at the box's mean depth (box_result.h WidenUnseenExtents; 0:
+  // off). On the broad tune half such extents were 41 % of the L / W axis-runs and had
+  // 86 % 2-sigma coverage, against 96 % where both faces' floor is seen (94 % in between).
+  // Chosen there over 2, 3 and 4 px: 2 and 3 gave the same 2-sigma coverage, L / W 91 /
+  // 92 -> 92 / 95 %, 1-sigma 80 / 79 -> 82 / 82 % (3 px: 82 / 84), decisions unchanged.
+  // Test half: 2-sigma 89 / 84 -> 91 / 86 %, 1-sigma 74 / 70 -> 78 / 75 %, decisions unchanged.
+  double unseen_sigma_px = 2.0;
+  double unseen_max_seen = 0.05;
   // A fitted length or width under collapsed_extent (m) is a fit collapsed onto one face:
   // the depth behind that face was not measured (its top and far side gave no points), so
   // the extent is unknown up to what the free space bounds. Its 1-sigma is then at least

@@ -313,6 +313,32 @@ TEST(FreeSpace, DecisionMarginsPerAxis) {
   EXPECT_FALSE(near.decision.crossable);
 }
 
+// An extent both of whose faces' far floor shows no disparity gets the unseen term in
+// quadrature; one face seen is enough to leave it alone; the axes follow x_is_length.
+TEST(FreeSpace, UnseenExtentsWiden) {
+  Obstacle fit;
+  fit.length = 0.20, fit.width = 0.12, fit.height = 0.10, fit.extent_along_walk = 0.12;
+  fit.sigma_length = 0.003, fit.sigma_width = 0.004, fit.sigma_height = 0.001;
+  FreeSpaceRoom room;
+  room.seen = {0.01, 0.02, 0.01, 0.6, 0.9};  // x's faces unseen, one of y's seen
+  Obstacle ob = fit;
+  nlohmann::json fig = WidenUnseenExtents(room, /*x_is_length=*/true, 0.05, 0.004, &ob);
+  EXPECT_NEAR(*ob.sigma_length, 0.005, 1e-15);  // hypot(3, 4) mm
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.004);
+  EXPECT_DOUBLE_EQ(*ob.sigma_height, 0.001);
+  EXPECT_EQ(fig.at("unseen"), nlohmann::json({true, false}));
+  ob = fit;
+  fig = WidenUnseenExtents(room, /*x_is_length=*/false, 0.05, 0.004, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.003);
+  EXPECT_NEAR(*ob.sigma_width, std::hypot(0.004, 0.004), 1e-15);
+  EXPECT_EQ(fig.at("unseen"), nlohmann::json({false, true}));
+  room.seen = {0.3, 0.3, 0.3, 0.3, 0.9};  // every face's floor seen: unchanged
+  ob = fit;
+  WidenUnseenExtents(room, true, 0.05, 0.004, &ob);
+  EXPECT_DOUBLE_EQ(*ob.sigma_length, 0.003);
+  EXPECT_DOUBLE_EQ(*ob.sigma_width, 0.004);
+}
+
 }  // namespace free_space_test
 }  // namespace
 }  // namespace stepover::pipeline
