@@ -7,6 +7,9 @@
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/stage_timer.h"
@@ -127,6 +130,11 @@ class RefineMatcher {
   // image (the caller checks).
   void ZnccRange(int x, int y, int lo, int count, double* out) const {
     int cross[2 * SgbmOptions::kMaxRefineSearch + 3] = {};
+#if defined(__SSE2__)
+    if (r_ == 4) {
+      CrossSums9(x, y, lo, count, cross);
+    } else
+#endif
     for (int dy = -r_; dy <= r_; ++dy) {
       const uchar* a = L8_.ptr<uchar>(y + dy) + x;
       const uchar* b = R8_.ptr<uchar>(y + dy) + x - lo;
@@ -146,6 +154,36 @@ class RefineMatcher {
       out[k] = Zncc(s, n, -1);
     }
   }
+
+#if defined(__SSE2__)
+  // The products of ZnccRange for a 9 x 9 window (radius 4, the default), in SSE2 integer
+  // arithmetic: the same integers, so the same scores. Per window row, the first 8 of the
+  // left window's levels (16-bit) against the right window's at each disparity, 4 products
+  // summed per lane (pmaddwd); the ninth column in scalar. Every load of 8 bytes starts at
+  // a window's first column and stays inside it.
+  void CrossSums9(int x, int y, int lo, int count, int* cross) const {
+    const __m128i zero = _mm_setzero_si128();
+    __m128i acc[2 * SgbmOptions::kMaxRefineSearch + 3];
+    for (int k = 0; k < count; ++k) acc[k] = zero;
+    for (int dy = -4; dy <= 4; ++dy) {
+      const uchar* a = L8_.ptr<uchar>(y + dy) + x - 4;
+      const uchar* b = R8_.ptr<uchar>(y + dy) + x - lo - 4;
+      const __m128i av = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(a)), zero);
+      const int a8 = a[8];
+      for (int k = 0; k < count; ++k) {
+        const uchar* bk = b - k;
+        const __m128i bv = _mm_unpacklo_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(bk)), zero);
+        acc[k] = _mm_add_epi32(acc[k], _mm_madd_epi16(av, bv));
+        cross[k] += a8 * bk[8];
+      }
+    }
+    for (int k = 0; k < count; ++k) {
+      alignas(16) int lanes[4];
+      _mm_store_si128(reinterpret_cast<__m128i*>(lanes), acc[k]);
+      cross[k] += lanes[0] + lanes[1] + lanes[2] + lanes[3];
+    }
+  }
+#endif
 
   // Gauss-Newton on sum (l~ - r~(d))^2 with r~ the right window sampled at x - d
   // (linear interpolation along the row), both normalised to zero mean, unit contrast.
