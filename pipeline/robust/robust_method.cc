@@ -608,13 +608,12 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
         FreeSpaceAround(D.box.box, floor_seen, D.frame,
                         in.calib.f(), in.calib.P1(1, 1), in.calib.cx(), in.calib.cy(), in.calib.baseline(),
                         o.free_space);
-    free_figures = BoundSigmasByFreeSpace(room, D.box.box.size_x >= D.box.box.size_y, o.free_space_sigmas,
-                                          o.free_space_height, o.collapsed_extent, o.free_space, &ob,
-                                          D.collapsed_unverified);
+    const bool x_is_length = D.box.box.size_x >= D.box.box.size_y;
+    free_figures = BoundSigmasByFreeSpace(room, x_is_length, o.free_space_sigmas, o.free_space_height,
+                                          o.collapsed_extent, o.free_space, &ob, D.collapsed_unverified);
     if (o.unseen_sigma_px > 0)
-      free_figures["unseen"] =
-          WidenUnseenExtents(room, D.box.box.size_x >= D.box.box.size_y, o.unseen_max_seen,
-                             o.unseen_sigma_px * D.box.mean_depth / in.calib.f(), &ob);
+      free_figures["unseen"] = WidenUnseenExtents(room, x_is_length, o.unseen_max_seen,
+                                                  o.unseen_sigma_px * D.box.mean_depth / in.calib.f(), &ob);
   }
   if (o.floor_under_min_points > 0 && ob.sigma_length && ob.sigma_width) {
     const FloorUnderBox under =

@@ -199,10 +199,12 @@ struct RobustOptions {
   // unseen_sigma_px pixels at the box's mean depth (box_result.h WidenUnseenExtents; 0:
   // off). On the broad tune half such extents were 41 % of the L / W axis-runs and had
   // 86 % 2-sigma coverage, against 96 % where both faces' floor is seen (94 % in between).
-  // Chosen there over 2, 3 and 4 px: 2 and 3 gave the same 2-sigma coverage, L / W 91 /
-  // 92 -> 92 / 95 %, 1-sigma 80 / 79 -> 82 / 82 % (3 px: 82 / 84), decisions unchanged.
-  // Test half: 2-sigma 89 / 84 -> 91 / 86 %, 1-sigma 74 / 70 -> 78 / 75 %, decisions unchanged.
-  double unseen_sigma_px = 2.0;
+  // Chosen there over 1, 2, 3 and 4 px as the largest term that keeps the 1-sigma goal
+  // (60-80 %): 1 px gives L / W 1-sigma 80 / 79 -> 80 / 80 %, 2-sigma 91 / 92 -> 91 / 93 %;
+  // 2 px reached 92 / 95 % at 2 sigma but 82 / 82 % at 1 (and the CI draws' L 1-sigma
+  // 0.83, over its bound); decisions unchanged at every value. Test half at 1 px: 2-sigma
+  // 89 / 84 -> 90 / 85 %, 1-sigma 74 / 70 -> 76 / 72 %, decisions unchanged.
+  double unseen_sigma_px = 1.0;
   double unseen_max_seen = 0.05;
   // A fitted length or width under collapsed_extent (m) is a fit collapsed onto one face:
   // the depth behind that face was not measured (its top and far side gave no points), so
