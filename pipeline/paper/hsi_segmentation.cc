@@ -124,56 +124,61 @@ cv::Mat BgrToHsi(const cv::Mat& bgr) {
 
 namespace {
 
-// Per-pixel quantities averaged over the neighbourhood W (eq. 3).
+// Per-pixel quantities averaged over the neighbourhood W (eq. 3). The mean hue (circular:
+// the direction of the mean unit vector, whose atan2 most pixels never need, see HueFar)
+// and the chromaticity are taken from these where they are used.
 struct Means {
-  cv::Mat h, s, i, r, g;  // CV_32F
+  cv::Mat h;     // linear mean hue (CV_32F; only without circular_hue)
+  cv::Mat c, s;  // mean (cos, sin) of the hue (CV_32F; only with circular_hue)
+  cv::Mat sat, i;
+  cv::Mat bgr;   // mean colour, CV_32FC3 in [0, 1]
 };
+
+// The mean hue of a pixel (circular_hue), in degrees [0, 360), as a float.
+float CircularHue(float c, float s) {
+  double a = Rad2Deg(std::atan2(s, c));
+  if (a < 0) a += 360.0;
+  return static_cast<float>(a);
+}
+
+// Normalised rg chromaticity of a mean colour (shadow rule).
+cv::Vec2f Chroma(const cv::Vec3f& v) {
+  const float sum = std::max(v[0] + v[1] + v[2], 1e-6f);
+  return cv::Vec2f(v[2] / sum, v[1] / sum);
+}
 
 Means NeighbourhoodMeans(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o) {
   const cv::Size k(o.neighbourhood, o.neighbourhood);
   std::vector<cv::Mat> ch;
   cv::split(hsi, ch);
   Means m;
-  cv::blur(ch[1], m.s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  cv::blur(ch[1], m.sat, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   cv::blur(ch[2], m.i, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   if (o.circular_hue) {
-    cv::Mat c(hsi.size(), CV_32F), s(hsi.size(), CV_32F);
+    m.c.create(hsi.size(), CV_32F);
+    m.s.create(hsi.size(), CV_32F);
     KeyCache<std::pair<float, float>> unit;  // a hue's (cos, sin), per distinct hue
-    for (int y = 0; y < hsi.rows; ++y)
+    for (int y = 0; y < hsi.rows; ++y) {
+      const float* hp = ch[0].ptr<float>(y);
+      float* cp = m.c.ptr<float>(y);
+      float* sp = m.s.ptr<float>(y);
       for (int x = 0; x < hsi.cols; ++x) {
-        const float h = ch[0].at<float>(y, x);
+        const float h = hp[x];
         const std::pair<float, float> cs = unit.Get(FloatBits(h), [h] {
           const float a = static_cast<float>(Deg2Rad(h));
           return std::pair<float, float>(std::cos(a), std::sin(a));
         });
-        c.at<float>(y, x) = cs.first;
-        s.at<float>(y, x) = cs.second;
+        cp[x] = cs.first;
+        sp[x] = cs.second;
       }
-    cv::blur(c, c, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
-    cv::blur(s, s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
-    m.h.create(hsi.size(), CV_32F);
-    for (int y = 0; y < hsi.rows; ++y)
-      for (int x = 0; x < hsi.cols; ++x) {
-        double a = Rad2Deg(std::atan2(s.at<float>(y, x), c.at<float>(y, x)));
-        if (a < 0) a += 360.0;
-        m.h.at<float>(y, x) = static_cast<float>(a);
-      }
+    }
+    cv::blur(m.c, m.c, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+    cv::blur(m.s, m.s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   } else {
     cv::blur(ch[0], m.h, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   }
-  // Normalised rg chromaticity of the neighbourhood's mean colour (shadow rule).
-  cv::Mat f;
-  bgr.convertTo(f, CV_32FC3, 1.0 / 255.0);
-  cv::blur(f, f, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
-  m.r.create(hsi.size(), CV_32F);
-  m.g.create(hsi.size(), CV_32F);
-  for (int y = 0; y < f.rows; ++y)
-    for (int x = 0; x < f.cols; ++x) {
-      const cv::Vec3f v = f.at<cv::Vec3f>(y, x);
-      const float sum = std::max(v[0] + v[1] + v[2], 1e-6f);
-      m.r.at<float>(y, x) = v[2] / sum;
-      m.g.at<float>(y, x) = v[1] / sum;
-    }
+  bgr.convertTo(m.bgr, CV_32FC3, 1.0 / 255.0);
+  cv::blur(m.bgr, m.bgr, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
   return m;
 }
 
@@ -204,8 +209,9 @@ FloorReference MeasureFloor(const cv::Mat& hsi, const Means& m, const cv::Rect& 
       hsum += v[0];
       ssum += v[1];
       isum += v[2];
-      rsum += m.r.at<float>(y, x);
-      gsum += m.g.at<float>(y, x);
+      const cv::Vec2f rg = Chroma(m.bgr.at<cv::Vec3f>(y, x));
+      rsum += rg[0];
+      gsum += rg[1];
     }
   if (o.circular_hue) {
     f.hue_mean = Rad2Deg(std::atan2(s, c));
@@ -220,36 +226,75 @@ FloorReference MeasureFloor(const cv::Mat& hsi, const Means& m, const cv::Rect& 
   return f;
 }
 
+// Eq. 4's hue test, F >= hue_threshold, for the circular mean hue (c, s) of a pixel. F is
+// the angle between the pixel's mean hue and the floor's, so most pixels are decided by
+// the cosine of that angle, cos F = (c, s) . (cos HA, sin HA) / |(c, s)|, in double; within
+// 1e-5 of cos(hue_threshold) (an angle of 1e-5 rad or more, far above the float hue's
+// rounding) the hue itself decides, as computed everywhere before: the same decisions.
+class HueTest {
+ public:
+  HueTest(const FloorReference& f, const HsiSegmentationOptions& o)
+      : hue_mean_(f.hue_mean), threshold_(o.hue_threshold), cos_threshold_(std::cos(Deg2Rad(o.hue_threshold))),
+        cm_(std::cos(Deg2Rad(f.hue_mean))), sm_(std::sin(Deg2Rad(f.hue_mean))) {}
+  bool Far(float c, float s) const {
+    const double norm = std::sqrt(double{c} * c + double{s} * s);
+    if (norm > 1e-6) {
+      const double cos_f = (c * cm_ + s * sm_) / norm;
+      if (cos_f > cos_threshold_ + kMargin) return false;
+      if (cos_f < cos_threshold_ - kMargin) return true;
+    }
+    return Exact(CircularHue(c, s));
+  }
+  // F from a hue in degrees (the linear mean, or the circular one).
+  bool Exact(double h, bool circular = true) const {
+    double F = std::abs(h - hue_mean_);
+    if (circular) F = std::min(F, 360.0 - F);
+    return F >= threshold_;
+  }
+
+ private:
+  static constexpr double kMargin = 1e-5;
+  double hue_mean_, threshold_, cos_threshold_, cm_, sm_;
+};
+
 // Eq. 4 with the open points: the per-pixel obstacle decision.
 cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& o, int* shadow_pixels,
                  int* hue_undefined_pixels) {
-  cv::Mat obst(m.s.size(), CV_8U, cv::Scalar(0));
+  cv::Mat obst(m.sat.size(), CV_8U, cv::Scalar(0));
   *shadow_pixels = 0;
   *hue_undefined_pixels = 0;
   const double ia = std::max(f.intensity_mean, 1e-6);
-  for (int y = 0; y < obst.rows; ++y)
+  const HueTest hue(f, o);
+  for (int y = 0; y < obst.rows; ++y) {
+    const float* sp = m.sat.ptr<float>(y);
+    const float* ip = m.i.ptr<float>(y);
+    uchar* out = obst.ptr<uchar>(y);
     for (int x = 0; x < obst.cols; ++x) {
-      const double h = m.h.at<float>(y, x), s = m.s.at<float>(y, x), i = m.i.at<float>(y, x);
-      double F = std::abs(h - f.hue_mean);
-      if (o.circular_hue) F = std::min(F, 360.0 - F);
+      const double s = sp[x], i = ip[x];
       const double G = std::abs(s - f.saturation_mean);
       const bool hue_ok = o.min_saturation_for_hue <= 0 || (f.hue_defined && s >= o.min_saturation_for_hue);
-      bool is_obst = G >= o.saturation_threshold || (hue_ok && F >= o.hue_threshold);
+      bool is_obst = G >= o.saturation_threshold;
+      if (!is_obst && hue_ok)
+        is_obst = o.circular_hue ? hue.Far(m.c.at<float>(y, x), m.s.at<float>(y, x))
+                                 : hue.Exact(m.h.at<float>(y, x), false);
       if (!hue_ok) {
         ++*hue_undefined_pixels;
         if (o.intensity_fallback && std::abs(i - ia) / ia >= o.intensity_threshold) is_obst = true;
       }
       if (is_obst && o.shadow_handling) {
         const double ratio = i / ia;
-        const double dr = m.r.at<float>(y, x) - f.chroma[0], dg = m.g.at<float>(y, x) - f.chroma[1];
-        if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio &&
-            std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
-          is_obst = false;
-          ++*shadow_pixels;
+        if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio) {
+          const cv::Vec2f rg = Chroma(m.bgr.at<cv::Vec3f>(y, x));
+          const double dr = rg[0] - f.chroma[0], dg = rg[1] - f.chroma[1];
+          if (std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
+            is_obst = false;
+            ++*shadow_pixels;
+          }
         }
       }
-      if (is_obst) obst.at<uchar>(y, x) = 255;
+      if (is_obst) out[x] = 255;
     }
+  }
   return obst;
 }
 
@@ -323,22 +368,25 @@ struct Component {
 
 }  // namespace
 
-HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
-                                      const FloorReference* reference) {
-  o.Check();
-  StageTimer timer;
-  HsiSegmentationResult out;
-  const cv::Mat hsi = BgrToHsi(bgr);
+namespace {
+
+// Eq. 4 over the image, clean-up, and the components of at least min_component_area:
+// out->floor, the counts, components and candidates; the components and their labels.
+std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o,
+                                         const FloorReference* reference, HsiSegmentationResult* result,
+                                         cv::Mat* labels_out) {
+  HsiSegmentationResult& out = *result;
   const Means m = NeighbourhoodMeans(bgr, hsi, o);
   out.floor = reference ? *reference : MeasureFloor(hsi, m, ReferencePatch(bgr.size(), o), o);
   cv::Mat obst = Classify(m, out.floor, o, &out.shadow_pixels, &out.hue_undefined_pixels);
   Morphology(obst, o);
 
   // Connected components, area filter.
-  cv::Mat labels, stats, centroids;
+  cv::Mat& labels = *labels_out;
+  cv::Mat stats, centroids;
   const int n = cv::connectedComponentsWithStats(obst, labels, stats, centroids, 8, CV_32S);
   std::vector<Component> comps;
-  out.candidates = cv::Mat::zeros(obst.size(), CV_8U);
+  std::vector<uchar> kept(n, 0);
   for (int k = 1; k < n; ++k) {
     const int area = stats.at<int>(k, cv::CC_STAT_AREA);
     if (area < o.min_component_area) continue;
@@ -348,9 +396,28 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
     c.bbox = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
                       stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
     comps.push_back(c);
-    out.candidates.setTo(255, labels == k);
+    kept[k] = 255;
+  }
+  out.candidates.create(obst.size(), CV_8U);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* c = out.candidates.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x) c[x] = kept[l[x]];
   }
   out.components = static_cast<int>(comps.size());
+  return comps;
+}
+
+}  // namespace
+
+HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
+                                      const FloorReference* reference) {
+  o.Check();
+  StageTimer timer;
+  HsiSegmentationResult out;
+  const cv::Mat hsi = BgrToHsi(bgr);
+  cv::Mat labels;
+  const std::vector<Component> comps = SegmentCandidates(bgr, hsi, o, reference, &out, &labels);
 
   // The obstacle: the component in the walking path nearest the robot. With a floor
   // plane, "nearest" is the forward distance of the component's lowest pixels on the
@@ -383,7 +450,7 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
       best = static_cast<int>(ci);
     }
   }
-  out.mask = cv::Mat::zeros(obst.size(), CV_8U);
+  out.mask = cv::Mat::zeros(bgr.size(), CV_8U);
   if (best < 0) {
     out.reason = comps.empty() ? "segmentation: no region differs from the floor reference (eq. 4)"
                                : "segmentation: no obstacle region in the walking path";
@@ -420,8 +487,15 @@ cv::Mat SweepMaskLeft(const cv::Mat& mask, int min_disparity, int max_disparity)
 
 HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
                                            const HsiSegmentationOptions& o, double max_disparity) {
+  o.Check();
   StageTimer timer;
-  HsiSegmentationResult r = SegmentObstacle(right_bgr, o, nullptr, &left.floor);
+  // The right image's candidates under the left's floor reference (SegmentObstacle's
+  // choice of one component is not needed: the left mask's band chooses).
+  HsiSegmentationResult r;
+  {
+    cv::Mat labels;
+    SegmentCandidates(right_bgr, BgrToHsi(right_bgr), o, &left.floor, &r, &labels);
+  }
   r.mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
   r.found = false;
   if (left.found) {

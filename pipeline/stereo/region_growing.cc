@@ -244,22 +244,34 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
       out.score.at<float>(y, x) = c0;
       ++out.matched;
     }
-  // Median outlier filter: wrong patches of a few pixels and window-straddling edges.
+  // Median outlier filter: wrong patches of a few pixels and window-straddling edges. A
+  // pixel goes when |d - m| > t for m the upper median (sorted[n / 2]) of its (2 r + 1)^2
+  // neighbourhood's disparities, decided by counting, without sorting: d - v, in float,
+  // falls as v grows, so the values with d - v > t are the smallest ones, those with
+  // v - d > t (the same magnitude) the largest, and m is one of the first exactly when
+  // more than n / 2 are, one of the second when at least n - n / 2 are.
   if (o.outlier_radius > 0) {
     const int r = o.outlier_radius;
+    const double t = o.outlier_threshold;
     cv::Mat keep = out.disparity.clone();
-    std::vector<float> nb;
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
         const float d = out.disparity.at<float>(y, x);
         if (!std::isfinite(d)) continue;
-        nb.clear();
-        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy)
-          for (int xx = std::max(0, x - r); xx <= std::min(W - 1, x + r); ++xx) {
-            const float v = out.disparity.at<float>(yy, xx);
-            if (std::isfinite(v)) nb.push_back(v);
+        int n = 0, below = 0, above = 0;
+        const int x0 = std::max(0, x - r), x1 = std::min(W - 1, x + r);
+        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy) {
+          const float* row = out.disparity.ptr<float>(yy);
+          for (int xx = x0; xx <= x1; ++xx) {
+            const float v = row[xx];
+            if (!std::isfinite(v)) continue;
+            ++n;
+            const float e = d - v;
+            below += e > t;
+            above += -e > t;
           }
-        if (std::abs(d - UpperMedianInPlace(&nb)) > o.outlier_threshold) {
+        }
+        if (below > n / 2 || above >= n - n / 2) {
           keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
           out.score.at<float>(y, x) = 0;
           ++out.outliers_dropped;
