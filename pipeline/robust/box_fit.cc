@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <type_traits>
@@ -158,22 +160,65 @@ double ValueOf(const J& x) {
   return x.a;
 }
 
+// The box's 8 corners projected into one view and their convex hull: what every
+// silhouette residual of that view needs at a parameter vector. ok: every corner lies in
+// front of the camera.
+template <typename T>
+struct ProjectedBox {
+  bool ok = false;
+  T u[8], v[8];
+  double uu[8], vv[8];  // their values
+  int hull[16], h = 0;  // hull[0] == hull[h - 1]
+};
+
+// The bits of a parameter (a double, or a Jet's value and derivatives), so that a cached
+// projection is reused only for the very same input.
+inline int KeyWords(const double& x, uint64_t* out) {
+  std::memcpy(out, &x, sizeof(double));
+  return 1;
+}
+inline int KeyWords(const ceres::Jet<double, 6>& x, uint64_t* out) {
+  std::memcpy(out, &x.a, sizeof(double));
+  for (int i = 0; i < 6; ++i) std::memcpy(out + 1 + i, &x.v[i], sizeof(double));
+  return 7;
+}
+
+// One view's projection, shared by all of its silhouette residuals: Ceres evaluates every
+// residual block at the same parameters in turn (one thread), so the view's corners and
+// hull are computed once per evaluation instead of once per outline pixel. A lookup
+// compares the parameters' bits: a hit returns what the computation gave for them.
+struct SilhouetteShared {
+  template <typename T>
+  struct Slot {
+    bool valid = false;
+    uint64_t key[6 * 7] = {};
+    ProjectedBox<T> box;
+  };
+  Slot<double> d;
+  Slot<ceres::Jet<double, 6>> j;
+};
+
 // Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
 // of the projected box: the convex hull of its 8 projected corners.
 struct SilhouetteCost {
   // `right`: project into the right view (centre `baseline` along the left camera's +x).
-  SilhouetteCost(const Eigen::Vector2d& px, const BoxFitContext& ctx, double scale, bool right = false)
+  // `shared`: the view's projection cache (null: computed per call).
+  SilhouetteCost(const Eigen::Vector2d& px, const BoxFitContext& ctx, double scale, bool right = false,
+                 std::shared_ptr<SilhouetteShared> shared = nullptr)
       : px_(px), Rt_(ctx.floor_to_camera_R.transpose()), o_(ctx.floor_origin), fx_(ctx.fx), fy_(ctx.fy),
-        cx_(right ? ctx.cx_right : ctx.cx), cy_(ctx.cy), scale_(scale) {
+        cx_(right ? ctx.cx_right : ctx.cx), cy_(ctx.cy), scale_(scale), shared_(std::move(shared)) {
     if (right) o_.x() -= ctx.baseline;
   }
+
   template <typename T>
-  bool operator()(const T* p, T* r) const {
+  void Project(const T* p, ProjectedBox<T>* pb) const {
     using std::cos;
     using std::sin;
+    pb->ok = false;
     const T c = cos(p[2]), s = sin(p[2]);
     const T hx = p[3] / T(2), hy = p[4] / T(2);
-    T u[8], v[8];
+    T* u = pb->u;
+    T* v = pb->v;
     const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
     for (int k = 0; k < 8; ++k) {
       const T lx = T(sx[k % 4]) * hx, ly = T(sy[k % 4]) * hy;
@@ -181,7 +226,7 @@ struct SilhouetteCost {
       T xc[3];
       for (int i = 0; i < 3; ++i)
         xc[i] = T(Rt_(i, 0)) * xf[0] + T(Rt_(i, 1)) * xf[1] + T(Rt_(i, 2)) * xf[2] + T(o_[i]);
-      if (!(xc[2] > T(1e-6))) return false;
+      if (!(xc[2] > T(1e-6))) return;
       u[k] = T(fx_) * xc[0] / xc[2] + T(cx_);
       v[k] = T(fy_) * xc[1] / xc[2] + T(cy_);
     }
@@ -189,7 +234,8 @@ struct SilhouetteCost {
     // its value): find them in double, mirroring the Jet arithmetic's value exactly (its
     // quotient is a * (1 / b)), then take the residual of that one edge in T. The result
     // is bit-identical to doing it all in T, at a fraction of the Jet operations.
-    double uu[8], vv[8];
+    double* uu = pb->uu;
+    double* vv = pb->vv;
     for (int k = 0; k < 8; ++k) uu[k] = ValueOf(u[k]), vv[k] = ValueOf(v[k]);
     // Convex hull (monotone chain) of the 8 projected corners.
     int idx[8] = {0, 1, 2, 3, 4, 5, 6, 7};
@@ -197,7 +243,8 @@ struct SilhouetteCost {
     auto cross = [&](int o, int a, int b) {
       return (uu[a] - uu[o]) * (vv[b] - vv[o]) - (vv[a] - vv[o]) * (uu[b] - uu[o]);
     };
-    int hull[16], h = 0;
+    int* hull = pb->hull;
+    int h = 0;
     for (int i = 0; i < 8; ++i) {
       while (h >= 2 && !(cross(hull[h - 2], hull[h - 1], idx[i]) > 0)) --h;
       hull[h++] = idx[i];
@@ -206,6 +253,45 @@ struct SilhouetteCost {
       while (h >= lo && !(cross(hull[h - 2], hull[h - 1], idx[i]) > 0)) --h;
       hull[h++] = idx[i];
     }
+    pb->h = h;
+    pb->ok = true;
+  }
+
+  // The view's projection at p: from the shared cache when it holds p's, else computed.
+  template <typename T>
+  const ProjectedBox<T>& Projection(const T* p, ProjectedBox<T>* local) const {
+    if constexpr (std::is_same_v<T, double> || std::is_same_v<T, ceres::Jet<double, 6>>) {
+      if (shared_) {
+        SilhouetteShared::Slot<T>& slot = [&]() -> SilhouetteShared::Slot<T>& {
+          if constexpr (std::is_same_v<T, double>) return shared_->d;
+          else return shared_->j;
+        }();
+        uint64_t key[6 * 7];
+        int n = 0;
+        for (int i = 0; i < 6; ++i) n += KeyWords(p[i], key + n);
+        if (!slot.valid || std::memcmp(slot.key, key, n * sizeof(uint64_t)) != 0) {
+          Project(p, &slot.box);
+          std::memcpy(slot.key, key, n * sizeof(uint64_t));
+          slot.valid = true;
+        }
+        return slot.box;
+      }
+    }
+    Project(p, local);
+    return *local;
+  }
+
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    ProjectedBox<T> local;
+    const ProjectedBox<T>& pb = Projection(p, &local);
+    if (!pb.ok) return false;
+    const T* u = pb.u;
+    const T* v = pb.v;
+    const double* uu = pb.uu;
+    const double* vv = pb.vv;
+    const int* hull = pb.hull;
+    const int h = pb.h;
     // Nearest point on the hull's edges.
     const double qx = px_.x(), qy = px_.y();
     int best_edge = -1;
@@ -241,6 +327,7 @@ struct SilhouetteCost {
   Eigen::Matrix3d Rt_;
   Eigen::Vector3d o_;
   double fx_, fy_, cx_, cy_, scale_;
+  std::shared_ptr<SilhouetteShared> shared_;
 };
 
 // Signed distance (px, times `scale`) from an image edge found near a model edge to that
@@ -402,9 +489,11 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
   const double sil_scale = w ? w->silhouette_weight / w->silhouette_sigma : options.silhouette_weight * px_to_m;
   if (!ctx.silhouette.empty() && sil_scale > 0) {
     const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
+    const auto shared_left = std::make_shared<SilhouetteShared>();
+    const auto shared_right = std::make_shared<SilhouetteShared>();
     for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(
-                                   new SilhouetteCost(ctx.silhouette[i], ctx, sil_scale)),
+                                   new SilhouetteCost(ctx.silhouette[i], ctx, sil_scale, false, shared_left)),
                                make_loss(), p);
       ++a->silhouette_points;
     }
@@ -412,7 +501,7 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
         (ctx.silhouette_right.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
     for (size_t i = 0; i < ctx.silhouette_right.size(); i += std::max<size_t>(1, rstep)) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(
-                                   new SilhouetteCost(ctx.silhouette_right[i], ctx, sil_scale, true)),
+                                   new SilhouetteCost(ctx.silhouette_right[i], ctx, sil_scale, true, shared_right)),
                                make_loss(), p);
       ++a->silhouette_points;
     }
