@@ -74,12 +74,80 @@ T Excess(const T& v, const T& half) {  // how far |v| lies outside [-half, half]
   return a > half ? a - half : T(0);
 }
 
-// Parameters p: cx, cy, yaw (rad), size_x, size_y, size_z; the box stands on z = 0.
+// The bits of a parameter (a double, or a Jet's value and derivatives), so that a cached
+// value is reused only for the very same input.
+inline int KeyWords(const double& x, uint64_t* out) {
+  std::memcpy(out, &x, sizeof(double));
+  return 1;
+}
+inline int KeyWords(const ceres::Jet<double, 6>& x, uint64_t* out) {
+  std::memcpy(out, &x.a, sizeof(double));
+  for (int i = 0; i < 6; ++i) std::memcpy(out + 1 + i, &x.v[i], sizeof(double));
+  return 7;
+}
+
+// A value computed from the parameters once per evaluation and shared by the residual
+// blocks that need it: Ceres evaluates every block of a problem at the same parameters in
+// turn (one thread). A lookup compares the bits of the parameters the value depends on
+// (the first `count`): a hit returns what the computation gave for them, so the results
+// are those of computing it in every block.
+template <template <typename> class Value>
+struct SharedPerEvaluation {
+  template <typename T>
+  struct Slot {
+    bool valid = false;
+    uint64_t key[6 * 7] = {};
+    Value<T> value;
+  };
+  Slot<double> d;
+  Slot<ceres::Jet<double, 6>> j;
+
+  // The slot's value for p, computed by compute(p, &value) when it holds another's; null
+  // for a type that has no slot (the caller computes).
+  template <typename T, typename F>
+  const Value<T>* Get(const T* p, int count, F&& compute) {
+    if constexpr (std::is_same_v<T, double> || std::is_same_v<T, ceres::Jet<double, 6>>) {
+      Slot<T>& slot = [&]() -> Slot<T>& {
+        if constexpr (std::is_same_v<T, double>) return d;
+        else return j;
+      }();
+      uint64_t key[6 * 7];
+      int n = 0;
+      for (int i = 0; i < count; ++i) n += KeyWords(p[i], key + n);
+      if (!slot.valid || std::memcmp(slot.key, key, n * sizeof(uint64_t)) != 0) {
+        compute(p, &slot.value);
+        std::memcpy(slot.key, key, n * sizeof(uint64_t));
+        slot.valid = true;
+      }
+      return &slot.value;
+    } else {
+      return nullptr;
+    }
+  }
+};
+
+// The yaw's cosine and sine.
 template <typename T>
-void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l) {
+struct YawTrig {
+  T c, s;
+};
+using YawShared = SharedPerEvaluation<YawTrig>;
+
+template <typename T>
+void ComputeYawTrig(const T* p, YawTrig<T>* out) {
   using std::cos;
   using std::sin;
-  const T c = cos(p[2]), s = sin(p[2]);
+  out->c = cos(p[2]), out->s = sin(p[2]);
+}
+
+// Parameters p: cx, cy, yaw (rad), size_x, size_y, size_z; the box stands on z = 0.
+// `yaw`: the problem's shared cosine and sine of the yaw (null: computed here).
+template <typename T>
+void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l, YawShared* yaw = nullptr) {
+  YawTrig<T> local;
+  const YawTrig<T>* cs = yaw ? yaw->Get(p, 3, [](const T* x, YawTrig<T>* v) { ComputeYawTrig(x, v); }) : nullptr;
+  if (!cs) ComputeYawTrig(p, &local), cs = &local;
+  const T c = cs->c, s = cs->s;
   const T dx = T(q.x()) - p[0], dy = T(q.y()) - p[1];
   l[0] = c * dx + s * dy;
   l[1] = -s * dx + c * dy;
@@ -88,12 +156,13 @@ void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l) {
 
 // Distance (as a 3-vector) from a point to the nearest visible face rectangle.
 struct SurfaceCost {
-  SurfaceCost(const Eigen::Vector3d& q, int faces, double excess_weight = 1.0, double scale = 1.0)
-      : q_(q), faces_(faces), w_(excess_weight), s_(scale) {}
+  SurfaceCost(const Eigen::Vector3d& q, int faces, double excess_weight = 1.0, double scale = 1.0,
+              std::shared_ptr<YawShared> yaw = nullptr)
+      : q_(q), faces_(faces), w_(excess_weight), s_(scale), yaw_(std::move(yaw)) {}
   template <typename T>
   bool operator()(const T* p, T* r) const {
     T l[3];
-    ToBoxFrame(p, q_, l);
+    ToBoxFrame(p, q_, l, yaw_.get());
     const T hx = p[3] / T(2), hy = p[4] / T(2), h = p[5];
     const T ez = l[2] > h ? l[2] - h : (l[2] < T(0) ? -l[2] : T(0));
     bool first = true;
@@ -116,14 +185,15 @@ struct SurfaceCost {
   Eigen::Vector3d q_;
   int faces_;
   double w_, s_;
+  std::shared_ptr<YawShared> yaw_;
 };
 
 // Length (m) of the segment origin -> end that lies inside the box (slab method).
 template <typename T>
-T InsideLength(const T* p, const Eigen::Vector3d& origin, const Eigen::Vector3d& end) {
+T InsideLength(const T* p, const Eigen::Vector3d& origin, const Eigen::Vector3d& end, YawShared* yaw = nullptr) {
   T o[3], e[3];
-  ToBoxFrame(p, origin, o);
-  ToBoxFrame(p, end, e);
+  ToBoxFrame(p, origin, o, yaw);
+  ToBoxFrame(p, end, e, yaw);
   const T lo[3] = {-p[3] / T(2), -p[4] / T(2), T(0)};
   const T hi[3] = {p[3] / T(2), p[4] / T(2), p[5]};
   T t0(0), t1(1);
@@ -143,14 +213,16 @@ T InsideLength(const T* p, const Eigen::Vector3d& origin, const Eigen::Vector3d&
 }
 
 struct FreeSpaceCost {
-  FreeSpaceCost(const Eigen::Vector3d& o, const Eigen::Vector3d& e, double w) : o_(o), e_(e), w_(w) {}
+  FreeSpaceCost(const Eigen::Vector3d& o, const Eigen::Vector3d& e, double w, std::shared_ptr<YawShared> yaw = nullptr)
+      : o_(o), e_(e), w_(w), yaw_(std::move(yaw)) {}
   template <typename T>
   bool operator()(const T* p, T* r) const {
-    r[0] = T(w_) * InsideLength(p, o_, e_);
+    r[0] = T(w_) * InsideLength(p, o_, e_, yaw_.get());
     return true;
   }
   Eigen::Vector3d o_, e_;
   double w_;
+  std::shared_ptr<YawShared> yaw_;
 };
 
 // The value of a double or of a Ceres Jet.
@@ -171,32 +243,9 @@ struct ProjectedBox {
   int hull[16], h = 0;  // hull[0] == hull[h - 1]
 };
 
-// The bits of a parameter (a double, or a Jet's value and derivatives), so that a cached
-// projection is reused only for the very same input.
-inline int KeyWords(const double& x, uint64_t* out) {
-  std::memcpy(out, &x, sizeof(double));
-  return 1;
-}
-inline int KeyWords(const ceres::Jet<double, 6>& x, uint64_t* out) {
-  std::memcpy(out, &x.a, sizeof(double));
-  for (int i = 0; i < 6; ++i) std::memcpy(out + 1 + i, &x.v[i], sizeof(double));
-  return 7;
-}
-
-// One view's projection, shared by all of its silhouette residuals: Ceres evaluates every
-// residual block at the same parameters in turn (one thread), so the view's corners and
-// hull are computed once per evaluation instead of once per outline pixel. A lookup
-// compares the parameters' bits: a hit returns what the computation gave for them.
-struct SilhouetteShared {
-  template <typename T>
-  struct Slot {
-    bool valid = false;
-    uint64_t key[6 * 7] = {};
-    ProjectedBox<T> box;
-  };
-  Slot<double> d;
-  Slot<ceres::Jet<double, 6>> j;
-};
+// One view's projection, shared by all of its silhouette residuals: computed once per
+// evaluation instead of once per outline pixel.
+using SilhouetteShared = SharedPerEvaluation<ProjectedBox>;
 
 // Distance (as a 2-vector, px, times `scale`) from a mask outline pixel to the outline
 // of the projected box: the convex hull of its 8 projected corners.
@@ -260,23 +309,9 @@ struct SilhouetteCost {
   // The view's projection at p: from the shared cache when it holds p's, else computed.
   template <typename T>
   const ProjectedBox<T>& Projection(const T* p, ProjectedBox<T>* local) const {
-    if constexpr (std::is_same_v<T, double> || std::is_same_v<T, ceres::Jet<double, 6>>) {
-      if (shared_) {
-        SilhouetteShared::Slot<T>& slot = [&]() -> SilhouetteShared::Slot<T>& {
-          if constexpr (std::is_same_v<T, double>) return shared_->d;
-          else return shared_->j;
-        }();
-        uint64_t key[6 * 7];
-        int n = 0;
-        for (int i = 0; i < 6; ++i) n += KeyWords(p[i], key + n);
-        if (!slot.valid || std::memcmp(slot.key, key, n * sizeof(uint64_t)) != 0) {
-          Project(p, &slot.box);
-          std::memcpy(slot.key, key, n * sizeof(uint64_t));
-          slot.valid = true;
-        }
-        return slot.box;
-      }
-    }
+    const ProjectedBox<T>* shared =
+        shared_ ? shared_->Get(p, 6, [this](const T* x, ProjectedBox<T>* pb) { Project(x, pb); }) : nullptr;
+    if (shared) return *shared;
     Project(p, local);
     return *local;
   }
@@ -479,9 +514,11 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
     return nullptr;
   };
   const double point_scale = w ? 1.0 / (w->point_sigma * std::sqrt(w->correlated_points)) : 1.0;
+  const auto yaw = std::make_shared<YawShared>();
   for (const auto& q : pts) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
-                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight, point_scale)),
+                                 q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight, point_scale,
+                                 yaw)),
                              make_loss(), p);
   }
 
@@ -529,7 +566,7 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
     const size_t rstep = rays.empty() ? 1 : (rays.size() + options.max_rays - 1) / options.max_rays;
     for (size_t i = 0; i < rays.size(); i += rstep) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<FreeSpaceCost, 1, 6>(
-                                   new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight)),
+                                   new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight, yaw)),
                                make_loss(), p);
       ++a->rays;
     }
