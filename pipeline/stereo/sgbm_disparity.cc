@@ -485,10 +485,19 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
         if (ok) {
           double z[2 * SgbmOptions::kMaxRefineSearch + 3];  // Check() bounds s
           const int n = 2 * s + 3;  // di - s - 1 .. di + s + 1
-          mt.ZnccRange(x, y, di - s - 1, n, z);
+          // The searched disparities first; an outer one only where the best is next to
+          // it and good enough to keep (the peak test needs its neighbours).
+          mt.ZnccRange(x, y, di - s, n - 2, z + 1);
+          int kb = 0;
           for (int k = 1; k + 1 < n; ++k)
-            if (z[k] > best) best = z[k], bd = di - s - 1 + k, zm = z[k - 1], zp = z[k + 1];
-          ok = best >= options.refine_min_zncc && best >= zm && best >= zp;
+            if (z[k] > best) best = z[k], kb = k;
+          ok = best >= options.refine_min_zncc;
+          if (ok && kb == 1) mt.ZnccRange(x, y, di - s - 1, 1, z);
+          if (ok && kb == n - 2) mt.ZnccRange(x, y, di + s + 1, 1, z + n - 1);
+          if (ok) {
+            bd = di - s - 1 + kb, zm = z[kb - 1], zp = z[kb + 1];
+            ok = best >= zm && best >= zp;
+          }
         }
         double d = bd;
         if (ok) {
