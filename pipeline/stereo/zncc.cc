@@ -14,14 +14,20 @@ WindowStats ComputeWindowStats(const cv::Mat& f, int r) {
   cv::boxFilter(f.mul(f), sq, CV_32F, k, cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
   s.sigma.create(f.size(), CV_32F);
   s.inv.create(f.size(), CV_32F);
-  for (int y = 0; y < f.rows; ++y)
+  const double sqrt_n = std::sqrt(n);
+  for (int y = 0; y < f.rows; ++y) {
+    const float* mp = s.mean.ptr<float>(y);
+    const float* qp = sq.ptr<float>(y);
+    float* sp = s.sigma.ptr<float>(y);
+    float* ip = s.inv.ptr<float>(y);
     for (int x = 0; x < f.cols; ++x) {
-      const float m = s.mean.at<float>(y, x);
-      const float var = std::max(0.0f, sq.at<float>(y, x) - m * m);
+      const float m = mp[x];
+      const float var = std::max(0.0f, qp[x] - m * m);
       const float sd = std::sqrt(var);
-      s.sigma.at<float>(y, x) = sd;
-      s.inv.at<float>(y, x) = sd > 1e-6f ? static_cast<float>(1.0 / (std::sqrt(n) * sd)) : 0.0f;
+      sp[x] = sd;
+      ip[x] = sd > 1e-6f ? static_cast<float>(1.0 / (sqrt_n * sd)) : 0.0f;
     }
+  }
   return s;
 }
 
