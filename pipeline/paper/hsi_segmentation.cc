@@ -96,15 +96,16 @@ uint32_t FloatBits(float f) {
 cv::Mat BgrToHsi(const cv::Mat& bgr) {
   STEPOVER_CHECK(bgr.type() == CV_8UC3);
   cv::Mat hsi(bgr.size(), CV_32FC3);
-  KeyCache<float> hues;
+  KeyCache<cv::Vec3f> colours;  // a colour's (H, S, I), all three functions of it alone
   for (int y = 0; y < bgr.rows; ++y) {
     const cv::Vec3b* in = bgr.ptr<cv::Vec3b>(y);
     cv::Vec3f* out = hsi.ptr<cv::Vec3f>(y);
     for (int x = 0; x < bgr.cols; ++x) {
-      const double B = in[x][0] / 255.0, G = in[x][1] / 255.0, R = in[x][2] / 255.0;
-      const double sum = R + G + B;
-      const uint32_t colour = uint32_t{in[x][0]} | uint32_t{in[x][1]} << 8 | uint32_t{in[x][2]} << 16;
-      const float h = hues.Get(colour, [&] {
+      const cv::Vec3b c = in[x];
+      const uint32_t colour = uint32_t{c[0]} | uint32_t{c[1]} << 8 | uint32_t{c[2]} << 16;
+      out[x] = colours.Get(colour, [&] {
+        const double B = c[0] / 255.0, G = c[1] / 255.0, R = c[2] / 255.0;
+        const double sum = R + G + B;
         // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
         const double num = 0.5 * ((R - G) + (R - B));
         const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
@@ -113,10 +114,9 @@ cv::Mat BgrToHsi(const cv::Mat& bgr) {
           hd = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
           if (B > G) hd = 360.0 - hd;
         }
-        return static_cast<float>(hd);
+        const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
+        return cv::Vec3f(static_cast<float>(hd), static_cast<float>(s), static_cast<float>(sum / 3.0));
       });
-      const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
-      out[x] = cv::Vec3f(h, static_cast<float>(s), static_cast<float>(sum / 3.0));
     }
   }
   return hsi;
