@@ -246,10 +246,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
     }
   // Median outlier filter: wrong patches of a few pixels and window-straddling edges. A
   // pixel goes when |d - m| > t for m the upper median (sorted[n / 2]) of its (2 r + 1)^2
-  // neighbourhood's disparities, decided by counting, without sorting: d - v, in float,
-  // falls as v grows, so the values with d - v > t are the smallest ones, those with
-  // v - d > t (the same magnitude) the largest, and m is one of the first exactly when
-  // more than n / 2 are, one of the second when at least n - n / 2 are.
+  // neighbourhood's disparities, decided by counting (BeyondUpperMedian).
   if (o.outlier_radius > 0) {
     const int r = o.outlier_radius;
     const double t = o.outlier_threshold;
@@ -271,7 +268,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
             above += -e > t;
           }
         }
-        if (below > n / 2 || above >= n - n / 2) {
+        if (BeyondUpperMedian(n, below, above)) {
           keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
           out.score.at<float>(y, x) = 0;
           ++out.outliers_dropped;

@@ -83,6 +83,14 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
                                  const std::function<double(int, int)>& min_disparity, double max_disparity,
                                  const GridSeedOptions& options);
 
+// The median outlier filter's test, by counting: whether |d - m| > t, in float against the
+// double t, for m = sorted[n / 2] of n values (UpperMedianInPlace), given `below`, how many
+// of the values v have d - v > t, and `above`, how many have v - d > t. d - v falls as v
+// grows, so the first are the smallest values and the second the largest (v - d is -(d - v)
+// exactly): m is among the first exactly when more than n / 2 are, among the second when
+// at least n - n / 2 are. The same decision as sorting, without it.
+inline bool BeyondUpperMedian(int n, int below, int above) { return below > n / 2 || above >= n - n / 2; }
+
 // `left`, `right`: CV_8UC1 or CV_8UC3 (converted to grey); `mask`: CV_8U or empty.
 RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
                                 const std::vector<DenseSeed>& seeds, const RegionGrowingOptions& options);

@@ -3,10 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/stats.h"
 #include "pipeline/paper/paper_method.h"
+#include "pipeline/stereo/region_growing.h"
 #include "tests/pipeline/paper_test_util.h"
 
 namespace stepover::pipeline {
@@ -88,6 +92,34 @@ TEST(RegionGrowing, FullFrameSlantedPlane) {
   EXPECT_GT(n, 0.8 * (W - 40) * H);
   EXPECT_LT(sum / n, 0.15);
   EXPECT_LT(bad1, 0.005 * n);
+}
+
+// The median filter's counting test decides as sorting does: |d - sorted[n / 2]| > t, on
+// neighbourhoods with ties, a value equal to d, and tolerances that fall on a difference.
+TEST(RegionGrowing, MedianTestByCountingIsSorting) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> size(1, 60), level(0, 40);
+  int decided[2] = {0, 0};
+  for (int trial = 0; trial < 20000; ++trial) {
+    std::vector<float> v(size(rng));
+    for (float& x : v) x = level(rng) * 0.25f + (trial % 3 == 0 ? 0.1f * (level(rng) % 3) : 0.0f);
+    const float d = v[rng() % v.size()];
+    // A tolerance on a grid of the differences half the time, so that ties with it occur.
+    const double t = trial % 2 ? 0.25 * (rng() % 12) : 0.07 * (rng() % 40);
+    int below = 0, above = 0;
+    for (float x : v) {
+      const float e = d - x;
+      below += e > t;
+      above += -e > t;
+    }
+    std::vector<float> sorted = v;
+    const bool want = std::abs(d - UpperMedianInPlace(&sorted)) > t;
+    ASSERT_EQ(BeyondUpperMedian(static_cast<int>(v.size()), below, above), want)
+        << "trial " << trial << ", n " << v.size() << ", d " << d << ", t " << t;
+    ++decided[want];
+  }
+  EXPECT_GT(decided[0], 1000);  // both outcomes are exercised
+  EXPECT_GT(decided[1], 1000);
 }
 
 }  // namespace region_growing_test
