@@ -514,7 +514,7 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
     return nullptr;
   };
   const double point_scale = w ? 1.0 / (w->point_sigma * std::sqrt(w->correlated_points)) : 1.0;
-  const auto yaw = std::make_shared<YawShared>();
+  const auto yaw = options.share_per_evaluation ? std::make_shared<YawShared>() : nullptr;
   for (const auto& q : pts) {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SurfaceCost, 3, 6>(new SurfaceCost(
                                  q, a->faces, ctx.silhouette.empty() ? 1.0 : options.edge_excess_weight, point_scale,
@@ -526,8 +526,8 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
   const double sil_scale = w ? w->silhouette_weight / w->silhouette_sigma : options.silhouette_weight * px_to_m;
   if (!ctx.silhouette.empty() && sil_scale > 0) {
     const size_t sstep = (ctx.silhouette.size() + options.max_silhouette_points - 1) / options.max_silhouette_points;
-    const auto shared_left = std::make_shared<SilhouetteShared>();
-    const auto shared_right = std::make_shared<SilhouetteShared>();
+    const auto shared_left = options.share_per_evaluation ? std::make_shared<SilhouetteShared>() : nullptr;
+    const auto shared_right = options.share_per_evaluation ? std::make_shared<SilhouetteShared>() : nullptr;
     for (size_t i = 0; i < ctx.silhouette.size(); i += sstep) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SilhouetteCost, 2, 6>(
                                    new SilhouetteCost(ctx.silhouette[i], ctx, sil_scale, false, shared_left)),

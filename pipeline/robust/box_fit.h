@@ -43,6 +43,11 @@ struct BoxFitOptions {
   int max_points = 20000;           // obstacle points used (evenly subsampled beyond)
   int max_rays = 20000;             // free-space rays used
   int max_iterations = 100;         // Ceres iterations
+  // The residual blocks of a problem share what they compute from the parameters alone
+  // once per evaluation (each view's projected box and hull, the yaw's cosine and sine;
+  // box_fit.cc SharedPerEvaluation), which gives the same numbers as computing it in every
+  // block. Off: every block computes it (the test that they agree).
+  bool share_per_evaluation = true;
   bool covariance = true;           // compute the 1-sigma from ceres::Covariance
   // ceres::Covariance treats every residual as independent; neighbouring points share
   // a matching window, so the covariance is inflated by this many points per

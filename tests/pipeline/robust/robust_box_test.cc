@@ -2,6 +2,7 @@
 // 2 mm of the truth on a clean render, the reported 1-sigma finite and the error within
 // 3 sigma; within 4 mm with read noise 4 DN and JPEG 80.
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -112,6 +113,39 @@ TEST(RobustBox, SilhouetteRestartRecoversPartialCluster) {
   MeasureRobust(InputFromPair(pair), no_term, &d1);
   EXPECT_EQ(d1.box.sigma_outline, 0.0);
   EXPECT_LT(d1.box.sigma_width, d0.box.sigma_width);
+}
+
+// The residual blocks' shared per-evaluation values (BoxFitOptions::share_per_evaluation)
+// give the very numbers that computing them in every block gives: the same fit, to the
+// bit, on an outline-only fit (paper_box) and on one placed by image edges (grey on grey).
+TEST(RobustBox, SharedProjectionsGiveTheSameFit) {
+  for (const char* scene : {"paper_box", "carpet_grey_on_grey"}) {
+    const render::StereoPair pair = Render(LoadRepoScene(scene, 4));
+    RobustOptions shared, unshared;
+    unshared.box.share_per_evaluation = false;
+    RobustDetails a, b;
+    const Measurement ma = MeasureRobust(InputFromPair(pair), shared, &a);
+    const Measurement mb = MeasureRobust(InputFromPair(pair), unshared, &b);
+    ASSERT_TRUE(a.box.ok && b.box.ok) << scene << ": " << a.box.reason << " / " << b.box.reason;
+    EXPECT_GT(a.box.silhouette_points, 100) << scene;
+    if (std::string(scene) == "carpet_grey_on_grey") {
+      EXPECT_GT(a.box.edge_targets, 0) << scene;
+    }
+    EXPECT_EQ(a.box.iterations, b.box.iterations) << scene;
+    EXPECT_EQ(a.box.final_cost, b.box.final_cost) << scene;
+    EXPECT_EQ(a.box.silhouette_rms_px, b.box.silhouette_rms_px) << scene;
+    EXPECT_EQ(a.box.sigma_length, b.box.sigma_length) << scene;
+    EXPECT_EQ(a.box.sigma_width, b.box.sigma_width) << scene;
+    EXPECT_EQ(a.box.sigma_height, b.box.sigma_height) << scene;
+    // Every output of the measurement, timings aside.
+    nlohmann::json ja = ma.ToJson(), jb = mb.ToJson();
+    for (nlohmann::json* j : {&ja, &jb}) {
+      j->erase("total_ms");
+      for (auto& [name, stage] : (*j)["stages"].items()) stage.erase("ms");
+    }
+    EXPECT_EQ(ja.at("obstacles").dump(), jb.at("obstacles").dump()) << scene;
+    EXPECT_EQ(ja.at("stages").at("box_fit").dump(), jb.at("stages").at("box_fit").dump()) << scene;
+  }
 }
 
 }  // namespace robust_box_test
