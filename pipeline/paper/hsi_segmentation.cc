@@ -125,7 +125,7 @@ cv::Mat BgrToHsi(const cv::Mat& bgr) {
 namespace {
 
 // Per-pixel quantities averaged over the neighbourhood W (eq. 3). The mean hue (circular:
-// the direction of the mean unit vector, whose atan2 most pixels never need, see HueFar)
+// the direction of the mean unit vector, whose atan2 most pixels never need, see HueTest)
 // and the chromaticity are taken from these where they are used.
 struct Means {
   cv::Mat h;     // linear mean hue (CV_32F; only without circular_hue)
@@ -366,10 +366,6 @@ struct Component {
   cv::Rect bbox;
 };
 
-}  // namespace
-
-namespace {
-
 // Eq. 4 over the image, clean-up, and the components of at least min_component_area:
 // out->floor, the counts, components and candidates; the components and their labels.
 std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o,
@@ -492,23 +488,25 @@ HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSe
   // The right image's candidates under the left's floor reference (SegmentObstacle's
   // choice of one component is not needed: the left mask's band chooses).
   HsiSegmentationResult r;
-  {
-    cv::Mat labels;
-    SegmentCandidates(right_bgr, BgrToHsi(right_bgr), o, &left.floor, &r, &labels);
-  }
+  cv::Mat labels;
+  const std::vector<Component> comps = SegmentCandidates(right_bgr, BgrToHsi(right_bgr), o, &left.floor, &r, &labels);
   r.mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
   r.found = false;
-  if (left.found) {
+  if (left.found && !comps.empty()) {
+    // The candidate with the most pixels in the left mask's band (the first of equals, in
+    // label order, which is the components' scan order).
     const cv::Mat band = SweepMaskLeft(left.mask, 0, std::max(1, static_cast<int>(std::ceil(max_disparity))));
-    cv::Mat labels;
-    const int n = cv::connectedComponents(r.candidates, labels, 8, CV_32S);
-    std::vector<int> overlap(n, 0);
-    for (int y = 0; y < labels.rows; ++y)
+    std::vector<int> overlap(comps.back().label + 1, 0);
+    for (int y = 0; y < labels.rows; ++y) {
+      const int* l = labels.ptr<int>(y);
+      const uchar* b = band.ptr<uchar>(y);
+      const uchar* c = r.candidates.ptr<uchar>(y);
       for (int x = 0; x < labels.cols; ++x)
-        if (band.at<uchar>(y, x)) ++overlap[labels.at<int>(y, x)];
+        if (b[x] && c[x]) ++overlap[l[x]];
+    }
     int best = -1, best_overlap = 0;
-    for (int k = 1; k < n; ++k)
-      if (overlap[k] > best_overlap) best = k, best_overlap = overlap[k];
+    for (const Component& c : comps)
+      if (overlap[c.label] > best_overlap) best = c.label, best_overlap = overlap[c.label];
     if (best > 0) {
       r.mask.setTo(255, labels == best);
       if (o.fill_holes) FillHoles(r.mask);

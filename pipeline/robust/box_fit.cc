@@ -6,6 +6,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <type_traits>
 
 #include <ceres/ceres.h>
@@ -89,8 +90,8 @@ inline int KeyWords(const ceres::Jet<double, 6>& x, uint64_t* out) {
 // A value computed from the parameters once per evaluation and shared by the residual
 // blocks that need it: Ceres evaluates every block of a problem at the same parameters in
 // turn (one thread). A lookup compares the bits of the parameters the value depends on
-// (the first `count`): a hit returns what the computation gave for them, so the results
-// are those of computing it in every block.
+// (p[first] .. p[first + count - 1]): a hit returns what the computation gave for them, so
+// the results are those of computing it in every block.
 template <template <typename> class Value>
 struct SharedPerEvaluation {
   template <typename T>
@@ -105,7 +106,7 @@ struct SharedPerEvaluation {
   // The slot's value for p, computed by compute(p, &value) when it holds another's; null
   // for a type that has no slot (the caller computes).
   template <typename T, typename F>
-  const Value<T>* Get(const T* p, int count, F&& compute) {
+  const Value<T>* Get(const T* p, int first, int count, F&& compute) {
     if constexpr (std::is_same_v<T, double> || std::is_same_v<T, ceres::Jet<double, 6>>) {
       Slot<T>& slot = [&]() -> Slot<T>& {
         if constexpr (std::is_same_v<T, double>) return d;
@@ -113,7 +114,7 @@ struct SharedPerEvaluation {
       }();
       uint64_t key[6 * 7];
       int n = 0;
-      for (int i = 0; i < count; ++i) n += KeyWords(p[i], key + n);
+      for (int i = first; i < first + count; ++i) n += KeyWords(p[i], key + n);
       if (!slot.valid || std::memcmp(slot.key, key, n * sizeof(uint64_t)) != 0) {
         compute(p, &slot.value);
         std::memcpy(slot.key, key, n * sizeof(uint64_t));
@@ -144,10 +145,15 @@ void ComputeYawTrig(const T* p, YawTrig<T>* out) {
 // `yaw`: the problem's shared cosine and sine of the yaw (null: computed here).
 template <typename T>
 void ToBoxFrame(const T* p, const Eigen::Vector3d& q, T* l, YawShared* yaw = nullptr) {
-  YawTrig<T> local;
-  const YawTrig<T>* cs = yaw ? yaw->Get(p, 3, [](const T* x, YawTrig<T>* v) { ComputeYawTrig(x, v); }) : nullptr;
-  if (!cs) ComputeYawTrig(p, &local), cs = &local;
-  const T c = cs->c, s = cs->s;
+  T c, s;
+  if (const YawTrig<T>* cs =
+          yaw ? yaw->Get(p, 2, 1, [](const T* x, YawTrig<T>* v) { ComputeYawTrig(x, v); }) : nullptr) {
+    c = cs->c, s = cs->s;
+  } else {
+    YawTrig<T> local;
+    ComputeYawTrig(p, &local);
+    c = local.c, s = local.s;
+  }
   const T dx = T(q.x()) - p[0], dy = T(q.y()) - p[1];
   l[0] = c * dx + s * dy;
   l[1] = -s * dx + c * dy;
@@ -306,20 +312,15 @@ struct SilhouetteCost {
     pb->ok = true;
   }
 
-  // The view's projection at p: from the shared cache when it holds p's, else computed.
-  template <typename T>
-  const ProjectedBox<T>& Projection(const T* p, ProjectedBox<T>* local) const {
-    const ProjectedBox<T>* shared =
-        shared_ ? shared_->Get(p, 6, [this](const T* x, ProjectedBox<T>* pb) { Project(x, pb); }) : nullptr;
-    if (shared) return *shared;
-    Project(p, local);
-    return *local;
-  }
-
   template <typename T>
   bool operator()(const T* p, T* r) const {
-    ProjectedBox<T> local;
-    const ProjectedBox<T>& pb = Projection(p, &local);
+    // The view's projection at p: from the shared cache, else computed here (`local` is
+    // only built then: 16 Jets a call).
+    const ProjectedBox<T>* shared =
+        shared_ ? shared_->Get(p, 0, 6, [this](const T* x, ProjectedBox<T>* pb) { Project(x, pb); }) : nullptr;
+    std::optional<ProjectedBox<T>> local;
+    if (!shared) Project(p, &local.emplace());
+    const ProjectedBox<T>& pb = shared ? *shared : *local;
     if (!pb.ok) return false;
     const T* u = pb.u;
     const T* v = pb.v;
