@@ -51,7 +51,7 @@ nlohmann::json BoxFitResult::Figures() const {
   nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
                       {"silhouette_rms_px", silhouette_rms_px}, {"silhouette_scale_px", silhouette_scale_px},
                       {"visible_faces", visible_faces},
-                      {"restarts", restarts}, {"restarted", restarted},
+                      {"restarts", restarts}, {"restarted", restarted}, {"restarts_on_floor", restarts_on_floor},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
                       {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
                       {"edge_targets", edge_targets}, {"edge_rounds", edge_rounds}, {"edge_rms_px", edge_rms_px},
@@ -706,6 +706,8 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       (!first.finite || first.silhouette_rms_px > options.restart_silhouette_px)) {
     double ps[6];
     if (InitFromSilhouette(ctx, init, ps)) {
+      // The seen floor under the first fit (counted once, when a restart needs it).
+      std::optional<int> first_floor;
       for (int k = 0; k < 2; ++k) {
         std::copy(ps, ps + 6, restarts[k].p);
         if (k == 1) restarts[k].p[2] += kPi / 2;
@@ -713,9 +715,22 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         ++res.restarts;
         // A restart must explain the outline clearly better, not just a little: a mask
         // with a shadow or a hole in it also leaves a good fit some px off.
-        if (restarts[k].finite &&
-            (!best->finite || restarts[k].silhouette_rms_px < options.restart_gain * best->silhouette_rms_px))
-          best = &restarts[k];
+        if (!restarts[k].finite ||
+            (best->finite && !(restarts[k].silhouette_rms_px < options.restart_gain * best->silhouette_rms_px)))
+          continue;
+        // A restart with more seen floor under it than the first fit hugs a region that
+        // holds floor.
+        if (ctx.seen_floor_under && first.finite) {
+          const int under = ctx.seen_floor_under(BoxFromParams(restarts[k].p));
+          if (under > 0) {
+            if (!first_floor) first_floor = ctx.seen_floor_under(BoxFromParams(first.p));
+            if (under > *first_floor) {
+              ++res.restarts_on_floor;
+              continue;
+            }
+          }
+        }
+        best = &restarts[k];
       }
     }
     res.restarted = best != &first;

@@ -7,6 +7,7 @@
 // the box must not pass through it (the only evidence for the hidden faces). The
 // 1-sigma of length, width and height comes from ceres::Covariance. Ceres stays in box_fit.cc.
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -126,6 +127,11 @@ struct BoxFitContext {
   // of baseline and focal length (every length scales with them).
   double floor_height_sigma = 0;
   double baseline_sigma_rel = 0, focal_sigma_rel = 0;
+  // Optional: how much floor the cameras see under a box (floor frame): the number of
+  // seen floor points inside its footprint (no point under a solid box can be seen), 0
+  // below the count that says a box is too large. A restart with more of it than the
+  // first fit is not kept: it grew over the floor to hug a region that holds floor.
+  std::function<int(const Box&)> seen_floor_under;
 };
 
 struct BoxFitResult {
@@ -141,6 +147,7 @@ struct BoxFitResult {
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
   bool restarted = false;        // a restart gave the kept fit
+  int restarts_on_floor = 0;     // restarts not kept: more seen floor under them (seen_floor_under)
   double initial_cost = 0, final_cost = 0;
   double residual_scale = 0;  // robust (MAD) scale of the surface distances (m)
   int edge_targets = 0, edge_rounds = 0;  // image-edge samples in the final solve, rounds run

@@ -424,7 +424,8 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
 // both images (silhouette) or the rays through a ring of pixels just outside it, cast
 // to the floor (free space); without one, the rays to the cluster's floor points.
 BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, const std::array<EdgeImage, 2>* images,
-                             const RobustOptions& o, RobustDetails* D, std::vector<Eigen::Vector3d>* ray_ends) {
+                             const std::vector<Eigen::Vector3d>& on_floor, const RobustOptions& o, RobustDetails* D,
+                             std::vector<Eigen::Vector3d>* ray_ends) {
   const StereoCalib& calib = in.calib;
   BoxFitContext ctx;
   ctx.left_center = D->frame.FromCamera(Eigen::Vector3d::Zero());
@@ -434,6 +435,13 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   ctx.floor_height_sigma = FloorHeightSigma(calib, o, *D);
   ctx.baseline_sigma_rel = calib.baseline_sigma_rel.value_or(0.0);
   ctx.focal_sigma_rel = calib.focal_sigma_rel.value_or(0.0);
+  if (o.restart_floor_veto && o.floor_under_min_points > 0)
+    ctx.seen_floor_under = [&on_floor, &o](const Box& box) {
+      const FloorUnderBox under = CountFloorUnderBox(box, on_floor, o.floor_under_margin, o.free_space_floor_tol);
+      const bool too_large =
+          under.floor >= o.floor_under_min_points && under.floor >= o.floor_under_min_fraction * under.inside;
+      return too_large ? under.floor : 0;
+    };
   *ray_ends = D->cluster.floor_points;
   const bool gated = !D->obstacle_region.empty();
   if (gated && o.silhouette) {
@@ -475,14 +483,14 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
 }
 
 // Stage 6: the box fit on the cluster and the region's evidence ("box_fit").
-void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const RobustOptions& o, RobustDetails* D,
-                 Measurement* m) {
+void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const std::vector<Eigen::Vector3d>& on_floor,
+                 const RobustOptions& o, RobustDetails* D, Measurement* m) {
   std::vector<Eigen::Vector3d> ray_ends;
   std::optional<std::array<EdgeImage, 2>> images;
   if (o.geometric_edges && !D->obstacle_region.empty() && D->region_source != "segmentation")
     images = std::array<EdgeImage, 2>{EdgeImage::From(in.left, o.edges.smooth_sigma_px),
                                       EdgeImage::From(in.right, o.edges.smooth_sigma_px)};
-  const BoxFitContext ctx = BoxFitEvidence(in, disparity, images ? &*images : nullptr, o, D, &ray_ends);
+  const BoxFitContext ctx = BoxFitEvidence(in, disparity, images ? &*images : nullptr, on_floor, o, D, &ray_ends);
   D->box = FitBox(D->cluster.points, ray_ends, ctx, o.box);
   m->stages.push_back({"box_fit", D->box.ms, D->box.Figures()});
 }
@@ -553,8 +561,10 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   const std::string no_obstacle = ClusterStage(in, raw, o, &D, &m);
   if (!no_obstacle.empty()) return finish(no_obstacle);
   m.mask = ObstacleMask(D.cluster.points, D.frame, in.calib, in.left.size());
+  std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
+  for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
-  FitBoxStage(in, m.disparity, o, &D, &m);
+  FitBoxStage(in, m.disparity, on_floor, o, &D, &m);
   // A segmentation region the box cannot explain (a floor area, a shadow the disparity
   // could not cut) gives way to the geometric one, when the box fitted to that explains
   // it at least twice as well (seg_max_rms_px; else the segmentation's fit stands).
@@ -568,7 +578,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     GatedCluster(in.calib, raw, o, false, &D);
     bool keep = false;
     if (D.cluster.found) {
-      FitBoxStage(in, m.disparity, o, &D, &m);
+      FitBoxStage(in, m.disparity, on_floor, o, &D, &m);
       keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * seg_box.silhouette_rms_px;
       m.stages.back().name = "box_fit_geometry";
       m.stages.back().figures["kept"] = keep;
@@ -587,8 +597,6 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
-  std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
-  for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   const cv::Mat floor_seen = FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol);
   if (o.collapsed_from_edges && D.box.box.size_y < o.collapsed_extent) ExtendCollapsedFit(in, floor_seen, o, &D, &m);
   const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());

@@ -253,6 +253,12 @@ struct RobustOptions {
   double floor_under_margin = 0.02;
   int floor_under_min_points = 200;
   double floor_under_min_fraction = 0.2;
+  // The same test in the box fit (BoxFitContext::seen_floor_under): a restart from the
+  // region's own box that stands on more seen floor than the first fit is not kept (it
+  // hugs a region that holds floor). Broad tune half: 3 runs change, none for the worse
+  // (r064 L 632 -> 79 mm, r286 443 -> 0.1 mm, r227 566 -> 572 mm), L / W p95 40 / 73 -> 36
+  // / 49 mm; test half: 1 (r060 L 467 -> 245 mm); default sweep: 2 (W 38 -> 0.3 mm).
+  bool restart_floor_veto = true;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

@@ -350,22 +350,45 @@ render::StereoPair RenderBroad(const std::string& name) {
 }
 
 // broad_0_r286: a plain grey box on a dark checker floor, 4 DN read noise. The HSI
-// segmentation takes the floor around the box, and the fit to it grows to 0.66 x 0.64 m
-// for 0.21 x 0.19 m. Its outline stays tens of px from most of the region's (a fit
-// that misses the evidence, not a shadow along one side): each extent's sigma must say so
-// (outline_sigma), about 5 cm here, where without that term it is a few mm. One
-// measurement (the option off is checked by RobustBox.SilhouetteRestartRecoversPartialCluster).
-TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
+// segmentation takes the floor around the box (0.26 IoU). The first fit to that region
+// leaves its outline 136 px off, so the fit restarts from the region's own box; that
+// restart hugs the region, grows to 0.66 x 0.64 m for 0.21 x 0.19 m, and stands on
+// thousands of floor points the cameras see. It is not kept (restart_floor_veto), the
+// segmentation's fit still explains its outline badly, and the geometric region's fit
+// measures the box to a few mm.
+TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
   const render::StereoPair pair = RenderBroad("broad_0_r286");
   ASSERT_FALSE(pair.left.empty());
   const double length = pair.truth.at("boxes").at(0).at("length").get<double>();
+  const double width = pair.truth.at("boxes").at(0).at("width").get<double>();
   const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, "broad_0_r286");
-  const pipeline::RobustOptions options;
+  {
+    const pipeline::RobustOptions options;
+    pipeline::RobustDetails d;
+    const pipeline::Measurement m = pipeline::MeasureRobust(in, options, &d);
+    ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
+    const pipeline::Obstacle& o = m.obstacles[0];
+    EXPECT_EQ(d.region_source, "geometry");
+    EXPECT_NEAR(o.length, length, 0.005);
+    EXPECT_NEAR(o.width, width, 0.005);
+    const nlohmann::json seg = m.ToJson().at("stages").at("box_fit_segmentation");
+    EXPECT_EQ(seg.at("restarts").get<int>(), 2);
+    EXPECT_GE(seg.at("restarts_on_floor").get<int>(), 1);
+    EXPECT_FALSE(seg.at("restarted").get<bool>());
+  }
+
+  // Without the veto the restart is kept: the box is 0.2 m too long, and each extent's
+  // sigma must say so (outline_sigma: its outline stays tens of px from most of the
+  // region's), about 5 cm here, where its covariance alone puts it to a few mm.
+  pipeline::RobustOptions options;
+  options.restart_floor_veto = false;
   pipeline::RobustDetails d;
   const pipeline::Measurement m = pipeline::MeasureRobust(in, options, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
   const pipeline::Obstacle& o = m.obstacles[0];
   EXPECT_EQ(d.region_source, "segmentation");
+  EXPECT_TRUE(d.box.restarted);
+  EXPECT_EQ(d.box.restarts_on_floor, 0);
   EXPECT_GT(o.length - length, 0.2);
   EXPECT_GT(d.box.silhouette_scale_px, 20.0);
   const double excess =
@@ -374,8 +397,6 @@ TEST(BroadScenes, AnUnexplainedOutlineIsInTheSigma) {
   EXPECT_GT(d.box.sigma_outline, 0.04);
   EXPECT_GE(*o.sigma_length, d.box.sigma_outline);
   EXPECT_GE(*o.sigma_width, d.box.sigma_outline);
-
-  // Its covariance alone puts it to a few mm.
   EXPECT_LT(d.box.sigma_length_cov, 0.01);
   EXPECT_LT(d.box.sigma_width_cov, 0.01);
 }
