@@ -52,6 +52,8 @@ nlohmann::json BoxFitResult::Figures() const {
                       {"silhouette_rms_px", silhouette_rms_px}, {"silhouette_scale_px", silhouette_scale_px},
                       {"visible_faces", visible_faces},
                       {"restarts", restarts}, {"restarted", restarted}, {"restarts_on_floor", restarts_on_floor},
+                      {"floor_refit", floor_refit}, {"floor_refit_under", floor_refit_under},
+                      {"floor_refit_shift", floor_refit_shift},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
                       {"residual_scale", residual_scale}, {"mean_depth", mean_depth},
                       {"edge_targets", edge_targets}, {"edge_rounds", edge_rounds}, {"edge_rms_px", edge_rms_px},
@@ -228,6 +230,26 @@ struct FreeSpaceCost {
   }
   Eigen::Vector3d o_, e_;
   double w_;
+  std::shared_ptr<YawShared> yaw_;
+};
+
+// A floor point the cameras see cannot lie under the box (no point under a solid box on
+// the floor is visible): how deep it lies inside the footprint beyond `margin` (m, the
+// distance to the nearest side), times `w`; 0 outside.
+struct SeenFloorCost {
+  SeenFloorCost(const Eigen::Vector3d& q, double margin, double w, std::shared_ptr<YawShared> yaw = nullptr)
+      : q_(q), m_(margin), w_(w), yaw_(std::move(yaw)) {}
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    T l[3];
+    ToBoxFrame(p, q_, l, yaw_.get());
+    const T dx = p[3] / T(2) - ceres::abs(l[0]), dy = p[4] / T(2) - ceres::abs(l[1]);
+    const T depth = dx < dy ? dx : dy;
+    r[0] = depth > T(m_) ? T(w_) * (depth - T(m_)) : T(0);
+    return true;
+  }
+  Eigen::Vector3d q_;
+  double m_, w_;
   std::shared_ptr<YawShared> yaw_;
 };
 
@@ -498,6 +520,7 @@ struct Attempt {
   int faces = 0, rays = 0, silhouette_points = 0, iterations = 0;
   double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0, silhouette_scale_px = 0;
   bool finite = false;
+  bool seen_floor = false;  // with BoxFitContext::seen_floor kept out of the footprint (SeenFloorCost)
 };
 
 void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& floor,
@@ -570,6 +593,16 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
                                    new FreeSpaceCost(rays[i].first, rays[i].second, options.free_space_weight, yaw)),
                                make_loss(), p);
       ++a->rays;
+    }
+  }
+  // The seen floor inside the obstacle's region, every point of it: none lies under the box.
+  if (a->seen_floor && !w && options.max_seen_floor_points > 0) {
+    const size_t n = ctx.seen_floor.size();
+    const size_t fstep = (n + options.max_seen_floor_points - 1) / options.max_seen_floor_points;
+    for (size_t i = 0; i < n; i += fstep) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SeenFloorCost, 1, 6>(new SeenFloorCost(
+                                   ctx.seen_floor[i], ctx.seen_floor_margin, options.seen_floor_weight, yaw)),
+                               make_loss(), p);
     }
   }
   for (int k = 3; k < 6; ++k) problem.SetParameterLowerBound(p, k, 1e-3);
@@ -735,6 +768,32 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     }
     res.restarted = best != &first;
   }
+
+  // A fit that stands on floor the cameras see (its region holds floor): solve again from
+  // the initial box with the seen floor in the region kept out of its footprint, and keep
+  // that when it no longer does.
+  Attempt floor_fit;
+  if (options.seen_floor_refit && ctx.seen_floor_under && !ctx.seen_floor.empty() && best->finite) {
+    const int under = ctx.seen_floor_under(BoxFromParams(best->p));
+    if (under > 0) {
+      std::copy(init, init + 6, floor_fit.p);
+      floor_fit.seen_floor = true;
+      Solve(&floor_fit, pts, floor, ctx, options, px_to_m);
+      res.floor_refit_under = {under, floor_fit.finite ? ctx.seen_floor_under(BoxFromParams(floor_fit.p)) : -1};
+      if (floor_fit.finite && res.floor_refit_under[1] == 0) {
+        // How far the refit moved each extent from the fit to the region (pairing the
+        // extents as they turned least): the region was partly wrong, and by about that.
+        const double* a = best->p;
+        const double* b = floor_fit.p;
+        const double same = std::abs(a[3] - b[3]) + std::abs(a[4] - b[4]);
+        const double turned = std::abs(a[4] - b[3]) + std::abs(a[3] - b[4]);
+        res.floor_refit_shift = same <= turned ? std::array<double, 2>{std::abs(a[3] - b[3]), std::abs(a[4] - b[4])}
+                                               : std::array<double, 2>{std::abs(a[4] - b[3]), std::abs(a[3] - b[4])};
+        best = &floor_fit;
+        res.floor_refit = true;
+      }
+    }
+  }
   double* p = best->p;
   res.visible_faces = __builtin_popcount(best->faces);
   res.rays = best->rays;
@@ -853,6 +912,9 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       }
       res.sigma_length = std::hypot(total(res.sigma_length_cov, edge_x, p[3], 0.0), res.sigma_outline);
       res.sigma_width = std::hypot(total(res.sigma_width_cov, edge_y, p[4], 0.0), res.sigma_outline);
+      // A fit kept out of the seen floor: half of how far that moved each extent.
+      res.sigma_length = std::hypot(res.sigma_length, 0.5 * res.floor_refit_shift[0]);
+      res.sigma_width = std::hypot(res.sigma_width, 0.5 * res.floor_refit_shift[1]);
       res.sigma_height = total(res.sigma_height_cov, bias, p[5], res.sigma_height_floor);
       res.covariance_ok = std::isfinite(res.sigma_length) && std::isfinite(res.sigma_width) &&
                           std::isfinite(res.sigma_height);

@@ -43,6 +43,14 @@ struct BoxFitOptions {
   double edge_excess_weight = 0.3;
   int max_points = 20000;           // obstacle points used (evenly subsampled beyond)
   int max_rays = 20000;             // free-space rays used
+  // A fit that stands on seen floor (BoxFitContext::seen_floor_under) is solved again from
+  // the initial box with every point of BoxFitContext::seen_floor (up to
+  // max_seen_floor_points) kept out of its footprint shrunk by the context's
+  // seen_floor_margin, each weighted as a surface point times seen_floor_weight; that fit
+  // is kept when it no longer stands on seen floor.
+  bool seen_floor_refit = true;
+  int max_seen_floor_points = 3000;
+  double seen_floor_weight = 1.0;
   int max_iterations = 100;         // Ceres iterations
   // The residual blocks of a problem share what they compute from the parameters alone
   // once per evaluation (each view's projected box and hull, the yaw's cosine and sine;
@@ -132,6 +140,12 @@ struct BoxFitContext {
   // below the count that says a box is too large. A restart with more of it than the
   // first fit is not kept: it grew over the floor to hug a region that holds floor.
   std::function<int(const Box&)> seen_floor_under;
+  // Optional: floor points (floor frame) the cameras see inside the obstacle's region: the
+  // silhouette pulls the box over the region, and these say where the region is floor
+  // (BoxFitOptions::seen_floor_refit). A point counts inside the footprint shrunk by
+  // seen_floor_margin (m): seen_floor_under's margin, floor noise at the box's foot.
+  std::vector<Eigen::Vector3d> seen_floor;
+  double seen_floor_margin = 0.02;
 };
 
 struct BoxFitResult {
@@ -147,6 +161,10 @@ struct BoxFitResult {
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
   bool restarted = false;        // a restart gave the kept fit
+  bool floor_refit = false;      // the fit with the seen floor as free space was kept (seen_floor_refit)
+  std::array<int, 2> floor_refit_under = {0, 0};  // seen floor under the fit before and after it (-1: diverged)
+  // How far it moved the box's own x and y extents (m); half of each is in their 1-sigma.
+  std::array<double, 2> floor_refit_shift = {0, 0};
   int restarts_on_floor = 0;     // restarts not kept: more seen floor under them (seen_floor_under)
   double initial_cost = 0, final_cost = 0;
   double residual_scale = 0;  // robust (MAD) scale of the surface distances (m)

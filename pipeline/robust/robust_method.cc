@@ -424,8 +424,8 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
 // both images (silhouette) or the rays through a ring of pixels just outside it, cast
 // to the floor (free space); without one, the rays to the cluster's floor points.
 BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, const std::array<EdgeImage, 2>* images,
-                             const std::vector<Eigen::Vector3d>& on_floor, const RobustOptions& o, RobustDetails* D,
-                             std::vector<Eigen::Vector3d>* ray_ends) {
+                             const RawPoints& raw, const std::vector<Eigen::Vector3d>& on_floor,
+                             const RobustOptions& o, RobustDetails* D, std::vector<Eigen::Vector3d>* ray_ends) {
   const StereoCalib& calib = in.calib;
   BoxFitContext ctx;
   ctx.left_center = D->frame.FromCamera(Eigen::Vector3d::Zero());
@@ -446,6 +446,13 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   const bool gated = !D->obstacle_region.empty();
   if (gated && o.silhouette) {
     ctx.silhouette = Outline(D->obstacle_region);
+    ctx.seen_floor_margin = o.floor_under_margin;
+    if (o.silhouette_seen_floor && !D->obstacle_gate.empty())
+      for (size_t i = 0; i < on_floor.size(); ++i) {
+        if (!(std::abs(on_floor[i].z()) <= o.free_space_floor_tol)) continue;
+        const int u = static_cast<int>(raw.uvd[i][0]), v = static_cast<int>(raw.uvd[i][1]);
+        if (D->obstacle_gate.at<uchar>(v, u)) ctx.seen_floor.push_back(on_floor[i]);
+      }
     if (o.silhouette_right && D->region_source == "segmentation") {
       D->segmentation_right = SegmentRightFromLeft(in.right, D->segmentation, o.segmentation,
                                                    o.sgbm.min_disparity + D->num_disparities);
@@ -483,14 +490,14 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
 }
 
 // Stage 6: the box fit on the cluster and the region's evidence ("box_fit").
-void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const std::vector<Eigen::Vector3d>& on_floor,
-                 const RobustOptions& o, RobustDetails* D, Measurement* m) {
+void FitBoxStage(const StereoInput& in, const cv::Mat& disparity, const RawPoints& raw,
+                 const std::vector<Eigen::Vector3d>& on_floor, const RobustOptions& o, RobustDetails* D, Measurement* m) {
   std::vector<Eigen::Vector3d> ray_ends;
   std::optional<std::array<EdgeImage, 2>> images;
   if (o.geometric_edges && !D->obstacle_region.empty() && D->region_source != "segmentation")
     images = std::array<EdgeImage, 2>{EdgeImage::From(in.left, o.edges.smooth_sigma_px),
                                       EdgeImage::From(in.right, o.edges.smooth_sigma_px)};
-  const BoxFitContext ctx = BoxFitEvidence(in, disparity, images ? &*images : nullptr, on_floor, o, D, &ray_ends);
+  const BoxFitContext ctx = BoxFitEvidence(in, disparity, images ? &*images : nullptr, raw, on_floor, o, D, &ray_ends);
   D->box = FitBox(D->cluster.points, ray_ends, ctx, o.box);
   m->stages.push_back({"box_fit", D->box.ms, D->box.Figures()});
 }
@@ -564,7 +571,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   std::vector<Eigen::Vector3d> on_floor(raw.size());  // the raw points in the floor frame
   for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
-  FitBoxStage(in, m.disparity, on_floor, o, &D, &m);
+  FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
   // A segmentation region the box cannot explain (a floor area, a shadow the disparity
   // could not cut) gives way to the geometric one, when the box fitted to that explains
   // it at least twice as well (seg_max_rms_px; else the segmentation's fit stands).
@@ -578,7 +585,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     GatedCluster(in.calib, raw, o, false, &D);
     bool keep = false;
     if (D.cluster.found) {
-      FitBoxStage(in, m.disparity, on_floor, o, &D, &m);
+      FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
       keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * seg_box.silhouette_rms_px;
       m.stages.back().name = "box_fit_geometry";
       m.stages.back().figures["kept"] = keep;

@@ -259,6 +259,14 @@ struct RobustOptions {
   // (r064 L 632 -> 79 mm, r286 443 -> 0.1 mm, r227 566 -> 572 mm), L / W p95 40 / 73 -> 36
   // / 49 mm; test half: 1 (r060 L 467 -> 245 mm); default sweep: 2 (W 38 -> 0.3 mm).
   bool restart_floor_veto = true;
+  // The floor points the cameras see inside the obstacle's gate (its region dilated by
+  // mask_dilate_px; within free_space_floor_tol of the floor), when the region's outline
+  // is a silhouette: a fit that stands on seen floor is solved again with none of them
+  // more than floor_under_margin inside its footprint (BoxFitOptions::seen_floor_refit),
+  // kept when it no longer stands on seen floor. Broad tune half: 2 runs change, both
+  // better (r227 L / W 572 / 279 -> 38 / 4 mm, r237 25 / 76 -> 2 / 11 mm); a margin of 1
+  // cm gives the same two (r227 L 55 mm), 3 cm fixes r237 alone.
+  bool silhouette_seen_floor = true;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.
   double max_box_size = 2.0;

@@ -1,6 +1,7 @@
 // Sweep expansion: counts, names, seeds independent of shard and order, named levels,
 // random draws, strict errors, shard selection from flags and the environment; and the
 // robust method on broad-sweep scenes (the last tests).
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -399,6 +400,40 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
   EXPECT_GE(*o.sigma_width, d.box.sigma_outline);
   EXPECT_LT(d.box.sigma_length_cov, 0.01);
   EXPECT_LT(d.box.sigma_width_cov, 0.01);
+}
+
+// broad_0_r237: a plain brown box on a dark low-contrast floor, seen far (1.1 m). The
+// segmentation's region takes floor beside the box, and the fit to it stands on 235 floor
+// points both cameras see, 2 cm and more inside its footprint: 25 / 76 mm too long / wide.
+// Solved again with that seen floor kept out of its footprint (silhouette_seen_floor), it
+// no longer stands on any, and measures the box to a few mm; each extent's 1-sigma holds
+// half of how far that moved it.
+TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
+  const render::StereoPair pair = RenderBroad("broad_0_r237");
+  ASSERT_FALSE(pair.left.empty());
+  const double length = pair.truth.at("boxes").at(0).at("length").get<double>();
+  const double width = pair.truth.at("boxes").at(0).at("width").get<double>();
+  const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, "broad_0_r237");
+  pipeline::RobustDetails d;
+  const pipeline::Measurement m = pipeline::MeasureRobust(in, pipeline::RobustOptions{}, &d);
+  ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
+  const pipeline::Obstacle& o = m.obstacles[0];
+  EXPECT_TRUE(d.box.floor_refit);
+  EXPECT_GT(d.box.floor_refit_under[0], 200);
+  EXPECT_EQ(d.box.floor_refit_under[1], 0);
+  EXPECT_NEAR(o.length, length, 0.005);
+  EXPECT_NEAR(o.width, width, 0.015);
+  const double shift = std::max(d.box.floor_refit_shift[0], d.box.floor_refit_shift[1]);
+  EXPECT_GT(shift, 0.03);
+  EXPECT_GE(std::max(*o.sigma_length, *o.sigma_width), 0.5 * shift);
+
+  pipeline::RobustOptions off;
+  off.silhouette_seen_floor = false;
+  pipeline::RobustDetails d0;
+  const pipeline::Measurement m0 = pipeline::MeasureRobust(in, off, &d0);
+  ASSERT_EQ(m0.obstacles.size(), 1u) << m0.reason;
+  EXPECT_FALSE(d0.box.floor_refit);
+  EXPECT_GT(std::abs(m0.obstacles[0].width - width), 0.05);
 }
 
 }  // namespace sweep_test
