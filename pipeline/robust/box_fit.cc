@@ -41,6 +41,8 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK_GE(restart_silhouette_px, 0);
   STEPOVER_CHECK_GT(restart_gain, 0);
   STEPOVER_CHECK_LE(restart_gain, 1);
+  STEPOVER_CHECK_GE(max_seen_floor_points, 0);
+  STEPOVER_CHECK_GE(seen_floor_weight, 0);
 }
 
 nlohmann::json BoxFitResult::Figures() const {
@@ -595,7 +597,7 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
       ++a->rays;
     }
   }
-  // The seen floor inside the obstacle's region, every point of it: none lies under the box.
+  // The seen floor inside the obstacle's region (subsampled): none lies under the box.
   if (a->seen_floor && !w && options.max_seen_floor_points > 0) {
     const size_t n = ctx.seen_floor.size();
     const size_t fstep = (n + options.max_seen_floor_points - 1) / options.max_seen_floor_points;
@@ -753,7 +755,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
           continue;
         // A restart with more seen floor under it than the first fit hugs a region that
         // holds floor.
-        if (ctx.seen_floor_under && first.finite) {
+        if (options.restart_floor_veto && ctx.seen_floor_under && first.finite) {
           const int under = ctx.seen_floor_under(BoxFromParams(restarts[k].p));
           if (under > 0) {
             if (!first_floor) first_floor = ctx.seen_floor_under(BoxFromParams(first.p));
@@ -780,17 +782,18 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       floor_fit.seen_floor = true;
       Solve(&floor_fit, pts, floor, ctx, options, px_to_m);
       res.floor_refit_under = {under, floor_fit.finite ? ctx.seen_floor_under(BoxFromParams(floor_fit.p)) : -1};
-      if (floor_fit.finite && res.floor_refit_under[1] == 0) {
-        // How far the refit moved each extent from the fit to the region (pairing the
-        // extents as they turned least): the region was partly wrong, and by about that.
+      const double* b = floor_fit.p;
+      if (floor_fit.finite && res.floor_refit_under[1] == 0 && std::min(b[3], b[4]) > 2 * ctx.seen_floor_margin) {
+        // How far the refit moved each of its extents from the fit to the region (the
+        // region's fit's extents paired by yaw: turned by more than 45 deg, its x is the
+        // refit's y): the region was partly wrong, and by about that.
         const double* a = best->p;
-        const double* b = floor_fit.p;
-        const double same = std::abs(a[3] - b[3]) + std::abs(a[4] - b[4]);
-        const double turned = std::abs(a[4] - b[3]) + std::abs(a[3] - b[4]);
-        res.floor_refit_shift = same <= turned ? std::array<double, 2>{std::abs(a[3] - b[3]), std::abs(a[4] - b[4])}
-                                               : std::array<double, 2>{std::abs(a[4] - b[3]), std::abs(a[3] - b[4])};
+        const bool turned = std::abs(std::remainder(b[2] - a[2], kPi)) > kPi / 4;
+        res.floor_refit_shift = turned ? std::array<double, 2>{std::abs(a[4] - b[3]), std::abs(a[3] - b[4])}
+                                       : std::array<double, 2>{std::abs(a[3] - b[3]), std::abs(a[4] - b[4])};
         best = &floor_fit;
         res.floor_refit = true;
+        res.restarted = false;
       }
     }
   }
@@ -928,6 +931,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     p[2] += kPi / 2;
     std::swap(res.sigma_length, res.sigma_width);
     std::swap(res.sigma_length_cov, res.sigma_width_cov);
+    std::swap(res.floor_refit_shift[0], res.floor_refit_shift[1]);
   }
   p[2] = std::remainder(p[2], kPi);  // a box is symmetric under a half turn
   res.box = BoxFromParams(p);

@@ -44,10 +44,13 @@ struct BoxFitOptions {
   int max_points = 20000;           // obstacle points used (evenly subsampled beyond)
   int max_rays = 20000;             // free-space rays used
   // A fit that stands on seen floor (BoxFitContext::seen_floor_under) is solved again from
-  // the initial box with every point of BoxFitContext::seen_floor (up to
-  // max_seen_floor_points) kept out of its footprint shrunk by the context's
-  // seen_floor_margin, each weighted as a surface point times seen_floor_weight; that fit
-  // is kept when it no longer stands on seen floor.
+  // the initial box with the points of BoxFitContext::seen_floor (subsampled to
+  // max_seen_floor_points) costing their depth inside its footprint shrunk by the context's
+  // seen_floor_margin (robust loss; each weighted as a surface point times
+  // seen_floor_weight). That fit is kept when it no longer stands on seen floor (under the
+  // count that flags a box too large) and its footprint shrunk by the margin is not empty.
+  // The image-edge rounds after it do not carry the term; the decision's own floor-under
+  // test (box_result.h) sees where they move the box back.
   bool seen_floor_refit = true;
   int max_seen_floor_points = 3000;
   double seen_floor_weight = 1.0;
@@ -99,6 +102,12 @@ struct BoxFitOptions {
   // the high trigger. 0 = never.
   double restart_silhouette_px = 10.0;
   double restart_gain = 0.5;
+  // A restart with more seen floor under it than the first fit (BoxFitContext::
+  // seen_floor_under) is not kept: it hugs a region that holds floor. Broad tune half: 3
+  // runs change, none for the worse (r064 L 632 -> 79 mm, r286 443 -> 0.1 mm, r227 566 ->
+  // 572 mm), L / W p95 40 / 73 -> 36 / 49 mm; test half: 1 (r060 L 467 -> 245 mm); default
+  // sweep: 2 (W 38 -> 0.3 mm).
+  bool restart_floor_veto = true;
   // Image edges (when the context has edge images): rounds of "find the image edges near
   // the box's projected visible edges (box_edges.h), then solve", each searching this far
   // (px); from then on every residual is whitened by its own robust scale (points in m,
@@ -137,8 +146,8 @@ struct BoxFitContext {
   double baseline_sigma_rel = 0, focal_sigma_rel = 0;
   // Optional: how much floor the cameras see under a box (floor frame): the number of
   // seen floor points inside its footprint (no point under a solid box can be seen), 0
-  // below the count that says a box is too large. A restart with more of it than the
-  // first fit is not kept: it grew over the floor to hug a region that holds floor.
+  // below the count that says a box is too large (BoxFitOptions::restart_floor_veto,
+  // seen_floor_refit).
   std::function<int(const Box&)> seen_floor_under;
   // Optional: floor points (floor frame) the cameras see inside the obstacle's region: the
   // silhouette pulls the box over the region, and these say where the region is floor
@@ -160,10 +169,11 @@ struct BoxFitResult {
   double silhouette_rms_px = 0;  // RMS distance of the mask outline to the fitted box's (px)
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
-  bool restarted = false;        // a restart gave the kept fit
+  bool restarted = false;        // a restart gave the kept fit (false when the floor refit replaced it)
   bool floor_refit = false;      // the fit with the seen floor as free space was kept (seen_floor_refit)
   std::array<int, 2> floor_refit_under = {0, 0};  // seen floor under the fit before and after it (-1: diverged)
-  // How far it moved the box's own x and y extents (m); half of each is in their 1-sigma.
+  // How far it moved the length and the width (m, in the order of sigma_length and
+  // sigma_width); half of each is in its 1-sigma.
   std::array<double, 2> floor_refit_shift = {0, 0};
   int restarts_on_floor = 0;     // restarts not kept: more seen floor under them (seen_floor_under)
   double initial_cost = 0, final_cost = 0;

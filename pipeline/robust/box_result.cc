@@ -305,10 +305,14 @@ FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector
   return r;
 }
 
+bool FloorUnderBoxTooLarge(const FloorUnderBox& under, int min_points, double min_fraction) {
+  return under.floor >= min_points && under.floor >= min_fraction * under.inside;
+}
+
 nlohmann::json BoundSigmasByFloorUnderBox(const FloorUnderBox& under, int min_points, double min_fraction,
                                           Obstacle* ob) {
   STEPOVER_CHECK(ob->sigma_length && ob->sigma_width);
-  const bool applies = under.floor >= min_points && under.floor >= min_fraction * under.inside;
+  const bool applies = FloorUnderBoxTooLarge(under, min_points, min_fraction);
   nlohmann::json fig = {{"inside", under.inside}, {"floor", under.floor}, {"too_large", applies},
                         {"sigma_before", {*ob->sigma_length, *ob->sigma_width}}};
   if (applies) {

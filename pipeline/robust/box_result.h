@@ -120,6 +120,10 @@ struct FloorUnderBox {
 FloorUnderBox CountFloorUnderBox(const Box& box, const std::vector<Eigen::Vector3d>& points, double margin,
                                  double floor_tol);
 
+// Whether a box stands on floor the cameras see: at least `min_points` of the points inside
+// its shrunk footprint, and at least `min_fraction` of them, lie on the floor.
+bool FloorUnderBoxTooLarge(const FloorUnderBox& under, int min_points, double min_fraction);
+
 // The fitted box stands on floor the cameras see when at least `min_points` of the points
 // inside its shrunk footprint, and at least `min_fraction` of them, lie on the floor: it
 // is too large by an unknown amount, which its own extents bound; each of the length's

@@ -435,12 +435,10 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   ctx.floor_height_sigma = FloorHeightSigma(calib, o, *D);
   ctx.baseline_sigma_rel = calib.baseline_sigma_rel.value_or(0.0);
   ctx.focal_sigma_rel = calib.focal_sigma_rel.value_or(0.0);
-  if (o.restart_floor_veto && o.floor_under_min_points > 0)
+  if (o.floor_under_min_points > 0)
     ctx.seen_floor_under = [&on_floor, &o](const Box& box) {
       const FloorUnderBox under = CountFloorUnderBox(box, on_floor, o.floor_under_margin, o.free_space_floor_tol);
-      const bool too_large =
-          under.floor >= o.floor_under_min_points && under.floor >= o.floor_under_min_fraction * under.inside;
-      return too_large ? under.floor : 0;
+      return FloorUnderBoxTooLarge(under, o.floor_under_min_points, o.floor_under_min_fraction) ? under.floor : 0;
     };
   *ray_ends = D->cluster.floor_points;
   const bool gated = !D->obstacle_region.empty();

@@ -253,19 +253,14 @@ struct RobustOptions {
   double floor_under_margin = 0.02;
   int floor_under_min_points = 200;
   double floor_under_min_fraction = 0.2;
-  // The same test in the box fit (BoxFitContext::seen_floor_under): a restart from the
-  // region's own box that stands on more seen floor than the first fit is not kept (it
-  // hugs a region that holds floor). Broad tune half: 3 runs change, none for the worse
-  // (r064 L 632 -> 79 mm, r286 443 -> 0.1 mm, r227 566 -> 572 mm), L / W p95 40 / 73 -> 36
-  // / 49 mm; test half: 1 (r060 L 467 -> 245 mm); default sweep: 2 (W 38 -> 0.3 mm).
-  bool restart_floor_veto = true;
-  // The floor points the cameras see inside the obstacle's gate (its region dilated by
-  // mask_dilate_px; within free_space_floor_tol of the floor), when the region's outline
-  // is a silhouette: a fit that stands on seen floor is solved again with none of them
-  // more than floor_under_margin inside its footprint (BoxFitOptions::seen_floor_refit),
-  // kept when it no longer stands on seen floor. Broad tune half: 2 runs change, both
-  // better (r227 L / W 572 / 279 -> 38 / 4 mm, r237 25 / 76 -> 2 / 11 mm); a margin of 1
-  // cm gives the same two (r227 L 55 mm), 3 cm fixes r237 alone.
+  // The same test counts the seen floor under a box in the box fit
+  // (BoxFitContext::seen_floor_under; BoxFitOptions::restart_floor_veto, seen_floor_refit).
+  // With a silhouette, the floor points the cameras see inside the obstacle's gate (its
+  // region dilated by mask_dilate_px; within free_space_floor_tol of the floor) are the
+  // refit's evidence (BoxFitContext::seen_floor), each costing its depth beyond
+  // floor_under_margin inside the footprint. Broad tune half: 2 runs change, both better
+  // (r227 L / W 572 / 279 -> 38 / 4 mm, r237 25 / 76 -> 2 / 11 mm); a margin of 1 cm gives
+  // the same two (r227 L 55 mm), 3 cm fixes r237 alone.
   bool silhouette_seen_floor = true;
   // A fitted box with a side longer than this (m) is no obstacle a biped steps over or
   // around, but a fit that ran away (a floor-sized region): "no obstacle", with the reason.

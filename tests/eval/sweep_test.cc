@@ -382,7 +382,7 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
   // sigma must say so (outline_sigma: its outline stays tens of px from most of the
   // region's), about 5 cm here, where its covariance alone puts it to a few mm.
   pipeline::RobustOptions options;
-  options.restart_floor_veto = false;
+  options.box.restart_floor_veto = false;
   pipeline::RobustDetails d;
   const pipeline::Measurement m = pipeline::MeasureRobust(in, options, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
@@ -406,8 +406,8 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
 // segmentation's region takes floor beside the box, and the fit to it stands on 235 floor
 // points both cameras see, 2 cm and more inside its footprint: 25 / 76 mm too long / wide.
 // Solved again with that seen floor kept out of its footprint (silhouette_seen_floor), it
-// no longer stands on any, and measures the box to a few mm; each extent's 1-sigma holds
-// half of how far that moved it.
+// no longer stands on floor (below the count that flags a box too large), and measures the
+// box to a few mm; each extent's 1-sigma holds half of how far that moved it.
 TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
   const render::StereoPair pair = RenderBroad("broad_0_r237");
   ASSERT_FALSE(pair.left.empty());
@@ -423,9 +423,13 @@ TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
   EXPECT_EQ(d.box.floor_refit_under[1], 0);
   EXPECT_NEAR(o.length, length, 0.005);
   EXPECT_NEAR(o.width, width, 0.015);
-  const double shift = std::max(d.box.floor_refit_shift[0], d.box.floor_refit_shift[1]);
-  EXPECT_GT(shift, 0.03);
-  EXPECT_GE(std::max(*o.sigma_length, *o.sigma_width), 0.5 * shift);
+  EXPECT_FALSE(d.box.restarted);
+  EXPECT_GT(std::max(d.box.floor_refit_shift[0], d.box.floor_refit_shift[1]), 0.03);
+  // Each extent's own: the fit's sigma holds half of its shift, in quadrature.
+  EXPECT_GE(d.box.sigma_length, 0.5 * d.box.floor_refit_shift[0]);
+  EXPECT_GE(d.box.sigma_width, 0.5 * d.box.floor_refit_shift[1]);
+  EXPECT_GT(d.box.sigma_length, std::hypot(d.box.sigma_length_cov, 0.5 * d.box.floor_refit_shift[0]) - 1e-12);
+  EXPECT_GT(d.box.sigma_width, std::hypot(d.box.sigma_width_cov, 0.5 * d.box.floor_refit_shift[1]) - 1e-12);
 
   pipeline::RobustOptions off;
   off.silhouette_seen_floor = false;

@@ -105,6 +105,65 @@ TEST(FitBox, TooFewPoints) {
   EXPECT_NE(r.reason.find("too few obstacle points"), std::string::npos) << r.reason;
 }
 
+// The seen-floor refit (BoxFitOptions::seen_floor_refit). Stray points at the top's
+// height 3 cm beyond the box's +x face (mismatches) make the fit 3 cm too long, over floor
+// that both cameras see there. The refit solves again with that seen floor costing its
+// depth inside the footprint, and is kept only when the count then says the box no longer
+// stands on it: with a count that never clears, the fit is the one without the refit, to
+// the bit; with one that clears, the refit is shorter and its sigma holds half of how far
+// the box moved.
+TEST(FitBox, SeenFloorRefitIsKeptOnlyOffTheFloor) {
+  std::vector<Eigen::Vector3d> pts = VisibleFaces(kTruth, Cameras().left_center, 0.003, 0.0005, 3);
+  const double c = std::cos(Deg2Rad(kTruth.yaw_deg)), s = std::sin(Deg2Rad(kTruth.yaw_deg));
+  auto at = [&](double a, double b, double z) {
+    return Eigen::Vector3d(kTruth.cx + c * a - s * b, kTruth.cy + s * a + c * b, z);
+  };
+  const double hx = kTruth.size_x / 2, hy = kTruth.size_y / 2;
+  std::vector<Eigen::Vector3d> floor;
+  for (double a = hx + 0.001; a < hx + 0.03; a += 0.003)
+    for (double b = -hy; b <= hy; b += 0.003) pts.push_back(at(a, b, kTruth.size_z));
+  for (double a = hx + 0.001; a < hx + 0.03; a += 0.001)
+    for (double b = -hy; b <= hy; b += 0.001) floor.push_back(at(a, b, 0.0));
+  const BoxFitResult plain = FitBox(pts, {}, Cameras(), BoxFitOptions{});
+  ASSERT_TRUE(plain.ok) << plain.reason;
+  ASSERT_GT(plain.box.length(), kTruth.length() + 0.02);  // the strays' 3 cm, most of it
+
+  BoxFitContext never = Cameras();
+  never.seen_floor = floor;
+  never.seen_floor_under = [](const Box&) { return 500; };
+  const BoxFitResult kept = FitBox(pts, {}, never, BoxFitOptions{});
+  ASSERT_TRUE(kept.ok);
+  EXPECT_FALSE(kept.floor_refit);
+  EXPECT_EQ(kept.floor_refit_under[0], 500);
+  EXPECT_EQ(kept.floor_refit_under[1], 500);
+  EXPECT_EQ(kept.box.size_x, plain.box.size_x);
+  EXPECT_EQ(kept.box.size_y, plain.box.size_y);
+  EXPECT_EQ(kept.sigma_length, plain.sigma_length);
+
+  // The count of seen floor points more than the margin inside the footprint.
+  BoxFitContext clears = Cameras();
+  clears.seen_floor = floor;
+  clears.seen_floor_margin = 0.005;
+  clears.seen_floor_under = [&floor, m = clears.seen_floor_margin](const Box& b) {
+    const double bc = std::cos(Deg2Rad(b.yaw_deg)), bs = std::sin(Deg2Rad(b.yaw_deg));
+    int n = 0;
+    for (const Eigen::Vector3d& q : floor) {
+      const double dx = q.x() - b.cx, dy = q.y() - b.cy;
+      n += std::abs(bc * dx + bs * dy) < b.size_x / 2 - m && std::abs(-bs * dx + bc * dy) < b.size_y / 2 - m;
+    }
+    return n >= 100 ? n : 0;
+  };
+  const BoxFitResult refit = FitBox(pts, {}, clears, BoxFitOptions{});
+  ASSERT_TRUE(refit.ok);
+  EXPECT_TRUE(refit.floor_refit);
+  EXPECT_GT(refit.floor_refit_under[0], 100);
+  EXPECT_EQ(refit.floor_refit_under[1], 0);
+  EXPECT_LT(refit.box.length(), plain.box.length() - 0.01);
+  EXPECT_NEAR(refit.box.width(), plain.box.width(), 0.003);
+  EXPECT_NEAR(refit.floor_refit_shift[0], plain.box.length() - refit.box.length(), 1e-9);
+  EXPECT_GE(refit.sigma_length, 0.5 * refit.floor_refit_shift[0]);
+}
+
 }  // namespace box_fit_test
 }  // namespace
 }  // namespace stepover::pipeline
