@@ -350,6 +350,22 @@ render::StereoPair RenderBroad(const std::string& name) {
   return {};
 }
 
+// A broad-sweep pair as the robust method reads it, with its box's true length and width.
+struct BroadCase {
+  render::StereoPair pair;
+  double length = 0, width = 0;
+  pipeline::StereoInput in;
+};
+BroadCase LoadBroadCase(const std::string& name) {
+  BroadCase c;
+  c.pair = RenderBroad(name);
+  if (c.pair.left.empty()) return c;
+  c.length = c.pair.truth.at("boxes").at(0).at("length").get<double>();
+  c.width = c.pair.truth.at("boxes").at(0).at("width").get<double>();
+  c.in = pipeline::MakeStereoInput(c.pair.left, c.pair.right, c.pair.calib, name);
+  return c;
+}
+
 // broad_0_r286: a plain grey box on a dark checker floor, 4 DN read noise. The HSI
 // segmentation takes the floor around the box (0.26 IoU). The first fit to that region
 // leaves its outline 136 px off, so the fit restarts from the region's own box; that
@@ -358,11 +374,10 @@ render::StereoPair RenderBroad(const std::string& name) {
 // segmentation's fit still explains its outline badly, and the geometric region's fit
 // measures the box to a few mm.
 TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
-  const render::StereoPair pair = RenderBroad("broad_0_r286");
-  ASSERT_FALSE(pair.left.empty());
-  const double length = pair.truth.at("boxes").at(0).at("length").get<double>();
-  const double width = pair.truth.at("boxes").at(0).at("width").get<double>();
-  const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, "broad_0_r286");
+  const BroadCase c = LoadBroadCase("broad_0_r286");
+  ASSERT_FALSE(c.pair.left.empty());
+  const double length = c.length, width = c.width;
+  const pipeline::StereoInput& in = c.in;
   {
     const pipeline::RobustOptions options;
     pipeline::RobustDetails d;
@@ -394,7 +409,7 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
   EXPECT_GT(d.box.silhouette_scale_px, 20.0);
   const double excess =
       std::sqrt(std::pow(d.box.silhouette_scale_px, 2) - std::pow(options.box.silhouette_sigma_px, 2));
-  EXPECT_NEAR(d.box.sigma_outline, excess * d.box.mean_depth / pair.calib.f(), 1e-9);
+  EXPECT_NEAR(d.box.sigma_outline, excess * d.box.mean_depth / c.pair.calib.f(), 1e-9);
   EXPECT_GT(d.box.sigma_outline, 0.04);
   EXPECT_GE(*o.sigma_length, d.box.sigma_outline);
   EXPECT_GE(*o.sigma_width, d.box.sigma_outline);
@@ -409,11 +424,10 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
 // no longer stands on floor (below the count that flags a box too large), and measures the
 // box to a few mm; each extent's 1-sigma holds half of how far that moved it.
 TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
-  const render::StereoPair pair = RenderBroad("broad_0_r237");
-  ASSERT_FALSE(pair.left.empty());
-  const double length = pair.truth.at("boxes").at(0).at("length").get<double>();
-  const double width = pair.truth.at("boxes").at(0).at("width").get<double>();
-  const pipeline::StereoInput in = pipeline::MakeStereoInput(pair.left, pair.right, pair.calib, "broad_0_r237");
+  const BroadCase c = LoadBroadCase("broad_0_r237");
+  ASSERT_FALSE(c.pair.left.empty());
+  const double length = c.length, width = c.width;
+  const pipeline::StereoInput& in = c.in;
   pipeline::RobustDetails d;
   const pipeline::Measurement m = pipeline::MeasureRobust(in, pipeline::RobustOptions{}, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
