@@ -737,12 +737,11 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   // Restarts when the fit does not explain the silhouette (a local minimum: the cluster
   // was only part of the box): from the silhouette's own box, and that turned 90 deg.
   Attempt restarts[2];
+  std::optional<int> first_floor;  // the seen floor under the first fit, once counted
   if (options.restart_silhouette_px > 0 && first.silhouette_points > 0 &&
       (!first.finite || first.silhouette_rms_px > options.restart_silhouette_px)) {
     double ps[6];
     if (InitFromSilhouette(ctx, init, ps)) {
-      // The seen floor under the first fit (counted once, when a restart needs it).
-      std::optional<int> first_floor;
       for (int k = 0; k < 2; ++k) {
         std::copy(ps, ps + 6, restarts[k].p);
         if (k == 1) restarts[k].p[2] += kPi / 2;
@@ -776,7 +775,8 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   // that when it no longer does.
   Attempt floor_fit;
   if (options.seen_floor_refit && ctx.seen_floor_under && !ctx.seen_floor.empty() && best->finite) {
-    const int under = ctx.seen_floor_under(BoxFromParams(best->p));
+    const int under =
+        best == &first && first_floor ? *first_floor : ctx.seen_floor_under(BoxFromParams(best->p));
     if (under > 0) {
       std::copy(init, init + 6, floor_fit.p);
       floor_fit.seen_floor = true;

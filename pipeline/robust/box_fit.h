@@ -170,7 +170,7 @@ struct BoxFitResult {
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
   bool restarted = false;        // a restart gave the kept fit (false when the floor refit replaced it)
-  bool floor_refit = false;      // the fit with the seen floor as free space was kept (seen_floor_refit)
+  bool floor_refit = false;      // the refit that keeps the seen floor out of its footprint was kept (seen_floor_refit)
   std::array<int, 2> floor_refit_under = {0, 0};  // seen floor under the fit before and after it (-1: diverged)
   // How far it moved the length and the width (m, in the order of sigma_length and
   // sigma_width); half of each is in its 1-sigma.

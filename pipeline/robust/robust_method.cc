@@ -435,6 +435,7 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   ctx.floor_height_sigma = FloorHeightSigma(calib, o, *D);
   ctx.baseline_sigma_rel = calib.baseline_sigma_rel.value_or(0.0);
   ctx.focal_sigma_rel = calib.focal_sigma_rel.value_or(0.0);
+  ctx.seen_floor_margin = o.floor_under_margin;
   if (o.floor_under_min_points > 0)
     ctx.seen_floor_under = [&on_floor, &o](const Box& box) {
       const FloorUnderBox under = CountFloorUnderBox(box, on_floor, o.floor_under_margin, o.free_space_floor_tol);
@@ -444,7 +445,6 @@ BoxFitContext BoxFitEvidence(const StereoInput& in, const cv::Mat& disparity, co
   const bool gated = !D->obstacle_region.empty();
   if (gated && o.silhouette) {
     ctx.silhouette = Outline(D->obstacle_region);
-    ctx.seen_floor_margin = o.floor_under_margin;
     if (o.silhouette_seen_floor && !D->obstacle_gate.empty())
       for (size_t i = 0; i < on_floor.size(); ++i) {
         if (!(std::abs(on_floor[i].z()) <= o.free_space_floor_tol)) continue;
