@@ -364,6 +364,7 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
   pair.right = ReadImage((dir / "right.png").string());
   pair.calib = ReadCalibYml((dir / "calib.yml").string());
   pair.mask_left = ReadImage((dir / "mask_left.png").string());
+  if (fs::exists(dir / "occlusion_left.png")) pair.occlusion_left = ReadImage((dir / "occlusion_left.png").string());
   pair.disp0 = ReadPfm((dir / "disp0.pfm").string());
   pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
   const std::string truth = (dir / "truth.json").string();

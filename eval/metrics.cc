@@ -155,6 +155,33 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     r.disp_coverage = dm.coverage;
   }
 
+  // Dense disparity on the visible floor: the floor's pixels that the right camera sees
+  // too (the occlusion mask, when the pair has one) and that have a true disparity.
+  if (!pair.mask_left.empty() && !m.disparity.empty() && !pair.disp0.empty() &&
+      m.disparity.size() == pair.disp0.size() && pair.mask_left.size() == pair.disp0.size()) {
+    cv::Mat floor = pair.mask_left == 0;
+    if (pair.occlusion_left.type() == CV_8UC1 && pair.occlusion_left.size() == floor.size())
+      floor &= pair.occlusion_left == 0;
+    long evaluated = 0, covered = 0, bad1 = 0;
+    double err = 0;
+    for (int y = 0; y < floor.rows; ++y) {
+      const uchar* f = floor.ptr<uchar>(y);
+      const float* g = pair.disp0.ptr<float>(y);
+      const float* d = m.disparity.ptr<float>(y);
+      for (int x = 0; x < floor.cols; ++x) {
+        if (!f[x] || !std::isfinite(g[x])) continue;
+        ++evaluated;
+        if (!std::isfinite(d[x]) || d[x] < 0) continue;
+        ++covered;
+        const double e = std::abs(double(d[x]) - g[x]);
+        err += e;
+        bad1 += e > 1.0;
+      }
+    }
+    if (evaluated > 0) r.floor_disp_coverage = double(covered) / evaluated;
+    if (covered > 0) r.floor_disp_epe = err / covered, r.floor_disp_bad1 = 100.0 * bad1 / covered;
+  }
+
   // Analytic budget at the obstacle: sigma_Z = Z^2 sigma_d / (f B).
   if (!gt_mask.empty() && !pair.depth_left.empty()) {
     std::vector<float> z;
@@ -189,6 +216,8 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
   int cov_n[4] = {0, 0, 0, 0}, cov_in[4][3] = {};
   double zb = 0, ze = 0, z = 0, epe = 0, iou = 0, ms = 0;
   int nzb = 0, nze = 0, nz = 0, nepe = 0, niou = 0;
+  double dsum[4] = {0, 0, 0, 0};  // box coverage, box EPE, floor coverage, floor EPE
+  int dn[4] = {0, 0, 0, 0};
   for (const RunRecord* r : runs) {
     correct += r->DecisionCorrect();
     unsafe += r->Unsafe();
@@ -196,6 +225,9 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
     if (std::isfinite(r->sigma_z_budget)) zb += r->sigma_z_budget, ++nzb;
     if (std::isfinite(r->obstacle_z)) z += r->obstacle_z, ++nz;
     if (std::isfinite(r->seg_iou)) iou += r->seg_iou, ++niou;
+    const double dv[4] = {r->disp_coverage, r->disp_epe, r->floor_disp_coverage, r->floor_disp_epe};
+    for (int i = 0; i < 4; ++i)
+      if (std::isfinite(dv[i])) dsum[i] += dv[i], ++dn[i];
     if (!r->detected) continue;
     ++s.detected;
     if (std::isfinite(r->sigma_z_epe)) ze += r->sigma_z_epe, ++nze;
@@ -245,6 +277,9 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
   if (nz) s.obstacle_z = z / nz;
   if (nepe) s.disp_epe = epe / nepe;
   if (niou) s.seg_iou = iou / niou;
+  double* dmean[4] = {&s.box_disp_coverage, &s.box_disp_epe, &s.floor_disp_coverage, &s.floor_disp_epe};
+  for (int i = 0; i < 4; ++i)
+    if (dn[i]) *dmean[i] = dsum[i] / dn[i];
   s.ms_mean = ms / s.n;
   return s;
 }
@@ -280,6 +315,8 @@ json ToJson(const GroupStats& s) {
   j["obstacle_z_m"] = JsonNumber(s.obstacle_z);
   j["disparity_epe_px"] = JsonNumber(s.disp_epe);
   j["segmentation_iou"] = JsonNumber(s.seg_iou);
+  j["dense_disparity"] = {{"box", {{"coverage", JsonNumber(s.box_disp_coverage)}, {"epe_px", JsonNumber(s.box_disp_epe)}}},
+                          {"floor", {{"coverage", JsonNumber(s.floor_disp_coverage)}, {"epe_px", JsonNumber(s.floor_disp_epe)}}}};
   j["ms_per_pair"] = JsonNumber(s.ms_mean);
   return j;
 }
@@ -331,7 +368,7 @@ std::string RunsCsv(const RunTable& t) {
          ",seg_iou,keypoints,matches,inliers,disp_epe_px,disp_bad05_pct,disp_bad1_pct,disp_bad2_pct,disp_coverage"
          ",obstacle_z_m,sigma_z_budget_mm,sigma_z_from_epe_mm";
   for (const auto& s : stages) out << ",ms_" << CsvEscape(s);
-  out << ",ms_total,ms_render\n";
+  out << ",ms_total,ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage\n";
   for (const auto& r : t.runs) {
     out << CsvEscape(r.scene) << "," << r.index << "," << r.method;
     for (const auto& f : t.factor_names) out << "," << CsvValue(r.Lookup(f));
@@ -355,7 +392,9 @@ std::string RunsCsv(const RunTable& t) {
         if (n == s) ms = v;
       out << "," << CsvNumber(ms, 4);
     }
-    out << "," << CsvNumber(r.total_ms, 4) << "," << CsvNumber(r.render_ms, 4) << "\n";
+    out << "," << CsvNumber(r.total_ms, 4) << "," << CsvNumber(r.render_ms, 4);
+    for (double v : {r.floor_disp_epe, r.floor_disp_bad1, r.floor_disp_coverage}) out << "," << CsvNumber(v);
+    out << "\n";
   }
   return out.str();
 }
@@ -394,6 +433,9 @@ json RunJson(const RunRecord& r) {
     o["disp_bad1"] = JsonNumber(r.disp_bad1);
     o["disp_bad2"] = JsonNumber(r.disp_bad2);
     o["disp_coverage"] = JsonNumber(r.disp_coverage);
+    o["floor_disp_epe"] = JsonNumber(r.floor_disp_epe);
+    o["floor_disp_bad1"] = JsonNumber(r.floor_disp_bad1);
+    o["floor_disp_coverage"] = JsonNumber(r.floor_disp_coverage);
     o["obstacle_z"] = JsonNumber(r.obstacle_z);
     o["sigma_z_budget"] = JsonNumber(r.sigma_z_budget);
     o["sigma_z_epe"] = JsonNumber(r.sigma_z_epe);
@@ -505,6 +547,9 @@ RunTable RunsFromJson(const json& j, const std::string& file) {
     r.disp_bad1 = FromJsonNumber(o.value("disp_bad1", json()));
     r.disp_bad2 = FromJsonNumber(o.value("disp_bad2", json()));
     r.disp_coverage = FromJsonNumber(o.value("disp_coverage", json()));
+    r.floor_disp_epe = FromJsonNumber(o.value("floor_disp_epe", json()));
+    r.floor_disp_bad1 = FromJsonNumber(o.value("floor_disp_bad1", json()));
+    r.floor_disp_coverage = FromJsonNumber(o.value("floor_disp_coverage", json()));
     r.obstacle_z = FromJsonNumber(o.value("obstacle_z", json()));
     r.sigma_z_budget = FromJsonNumber(o.value("sigma_z_budget", json()));
     r.sigma_z_epe = FromJsonNumber(o.value("sigma_z_epe", json()));

@@ -50,6 +50,9 @@ struct RunRecord {
   double seg_iou = NAN;
   double keypoints = NAN, matches = NAN, inliers = NAN;
   double disp_epe = NAN, disp_bad05 = NAN, disp_bad1 = NAN, disp_bad2 = NAN, disp_coverage = NAN;
+  // The same on the visible floor (mask_left 0, not hidden from the right camera): mean
+  // |d - gt| and bad-1 % over the covered pixels, the covered fraction (issue 12).
+  double floor_disp_epe = NAN, floor_disp_bad1 = NAN, floor_disp_coverage = NAN;
   double obstacle_z = NAN;       // median true depth over the obstacle (m)
   double sigma_z_budget = NAN;   // Z^2 sigma_d / (f B) with the nominal sigma_d (m)
   double sigma_z_epe = NAN;      // the same with the measured EPE as sigma_d (m)
@@ -101,6 +104,9 @@ struct GroupStats {
   AxisStats axis[4];  // length, width, height, all
   double sigma_z_budget_mm = NAN, sigma_z_epe_mm = NAN, obstacle_z = NAN;  // means
   double disp_epe = NAN, seg_iou = NAN;                                    // means
+  // Dense disparity over every run that has it, detected or not (means): in the true
+  // box (coverage, EPE px) and on the visible floor.
+  double box_disp_coverage = NAN, box_disp_epe = NAN, floor_disp_coverage = NAN, floor_disp_epe = NAN;
   double ms_mean = NAN;
 };
 

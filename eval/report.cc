@@ -203,6 +203,24 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
     }
   }
 
+  // Dense disparity per condition (issue 12): where each method's disparity map covers
+  // the true box and the visible floor, and how far off it is there.
+  md << "## Dense disparity in the box and on the floor, per condition\n\n";
+  md << "Over every run (detected or not) whose method leaves a disparity map. *Box*: the true box's pixels in "
+        "`mask_left`; *floor*: the floor's pixels the right camera sees too (`occlusion_left`). *Coverage*: the "
+        "share of them with an estimate; *EPE*: mean |d - d_true| (px) over those, as the Middlebury SDK's avgerr.\n\n";
+  for (const GridFactor& f : sweep.grid) {
+    md << "### `" << f.name << "`\n\n| " << f.name
+       << " | method | n | box coverage | box EPE px | floor coverage | floor EPE px |\n|---|---|---|---|---|---|---|\n";
+    for (const auto& l : f.levels)
+      for (const auto& m : methods) {
+        const GroupStats s = ComputeStats(SelectRuns(t, m, f.name, l.label));
+        md << "| " << l.label << " | " << m << " | " << s.n << " | " << Pct(s.box_disp_coverage) << " | "
+           << F(s.box_disp_epe, 3) << " | " << Pct(s.floor_disp_coverage) << " | " << F(s.floor_disp_epe, 3) << " |\n";
+      }
+    md << "\n";
+  }
+
   // Per-stage figures.
   md << "## Per-stage figures (means over all runs of a method)\n\n";
   md << "| method | n | segmentation IoU | keypoints | matches | RANSAC inliers | disparity EPE px | bad-1 % | ms per pair |\n"

@@ -94,6 +94,48 @@ TEST(Metrics, RunFromConstructedPair) {
   EXPECT_FALSE(MetricValue(s, "abs_error_mm.max", "depth", v));
 }
 
+// Dense disparity on the visible floor: the floor's pixels the right camera sees, with
+// the box's pixels and the occluded ones left out; the aggregate means over every run.
+TEST(Metrics, FloorDisparityOverTheVisibleFloor) {
+  render::StereoPair pair = MakePair();
+  pair.occlusion_left = cv::Mat(100, 200, CV_8UC1, cv::Scalar(0));
+  pair.occlusion_left(cv::Rect(0, 0, 10, 100)).setTo(255);  // 1000 px hidden from the right
+  pair.disp0(cv::Rect(190, 0, 10, 10)).setTo(std::numeric_limits<float>::infinity());  // 100 px no truth
+  pipeline::Measurement m;
+  m.method = "robust";
+  m.disparity = cv::Mat(100, 200, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
+  m.disparity(cv::Rect(10, 80, 100, 10)).setTo(72.5f);   // 1000 floor px, error 0.5
+  m.disparity(cv::Rect(150, 80, 40, 10)).setTo(74.0f);   // 400 floor px, error 2 (bad-1)
+  m.disparity(cv::Rect(0, 80, 10, 10)).setTo(80.0f);     // occluded: not scored
+  m.disparity(cv::Rect(190, 0, 10, 10)).setTo(80.0f);    // no truth: not scored
+  m.disparity(cv::Rect(120, 20, 20, 20)).setTo(90.0f);   // the box: not floor
+  const RunRecord r = MakeRun(pair, m, MetricsOptions{});
+  const double floor_px = 200 * 100 - 2000 - 400 - 1000 - 100;
+  EXPECT_NEAR(r.floor_disp_coverage, 1400.0 / floor_px, 1e-12);
+  EXPECT_NEAR(r.floor_disp_epe, (1000 * 0.5 + 400 * 2.0) / 1400.0, 1e-9);
+  EXPECT_NEAR(r.floor_disp_bad1, 100.0 * 400 / 1400.0, 1e-9);
+  EXPECT_NEAR(r.disp_coverage, 1.0, 1e-12);  // the box's own figures are unchanged
+  EXPECT_NEAR(r.disp_epe, 18.0, 1e-5);
+
+  // Means over every run with the figure, missed or not; a run without a map has none.
+  RunRecord missed = r;
+  missed.detected = false;
+  missed.floor_disp_epe = 0.0, missed.floor_disp_coverage = 0.5;
+  RunRecord none;
+  const GroupStats s = ComputeStats({&r, &missed, &none});
+  EXPECT_NEAR(s.floor_disp_coverage, (1400.0 / floor_px + 0.5) / 2, 1e-12);
+  EXPECT_NEAR(s.floor_disp_epe, r.floor_disp_epe / 2, 1e-9);
+  EXPECT_NEAR(s.box_disp_epe, 18.0, 1e-5);
+  const nlohmann::json j = ToJson(s);
+  EXPECT_NEAR(j["dense_disparity"]["floor"]["coverage"].get<double>(), s.floor_disp_coverage, 1e-12);
+
+  RunTable t;
+  t.AddRun(r);
+  const std::string csv = RunsCsv(t);
+  EXPECT_NE(csv.find("ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage\n"), std::string::npos);
+  EXPECT_EQ(RunsFromJson(RunsJson(t), "runs.json").runs.at(0).floor_disp_bad1, r.floor_disp_bad1);
+}
+
 TEST(Metrics, CsvHasOneRowPerRunAndFactorColumns) {
   RunTable t;
   RunRecord r;
