@@ -113,6 +113,13 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   // The sweep's other factors (random choices, the tune/test split): their levels as the
   // runs carry them, in order of first appearance.
   // (Continuous random ranges have a value per run: their errors are in the plots.)
+  // Every factor with its levels, grid and named, for the tables after these.
+  std::vector<std::pair<std::string, std::vector<std::string>>> factors;
+  for (const GridFactor& f : sweep.grid) {
+    std::vector<std::string> labels;
+    for (const auto& l : f.levels) labels.push_back(l.label);
+    factors.emplace_back(f.name, labels);
+  }
   std::vector<std::string> named;
   for (const ChoiceFactor& c : sweep.choices) named.push_back(c.name);
   if (sweep.tune_fraction >= 0) named.push_back("split");
@@ -125,6 +132,7 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
       if (std::find(labels.begin(), labels.end(), l) == labels.end()) labels.push_back(l);
     }
     if (labels.empty()) continue;
+    factors.emplace_back(name, labels);
     md << "## By `" << name << "`\n\n";
     for (const auto& m : methods) {
       const auto runs = SelectRuns(t, m);
@@ -209,13 +217,13 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   md << "Over every run (detected or not) whose method leaves a disparity map. *Box*: the true box's pixels in "
         "`mask_left`; *floor*: the floor's pixels the right camera sees too (`occlusion_left`). *Coverage*: the "
         "share of them with an estimate; *EPE*: mean |d - d_true| (px) over those, as the Middlebury SDK's avgerr.\n\n";
-  for (const GridFactor& f : sweep.grid) {
-    md << "### `" << f.name << "`\n\n| " << f.name
+  for (const auto& [name, labels] : factors) {
+    md << "### `" << name << "`\n\n| " << name
        << " | method | n | box coverage | box EPE px | floor coverage | floor EPE px |\n|---|---|---|---|---|---|---|\n";
-    for (const auto& l : f.levels)
+    for (const auto& l : labels)
       for (const auto& m : methods) {
-        const GroupStats s = ComputeStats(SelectRuns(t, m, f.name, l.label));
-        md << "| " << l.label << " | " << m << " | " << s.n << " | " << Pct(s.box_disp_coverage) << " | "
+        const GroupStats s = ComputeStats(SelectRuns(t, m, name, l));
+        md << "| " << l << " | " << m << " | " << s.n << " | " << Pct(s.box_disp_coverage) << " | "
            << F(s.box_disp_epe, 3) << " | " << Pct(s.floor_disp_coverage) << " | " << F(s.floor_disp_epe, 3) << " |\n";
       }
     md << "\n";
