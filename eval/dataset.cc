@@ -364,7 +364,8 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
   pair.right = ReadImage((dir / "right.png").string());
   pair.calib = ReadCalibYml((dir / "calib.yml").string());
   pair.mask_left = ReadImage((dir / "mask_left.png").string());
-  if (fs::exists(dir / "occlusion_left.png")) pair.occlusion_left = ReadImage((dir / "occlusion_left.png").string());
+  std::error_code ec;
+  if (fs::exists(dir / "occlusion_left.png", ec)) pair.occlusion_left = ReadImage((dir / "occlusion_left.png").string());
   pair.disp0 = ReadPfm((dir / "disp0.pfm").string());
   pair.depth_left = ReadExrDepth((dir / "depth_left.exr").string());
   const std::string truth = (dir / "truth.json").string();
@@ -385,6 +386,9 @@ render::StereoPair LoadPairFolder(const std::string& dir_str) {
     }
   }
   if (pair.mask_left.type() != CV_16UC1) throw InputError((dir / "mask_left.png").string(), "", "a 16-bit single-channel mask");
+  if (!pair.occlusion_left.empty() &&
+      (pair.occlusion_left.type() != CV_8UC1 || pair.occlusion_left.size() != pair.mask_left.size()))
+    throw InputError((dir / "occlusion_left.png").string(), "", "an 8-bit single-channel mask of mask_left.png's size");
   return pair;
 }
 

@@ -349,6 +349,10 @@ json Summarize(const Sweep& sweep, const RunTable& table, const EvalTiming& timi
       {"decision_accuracy", "runs whose crossable verdict equals the truth's / n (a miss is wrong)"},
       {"unsafe_rate", "runs saying crossable where the truth is not, or with step_height < true height + clearance / n"},
       {"sigma_z_budget_mm", "Z^2 sigma_d / (f B) at the obstacle's median true depth, sigma_d = nominal"},
+      {"disparity_epe_px", "mean |d - d_true| (px) in the true box's pixels, over detected runs"},
+      {"dense_disparity", "over every run with a disparity map (runs): coverage (share of pixels with an estimate) "
+                          "and EPE (mean |d - d_true| px over them) in the true box's pixels and on the floor the "
+                          "right camera sees too"},
       {"runs", "runs.json (all fields) and runs.csv beside this file"}};
   json overall = json::object(), factors = json::object();
   for (const auto& m : methods) overall[m] = ToJson(ComputeStats(SelectRuns(table, m)));

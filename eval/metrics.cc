@@ -152,16 +152,20 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
       r.disp_bad1 = dm.BadValid(1.0);
       r.disp_bad2 = dm.BadValid(2.0);
     }
-    r.disp_coverage = dm.coverage;
+    if (dm.evaluated > 0) r.disp_coverage = dm.coverage;  // no pixel of the box with truth: none
   }
 
   // Dense disparity on the visible floor: the floor's pixels that the right camera sees
   // too (the occlusion mask, when the pair has one) and that have a true disparity.
-  if (!pair.mask_left.empty() && !m.disparity.empty() && !pair.disp0.empty() &&
-      m.disparity.size() == pair.disp0.size() && pair.mask_left.size() == pair.disp0.size()) {
+  // An occlusion mask of another type or size leaves the figures out rather than wrong
+  // (LoadPairFolder refuses such a file).
+  const bool occlusion_ok = pair.occlusion_left.empty() ||
+                            (pair.occlusion_left.type() == CV_8UC1 && pair.occlusion_left.size() == pair.disp0.size());
+  if (occlusion_ok && pair.mask_left.channels() == 1 && m.disparity.type() == CV_32FC1 &&
+      pair.disp0.type() == CV_32FC1 && m.disparity.size() == pair.disp0.size() &&
+      pair.mask_left.size() == pair.disp0.size()) {
     cv::Mat floor = pair.mask_left == 0;
-    if (pair.occlusion_left.type() == CV_8UC1 && pair.occlusion_left.size() == floor.size())
-      floor &= pair.occlusion_left == 0;
+    if (!pair.occlusion_left.empty()) floor &= pair.occlusion_left == 0;
     long evaluated = 0, covered = 0, bad1 = 0;
     double err = 0;
     for (int y = 0; y < floor.rows; ++y) {
@@ -277,6 +281,7 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
   if (nz) s.obstacle_z = z / nz;
   if (nepe) s.disp_epe = epe / nepe;
   if (niou) s.seg_iou = iou / niou;
+  s.disp_runs = std::max(dn[0], dn[2]);
   double* dmean[4] = {&s.box_disp_coverage, &s.box_disp_epe, &s.floor_disp_coverage, &s.floor_disp_epe};
   for (int i = 0; i < 4; ++i)
     if (dn[i]) *dmean[i] = dsum[i] / dn[i];
@@ -315,7 +320,8 @@ json ToJson(const GroupStats& s) {
   j["obstacle_z_m"] = JsonNumber(s.obstacle_z);
   j["disparity_epe_px"] = JsonNumber(s.disp_epe);
   j["segmentation_iou"] = JsonNumber(s.seg_iou);
-  j["dense_disparity"] = {{"box", {{"coverage", JsonNumber(s.box_disp_coverage)}, {"epe_px", JsonNumber(s.box_disp_epe)}}},
+  j["dense_disparity"] = {{"runs", s.disp_runs},
+                          {"box", {{"coverage", JsonNumber(s.box_disp_coverage)}, {"epe_px", JsonNumber(s.box_disp_epe)}}},
                           {"floor", {{"coverage", JsonNumber(s.floor_disp_coverage)}, {"epe_px", JsonNumber(s.floor_disp_epe)}}}};
   j["ms_per_pair"] = JsonNumber(s.ms_mean);
   return j;

@@ -107,6 +107,7 @@ struct GroupStats {
   // Dense disparity over every run that has it, detected or not (means): in the true
   // box (coverage, EPE px) and on the visible floor.
   double box_disp_coverage = NAN, box_disp_epe = NAN, floor_disp_coverage = NAN, floor_disp_epe = NAN;
+  int disp_runs = 0;  // runs with a coverage figure (box or floor): the means' n
   double ms_mean = NAN;
 };
 

@@ -214,16 +214,16 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   // Dense disparity per condition (issue 12): where each method's disparity map covers
   // the true box and the visible floor, and how far off it is there.
   md << "## Dense disparity in the box and on the floor, per condition\n\n";
-  md << "Over every run (detected or not) whose method leaves a disparity map. *Box*: the true box's pixels in "
+  md << "Means over every run (detected or not) whose method leaves a disparity map; *runs*: how many. *Box*: the true box's pixels in "
         "`mask_left`; *floor*: the floor's pixels the right camera sees too (`occlusion_left`). *Coverage*: the "
         "share of them with an estimate; *EPE*: mean |d - d_true| (px) over those, as the Middlebury SDK's avgerr.\n\n";
   for (const auto& [name, labels] : factors) {
     md << "### `" << name << "`\n\n| " << name
-       << " | method | n | box coverage | box EPE px | floor coverage | floor EPE px |\n|---|---|---|---|---|---|---|\n";
+       << " | method | runs | box coverage | box EPE px | floor coverage | floor EPE px |\n|---|---|---|---|---|---|---|\n";
     for (const auto& l : labels)
       for (const auto& m : methods) {
         const GroupStats s = ComputeStats(SelectRuns(t, m, name, l));
-        md << "| " << l << " | " << m << " | " << s.n << " | " << Pct(s.box_disp_coverage) << " | "
+        md << "| " << l << " | " << m << " | " << s.disp_runs << " | " << Pct(s.box_disp_coverage) << " | "
            << F(s.box_disp_epe, 3) << " | " << Pct(s.floor_disp_coverage) << " | " << F(s.floor_disp_epe, 3) << " |\n";
       }
     md << "\n";

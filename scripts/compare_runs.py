@@ -26,19 +26,25 @@ def load_csv(path):
 def compare_csv(a, b, shown):
     ha, ra = load_csv(a)
     hb, rb = load_csv(b)
+    # Columns of one file only (a newer version adds some) count as one difference; the
+    # columns both have are compared.
+    diffs = 0
     if ha != hb:
-        print(f"runs.csv: columns differ: {sorted(set(ha) ^ set(hb))}")
-        return 1
-    diffs = int(len(ra) != len(rb))
-    if diffs:
+        print(f"runs.csv: columns only in {a}: {[n for n in ha if n not in hb]}, only in {b}: "
+              f"{[n for n in hb if n not in ha]}")
+        diffs += 1
+    shared = [n for n in ha if n in hb]
+    ia, ib = [ha.index(n) for n in shared], [hb.index(n) for n in shared]
+    if len(ra) != len(rb):
+        diffs += 1
         print(f"runs.csv: {len(ra)} vs {len(rb)} rows")
     for ka, (x, y) in enumerate(zip(ra, rb)):
-        for name, u, v in zip(ha, x, y):
+        for name, u, v in zip(shared, [x[i] for i in ia], [y[i] for i in ib]):
             if u != v:
                 diffs += 1
                 if diffs <= shown:
                     print(f"runs.csv row {ka + 1} ({x[0]}, {x[2]}): {name}: {u!r} vs {v!r}")
-    print(f"runs.csv: {min(len(ra), len(rb))} rows x {len(ha)} columns compared (ms_* dropped), {diffs} differences")
+    print(f"runs.csv: {min(len(ra), len(rb))} rows x {len(shared)} columns compared (ms_* dropped), {diffs} differences")
     return diffs
 
 
@@ -47,8 +53,14 @@ def compare_json(a, b, shown):
     rb = json.load(open(b))["runs"]
     diffs = int(len(ra) != len(rb))
     fields = 0
+    # Fields that only one file's runs have (a newer version adds some): one difference.
+    only_a = set().union(*[set(x) for x in ra]) - set().union(*[set(y) for y in rb]) if ra and rb else set()
+    only_b = set().union(*[set(y) for y in rb]) - set().union(*[set(x) for x in ra]) if ra and rb else set()
+    if only_a or only_b:
+        diffs += 1
+        print(f"runs.json: fields only in {a}: {sorted(only_a)}, only in {b}: {sorted(only_b)}")
     for x, y in zip(ra, rb):
-        keys = (set(x) | set(y)) - TIMING_FIELDS
+        keys = (set(x) | set(y)) - TIMING_FIELDS - only_a - only_b
         fields += len(keys)
         for k in sorted(keys):
             if x.get(k) != y.get(k):

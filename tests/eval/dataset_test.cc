@@ -143,6 +143,20 @@ TEST(Dataset, ManifestResumeAndKitti) {
   r = GenerateDataset(sweep, o);
   EXPECT_EQ(r.rendered, 0);
   EXPECT_EQ(r.skipped, 3);
+
+  // Read back, a pair has its occlusion mask (the floor's dense-disparity figures leave the
+  // hidden pixels out); one of another type is refused, naming the file.
+  const render::StereoPair back = LoadPairFolder(o.out_dir + "/tiny_0");
+  EXPECT_EQ(back.occlusion_left.type(), CV_8UC1);
+  EXPECT_EQ(back.occlusion_left.size(), back.mask_left.size());
+  EXPECT_GT(cv::countNonZero(back.occlusion_left), 0);
+  WriteImageAtomic(o.out_dir + "/tiny_0/occlusion_left.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(0, 0, 0)));
+  try {
+    LoadPairFolder(o.out_dir + "/tiny_0");
+    ADD_FAILURE() << "an occlusion mask of the wrong type was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("occlusion_left.png"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Dataset, ShardsTogetherFillTheDataset) {

@@ -133,6 +133,9 @@ TEST(Metrics, FloorDisparityOverTheVisibleFloor) {
   t.AddRun(r);
   const std::string csv = RunsCsv(t);
   EXPECT_NE(csv.find("ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage\n"), std::string::npos);
+  const size_t eol = csv.find('\n');  // every row has the header's fields (none is quoted here)
+  EXPECT_EQ(std::count(csv.begin(), csv.begin() + eol, ','), std::count(csv.begin() + eol + 1, csv.end(), ','));
+  EXPECT_EQ(s.disp_runs, 2);
   EXPECT_EQ(RunsFromJson(RunsJson(t), "runs.json").runs.at(0).floor_disp_bad1, r.floor_disp_bad1);
 }
 
