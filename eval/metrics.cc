@@ -141,10 +141,14 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     break;
   }
 
-  // Dense disparity in the true box's region, as the Middlebury SDK scores it.
-  if (!gt_mask.empty() && !m.disparity.empty() && !pair.disp0.empty() && m.disparity.size() == pair.disp0.size()) {
-    EvalDispOptions eo;
-    eo.bad_thresholds = {0.5, 1.0, 2.0};
+  // Dense disparity, as the Middlebury SDK scores it, in the true box's region and on the
+  // visible floor: the floor's pixels that the right camera sees too (the occlusion mask,
+  // when the pair has one; one of another type or size leaves the floor's figures out,
+  // and LoadPairFolder refuses such a file).
+  const bool have_disparity = !m.disparity.empty() && !pair.disp0.empty() && m.disparity.size() == pair.disp0.size();
+  EvalDispOptions eo;
+  eo.bad_thresholds = {0.5, 1.0, 2.0};
+  if (have_disparity && !gt_mask.empty()) {
     const DisparityMetrics dm = EvaluateDisparity(m.disparity, pair.disp0, gt_mask, eo);
     if (dm.covered > 0) {
       r.disp_epe = dm.avgerr;
@@ -154,36 +158,14 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     }
     if (dm.evaluated > 0) r.disp_coverage = dm.coverage;  // no pixel of the box with truth: none
   }
-
-  // Dense disparity on the visible floor: the floor's pixels that the right camera sees
-  // too (the occlusion mask, when the pair has one) and that have a true disparity.
-  // An occlusion mask of another type or size leaves the figures out rather than wrong
-  // (LoadPairFolder refuses such a file).
   const bool occlusion_ok = pair.occlusion_left.empty() ||
                             (pair.occlusion_left.type() == CV_8UC1 && pair.occlusion_left.size() == pair.disp0.size());
-  if (occlusion_ok && pair.mask_left.channels() == 1 && m.disparity.type() == CV_32FC1 &&
-      pair.disp0.type() == CV_32FC1 && m.disparity.size() == pair.disp0.size() &&
-      pair.mask_left.size() == pair.disp0.size()) {
+  if (have_disparity && occlusion_ok && pair.mask_left.channels() == 1 && pair.mask_left.size() == pair.disp0.size()) {
     cv::Mat floor = pair.mask_left == 0;
     if (!pair.occlusion_left.empty()) floor &= pair.occlusion_left == 0;
-    long evaluated = 0, covered = 0, bad1 = 0;
-    double err = 0;
-    for (int y = 0; y < floor.rows; ++y) {
-      const uchar* f = floor.ptr<uchar>(y);
-      const float* g = pair.disp0.ptr<float>(y);
-      const float* d = m.disparity.ptr<float>(y);
-      for (int x = 0; x < floor.cols; ++x) {
-        if (!f[x] || !std::isfinite(g[x])) continue;
-        ++evaluated;
-        if (!std::isfinite(d[x]) || d[x] < 0) continue;
-        ++covered;
-        const double e = std::abs(double(d[x]) - g[x]);
-        err += e;
-        bad1 += e > 1.0;
-      }
-    }
-    if (evaluated > 0) r.floor_disp_coverage = double(covered) / evaluated;
-    if (covered > 0) r.floor_disp_epe = err / covered, r.floor_disp_bad1 = 100.0 * bad1 / covered;
+    const DisparityMetrics dm = EvaluateDisparity(m.disparity, pair.disp0, floor, eo);
+    if (dm.covered > 0) r.floor_disp_epe = dm.avgerr, r.floor_disp_bad1 = dm.BadValid(1.0);
+    if (dm.evaluated > 0) r.floor_disp_coverage = dm.coverage;
   }
 
   // Analytic budget at the obstacle: sigma_Z = Z^2 sigma_d / (f B).

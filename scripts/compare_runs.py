@@ -54,8 +54,8 @@ def compare_json(a, b, shown):
     diffs = int(len(ra) != len(rb))
     fields = 0
     # Fields that only one file's runs have (a newer version adds some): one difference.
-    only_a = set().union(*[set(x) for x in ra]) - set().union(*[set(y) for y in rb]) if ra and rb else set()
-    only_b = set().union(*[set(y) for y in rb]) - set().union(*[set(x) for x in ra]) if ra and rb else set()
+    keys_a, keys_b = set().union(*ra), set().union(*rb)
+    only_a, only_b = (keys_a - keys_b, keys_b - keys_a) if ra and rb else (set(), set())
     if only_a or only_b:
         diffs += 1
         print(f"runs.json: fields only in {a}: {sorted(only_a)}, only in {b}: {sorted(only_b)}")
