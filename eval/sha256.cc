@@ -4,6 +4,12 @@
 #include <fstream>
 #include <vector>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <cpuid.h>
+#include <immintrin.h>
+#define STEPOVER_SHA_NI 1
+#endif
+
 #include "core/error.h"
 
 namespace stepover::eval {
@@ -19,10 +25,82 @@ constexpr uint32_t kK[64] = {
     0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2};
 
 inline uint32_t Rotr(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
+
+#ifdef STEPOVER_SHA_NI
+// The x86 SHA extensions (Intel since Goldmont and Ice Lake, AMD since Zen): CPUID leaf 7,
+// EBX bit 29, with SSSE3 and SSE4.1 (CPUID leaf 1, ECX bits 9 and 19) for the shuffles.
+bool CpuHasShaNi() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (!__get_cpuid(1, &a, &b, &c, &d) || !(c & (1u << 9)) || !(c & (1u << 19))) return false;
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d)) return false;
+  return (b & (1u << 29)) != 0;
+}
+
+// FIPS 180-4's compression function on `n` 64-byte blocks with the SHA-NI instructions.
+// The state is kept as the instructions want it, (A, B, E, F) and (C, D, G, H); each
+// SHA256RNDS2 does two rounds, and SHA256MSG1 / MSG2 extend the message schedule four
+// words at a time: W[t..t+3] = MSG2(MSG1(W[t-16..], W[t-12..]) + W[t-7..t-4], W[t-4..]).
+__attribute__((target("sha,sse4.1,ssse3"))) void BlocksShaNi(uint32_t h[8], const uint8_t* p, size_t n) {
+  const __m128i kByteSwap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+  __m128i dcba = _mm_loadu_si128(reinterpret_cast<const __m128i*>(h));
+  __m128i hgfe = _mm_loadu_si128(reinterpret_cast<const __m128i*>(h + 4));
+  const __m128i cdab = _mm_shuffle_epi32(dcba, 0xB1);
+  const __m128i efgh = _mm_shuffle_epi32(hgfe, 0x1B);
+  __m128i abef = _mm_alignr_epi8(cdab, efgh, 8);
+  __m128i cdgh = _mm_blend_epi16(efgh, cdab, 0xF0);
+  for (; n > 0; --n, p += 64) {
+    const __m128i abef0 = abef, cdgh0 = cdgh;
+    __m128i w[4];
+    for (int i = 0; i < 4; ++i)
+      w[i] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16 * i)), kByteSwap);
+    for (int g = 0; g < 16; ++g) {  // rounds 4 g .. 4 g + 3; w[g % 4] holds W[4 g .. 4 g + 3]
+      __m128i wk = _mm_add_epi32(w[g & 3], _mm_loadu_si128(reinterpret_cast<const __m128i*>(kK + 4 * g)));
+      cdgh = _mm_sha256rnds2_epu32(cdgh, abef, wk);
+      wk = _mm_shuffle_epi32(wk, 0x0E);
+      abef = _mm_sha256rnds2_epu32(abef, cdgh, wk);
+      if (g < 12) {  // W[4 g + 16 .. 4 g + 19] replaces W[4 g .. 4 g + 3]
+        __m128i t = _mm_sha256msg1_epu32(w[g & 3], w[(g + 1) & 3]);
+        t = _mm_add_epi32(t, _mm_alignr_epi8(w[(g + 3) & 3], w[(g + 2) & 3], 4));
+        w[g & 3] = _mm_sha256msg2_epu32(t, w[(g + 3) & 3]);
+      }
+    }
+    abef = _mm_add_epi32(abef, abef0);
+    cdgh = _mm_add_epi32(cdgh, cdgh0);
+  }
+  const __m128i feba = _mm_shuffle_epi32(abef, 0x1B);
+  const __m128i dchg = _mm_shuffle_epi32(cdgh, 0xB1);
+  dcba = _mm_blend_epi16(feba, dchg, 0xF0);
+  hgfe = _mm_alignr_epi8(dchg, feba, 8);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(h), dcba);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(h + 4), hgfe);
+}
+#endif
 }  // namespace
 
+bool Sha256::HardwareAvailable() {
+#ifdef STEPOVER_SHA_NI
+  static const bool has = CpuHasShaNi();
+  return has;
+#else
+  return false;
+#endif
+}
+
+Sha256::Sha256(bool use_hardware) : Sha256() { hardware_ = use_hardware && HardwareAvailable(); }
+
 Sha256::Sha256()
-    : h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19} {}
+    : h_{0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19},
+      hardware_(HardwareAvailable()) {}
+
+void Sha256::Blocks(const uint8_t* p, size_t n) {
+#ifdef STEPOVER_SHA_NI
+  if (hardware_) {
+    BlocksShaNi(h_, p, n);
+    return;
+  }
+#endif
+  for (; n > 0; --n, p += 64) Block(p);
+}
 
 void Sha256::Block(const uint8_t* p) {
   uint32_t w[64];
@@ -47,14 +125,15 @@ void Sha256::Update(const void* data, size_t size) {
   length_ += size;
   while (size > 0) {
     if (buffered_ == 0 && size >= 64) {
-      Block(p);
-      p += 64, size -= 64;
+      const size_t n = size / 64;
+      Blocks(p, n);
+      p += 64 * n, size -= 64 * n;
       continue;
     }
     const size_t take = std::min(size, 64 - buffered_);
     std::memcpy(buffer_ + buffered_, p, take);
     buffered_ += take, p += take, size -= take;
-    if (buffered_ == 64) Block(buffer_), buffered_ = 0;
+    if (buffered_ == 64) Blocks(buffer_, 1), buffered_ = 0;
   }
 }
 

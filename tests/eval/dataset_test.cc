@@ -46,6 +46,31 @@ TEST(Sha256, KnownVectors) {
   EXPECT_EQ(h.HexDigest(), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
+// The SHA-NI blocks and the portable ones agree, on every length around the block and
+// padding boundaries and on large buffers fed whole (many blocks per call) or in pieces.
+TEST(Sha256, HardwareAndPortableAgree) {
+  std::mt19937 rng(11);
+  std::string data(70000, '\0');
+  for (auto& c : data) c = static_cast<char>(rng());
+  auto digest = [&](bool hw, size_t n, size_t piece) {
+    Sha256 h(hw);
+    for (size_t at = 0; at < n; at += piece) h.Update(data.data() + at, std::min(piece, n - at));
+    return h.HexDigest();
+  };
+  for (bool hw : {false, true}) {  // the known vectors both ways
+    Sha256 a(hw);
+    a.Update(std::string("abc"));
+    EXPECT_EQ(a.HexDigest(), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad") << hw;
+    Sha256 b(hw);
+    b.Update(std::string(1000000, 'a'));
+    EXPECT_EQ(b.HexDigest(), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0") << hw;
+  }
+  for (size_t n = 0; n <= 200; ++n) EXPECT_EQ(digest(true, n, n + 1), digest(false, n, n + 1)) << n;
+  for (size_t piece : {1, 63, 64, 65, 4096, 70000})
+    EXPECT_EQ(digest(true, data.size(), piece), digest(false, data.size(), piece)) << piece;
+  if (!Sha256::HardwareAvailable()) GTEST_LOG_(INFO) << "no SHA-NI on this CPU: both digests were the portable code's";
+}
+
 TEST(Kitti, DisparityPngRoundTrip) {
   cv::Mat d(37, 53, CV_32FC1);
   std::mt19937 rng(3);
