@@ -102,6 +102,33 @@ class Matcher {
   int r_;
 };
 
+// The ZNCC of (x, y, d) as Matcher::Zncc gives it, remembered: growing asks for the same
+// scores again and again (a pixel is tried from each accepted neighbour, at the same few
+// disparities, and the sub-pixel step asks for d - 1, d, d + 1 once more). Four slots per
+// pixel of `region`, direct-mapped by d mod 4, so the four consecutive disparities around
+// a pixel's never evict each other; elsewhere the matcher is asked directly.
+class ZnccCache {
+ public:
+  ZnccCache(Matcher* m, const cv::Rect& region)
+      : m_(m), region_(region), slots_(static_cast<size_t>(region.area()) * 4, Slot{kEmpty, 0.0f}) {}
+  float Zncc(int x, int y, int d) {
+    if (!region_.contains(cv::Point(x, y)) || d == kEmpty) return m_->Zncc(x, y, d);
+    Slot& s = slots_[(static_cast<size_t>(y - region_.y) * region_.width + (x - region_.x)) * 4 + (d & 3)];
+    if (s.d != d) s = Slot{d, m_->Zncc(x, y, d)};
+    return s.z;
+  }
+
+ private:
+  static constexpr int kEmpty = std::numeric_limits<int>::min();
+  struct Slot {
+    int d;
+    float z;
+  };
+  Matcher* m_;
+  cv::Rect region_;
+  std::vector<Slot> slots_;
+};
+
 }  // namespace
 
 void GridSeedOptions::Check() const {
@@ -154,7 +181,8 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   RegionGrowingResult out;
   out.seeds_given = static_cast<int>(seeds.size());
   out.mask_area = mask.empty() ? W * H : cv::countNonZero(mask);
-  Matcher m(left, right, o);
+  Matcher matcher(left, right, o);
+  ZnccCache m(&matcher, mask.empty() ? cv::Rect(0, 0, W, H) : cv::boundingRect(mask));
   cv::Mat disp_int(H, W, CV_32S, cv::Scalar(std::numeric_limits<int>::min()));
   cv::Mat right_taken = cv::Mat::zeros(H, W, CV_8U);
   auto in_mask = [&](int x, int y) { return mask.empty() || mask.at<uchar>(y, x) != 0; };
@@ -168,7 +196,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
     const int d0 = static_cast<int>(std::lround(s.disparity));
     Candidate best{-2.0f, x, y, d0};
     for (int d = d0 - 1; d <= d0 + 1; ++d) {
-      if (!d_ok(d) || !m.Inside(x, y, d) || !m.Textured(x, y, d)) continue;
+      if (!d_ok(d) || !matcher.Inside(x, y, d) || !matcher.Textured(x, y, d)) continue;
       const float z = m.Zncc(x, y, d);
       if (z > best.score) best = Candidate{z, x, y, d};
     }
@@ -198,7 +226,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
       if (disp_int.at<int>(y, x) != std::numeric_limits<int>::min()) continue;
       Candidate best{-2.0f, x, y, 0};
       for (int d = c.d - o.max_disparity_step; d <= c.d + o.max_disparity_step; ++d) {
-        if (!d_ok(d) || !m.Inside(x, y, d) || !m.Textured(x, y, d)) continue;
+        if (!d_ok(d) || !matcher.Inside(x, y, d) || !matcher.Textured(x, y, d)) continue;
         if (o.uniqueness && right_taken.at<uchar>(y, x - d)) continue;
         const float z = m.Zncc(x, y, d);
         if (z > best.score) best = Candidate{z, x, y, d};
@@ -229,7 +257,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
           std::vector<float> z(2 * K + 1);
           int best = -1;
           for (int k = -K; k <= K; ++k) {
-            z[k + K] = m.ZnccInterp(x, y, dd + k * step * 0.5);
+            z[k + K] = matcher.ZnccInterp(x, y, dd + k * step * 0.5);
             if (best < 0 || z[k + K] > z[best]) best = k + K;
           }
           if (best > 0 && best < 2 * K && z[best - 1] > -2.0f && z[best + 1] > -2.0f) {
@@ -277,7 +305,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
       }
     out.disparity = keep;
   }
-  out.zncc_evaluations = m.evaluations;
+  out.zncc_evaluations = matcher.evaluations;
   out.ms = timer.ms();
   return out;
 }
