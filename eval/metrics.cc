@@ -141,6 +141,11 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     break;
   }
 
+  for (const auto& s : m.stages)
+    if (s.name == "floor_fit" && s.figures.is_object() && s.figures.contains("source") &&
+        s.figures["source"].is_string())
+      r.floor_source = s.figures["source"].get<std::string>();
+
   // Dense disparity, as the Middlebury SDK scores it, in the true box's region and on the
   // visible floor: the floor's pixels that the right camera sees too (the occlusion mask,
   // when the pair has one; one of another type or size leaves the floor's figures out,
@@ -356,7 +361,7 @@ std::string RunsCsv(const RunTable& t) {
          ",seg_iou,keypoints,matches,inliers,disp_epe_px,disp_bad05_pct,disp_bad1_pct,disp_bad2_pct,disp_coverage"
          ",obstacle_z_m,sigma_z_budget_mm,sigma_z_from_epe_mm";
   for (const auto& s : stages) out << ",ms_" << CsvEscape(s);
-  out << ",ms_total,ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage\n";
+  out << ",ms_total,ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage,floor_source\n";
   for (const auto& r : t.runs) {
     out << CsvEscape(r.scene) << "," << r.index << "," << r.method;
     for (const auto& f : t.factor_names) out << "," << CsvValue(r.Lookup(f));
@@ -382,7 +387,7 @@ std::string RunsCsv(const RunTable& t) {
     }
     out << "," << CsvNumber(r.total_ms, 4) << "," << CsvNumber(r.render_ms, 4);
     for (double v : {r.floor_disp_epe, r.floor_disp_bad1, r.floor_disp_coverage}) out << "," << CsvNumber(v);
-    out << "\n";
+    out << "," << CsvEscape(r.floor_source) << "\n";
   }
   return out.str();
 }
@@ -424,6 +429,7 @@ json RunJson(const RunRecord& r) {
     o["floor_disp_epe"] = JsonNumber(r.floor_disp_epe);
     o["floor_disp_bad1"] = JsonNumber(r.floor_disp_bad1);
     o["floor_disp_coverage"] = JsonNumber(r.floor_disp_coverage);
+    o["floor_source"] = r.floor_source.empty() ? json() : json(r.floor_source);
     o["obstacle_z"] = JsonNumber(r.obstacle_z);
     o["sigma_z_budget"] = JsonNumber(r.sigma_z_budget);
     o["sigma_z_epe"] = JsonNumber(r.sigma_z_epe);
@@ -538,6 +544,7 @@ RunTable RunsFromJson(const json& j, const std::string& file) {
     r.floor_disp_epe = FromJsonNumber(o.value("floor_disp_epe", json()));
     r.floor_disp_bad1 = FromJsonNumber(o.value("floor_disp_bad1", json()));
     r.floor_disp_coverage = FromJsonNumber(o.value("floor_disp_coverage", json()));
+    if (o.contains("floor_source") && o["floor_source"].is_string()) r.floor_source = o["floor_source"].get<std::string>();
     r.obstacle_z = FromJsonNumber(o.value("obstacle_z", json()));
     r.sigma_z_budget = FromJsonNumber(o.value("sigma_z_budget", json()));
     r.sigma_z_epe = FromJsonNumber(o.value("sigma_z_epe", json()));

@@ -53,6 +53,10 @@ struct RunRecord {
   // The same on the visible floor (mask_left 0, not hidden from the right camera): mean
   // |d - gt| and bad-1 % over the covered pixels, the covered fraction (issue 12).
   double floor_disp_epe = NAN, floor_disp_bad1 = NAN, floor_disp_coverage = NAN;
+  // Where the method's floor plane came from, as its floor_fit stage says: "fitted" (from
+  // the cloud) or "calib" (calib.yml's prior, the fit refused); empty for a method with no
+  // such stage, or a run that stopped before it.
+  std::string floor_source;
   double obstacle_z = NAN;       // median true depth over the obstacle (m)
   double sigma_z_budget = NAN;   // Z^2 sigma_d / (f B) with the nominal sigma_d (m)
   double sigma_z_epe = NAN;      // the same with the measured EPE as sigma_d (m)

@@ -158,6 +158,38 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   }
   md << "\n";
 
+  // Where each method's floor plane came from (issue 12 item 3: the floor from the cloud,
+  // the prior a prior): how often the fit was refused for calib.yml's, and what each costs.
+  {
+    bool any = false;
+    for (const auto& r : t.runs) any = any || !r.floor_source.empty();
+    if (any) {
+      md << "## The floor plane: fitted to the cloud, or calib.yml's\n\n"
+            "`fitted`: the plane the method fitted to its full-frame cloud; `calib`: the fit was refused (too far "
+            "from calib.yml's belief, or too few floor points) and calib.yml's floor was used. A method that stops "
+            "before its floor stage has none. Errors as above; coverage: the fraction of the detected runs with "
+            "|error| within 1 and 2 of its sigma, per axis.\n\n"
+            "| method | floor | n | detected | L p95 mm | W p95 mm | H p95 mm | within 1 sigma L / W / H | "
+            "within 2 sigma L / W / H | unsafe |\n|---|---|---|---|---|---|---|---|---|---|\n";
+      for (const auto& m : methods)
+        for (const char* source : {"fitted", "calib"}) {
+          std::vector<const RunRecord*> runs;
+          for (const RunRecord* r : SelectRuns(t, m))
+            if (r->floor_source == source) runs.push_back(r);
+          if (runs.empty()) continue;
+          const GroupStats g = ComputeStats(runs);
+          md << "| " << m << " | " << source << " | " << g.n << " | " << Pct(g.detection_rate);
+          for (int a = 0; a < 3; ++a) md << " | " << F(g.axis[a].abs_p95);
+          for (int k = 0; k < 2; ++k) {
+            md << " |";
+            for (int a = 0; a < 3; ++a) md << (a ? " / " : " ") << Pct(g.sigma_coverage[a].within[k]);
+          }
+          md << " | " << Pct(g.unsafe_rate) << " |\n";
+        }
+      md << "\n";
+    }
+  }
+
   // Table I.
   const PaperTable1& t1 = kPaperTable1;
   md << "## The paper's Table I beside both methods on `paper_box`\n\n";

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include "core/calib.h"
+#include "eval/evaluate.h"
 #include "eval/metrics.h"
+#include "eval/report.h"
 
 namespace stepover::eval {
 namespace {
@@ -132,11 +134,68 @@ TEST(Metrics, FloorDisparityOverTheVisibleFloor) {
   RunTable t;
   t.AddRun(r);
   const std::string csv = RunsCsv(t);
-  EXPECT_NE(csv.find("ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage\n"), std::string::npos);
+  EXPECT_NE(csv.find("ms_render,floor_disp_epe_px,floor_disp_bad1_pct,floor_disp_coverage,floor_source\n"),
+            std::string::npos);
   const size_t eol = csv.find('\n');  // every row has the header's fields (none is quoted here)
   EXPECT_EQ(std::count(csv.begin(), csv.begin() + eol, ','), std::count(csv.begin() + eol + 1, csv.end(), ','));
   EXPECT_EQ(s.disp_runs, 2);
   EXPECT_EQ(RunsFromJson(RunsJson(t), "runs.json").runs.at(0).floor_disp_bad1, r.floor_disp_bad1);
+}
+
+// The floor's source comes from the method's floor_fit stage; it goes to runs.csv (the
+// last column), runs.json and back, and the report splits the errors by it.
+TEST(Metrics, FloorSourceFromTheFloorStage) {
+  const render::StereoPair pair = MakePair();
+  pipeline::Measurement m;
+  m.method = "robust";
+  m.stages.push_back({"floor_fit", 1.0, {{"source", "calib"}, {"ok", false}}});
+  RunRecord calib = MakeRun(pair, m, MetricsOptions{});
+  EXPECT_EQ(calib.floor_source, "calib");
+  m.stages.back().figures["source"] = "fitted";
+  RunRecord fitted = MakeRun(pair, m, MetricsOptions{});
+  EXPECT_EQ(fitted.floor_source, "fitted");
+  pipeline::Measurement paper;
+  paper.method = "paper";
+  paper.stages.push_back({"segmentation", 1.0, {{"found", true}}});
+  RunRecord none = MakeRun(pair, paper, MetricsOptions{});
+  EXPECT_EQ(none.floor_source, "");
+
+  RunTable t;
+  for (RunRecord* r : {&fitted, &calib, &none}) {
+    r->detected = true;
+    r->meas_dim[0] = r->true_dim[0] + 0.004, r->meas_dim[1] = r->true_dim[1], r->meas_dim[2] = r->true_dim[2];
+    r->sigma_dim[0] = r->sigma_dim[1] = r->sigma_dim[2] = 0.003;
+    t.AddRun(*r);
+  }
+  const std::string csv = RunsCsv(t);
+  std::vector<std::string> lines;
+  for (size_t at = 0, eol; (eol = csv.find('\n', at)) != std::string::npos; at = eol + 1)
+    lines.push_back(csv.substr(at, eol - at));
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0].substr(lines[0].rfind(',') + 1), "floor_source");
+  EXPECT_EQ(lines[1].substr(lines[1].rfind(',') + 1), "fitted");
+  EXPECT_EQ(lines[2].substr(lines[2].rfind(',') + 1), "calib");
+  EXPECT_EQ(lines[3].substr(lines[3].rfind(',') + 1), "");
+  const RunTable back = RunsFromJson(RunsJson(t), "runs.json");
+  EXPECT_EQ(back.runs.at(0).floor_source, "fitted");
+  EXPECT_EQ(back.runs.at(1).floor_source, "calib");
+  EXPECT_EQ(back.runs.at(2).floor_source, "");
+  EXPECT_TRUE(RunsJson(t)["runs"][2]["floor_source"].is_null());
+
+  Sweep sweep;
+  sweep.name = "floor_source";
+  EvalResult result;
+  result.table = t;
+  const std::string md = MakeReport(sweep, result, {});
+  const size_t at = md.find("## The floor plane: fitted to the cloud, or calib.yml's");
+  ASSERT_NE(at, std::string::npos);
+  // One row per source the robust runs have; the paper run has none. Each error is 4 mm
+  // on L against a 3 mm sigma: within 2 sigma, not within 1.
+  EXPECT_NE(md.find("| robust | fitted | 1 | 100.0 % | 4.00 | 0.00 | 0.00 | 0.0 % / 100.0 % / 100.0 % | "
+                    "100.0 % / 100.0 % / 100.0 % |", at), std::string::npos) << md.substr(at, 900);
+  EXPECT_NE(md.find("| robust | calib | 1 |", at), std::string::npos);
+  const std::string section = md.substr(at, md.find("\n## ", at + 1) - at);
+  EXPECT_EQ(section.find("| paper |"), std::string::npos) << section;
 }
 
 TEST(Metrics, CsvHasOneRowPerRunAndFactorColumns) {
