@@ -4,7 +4,8 @@
 // visible at the call and written once.
 //   UpperMedian         sorted[n / 2]: an element of the set, the upper one of an even count
 //   Median              the mean of the two middle elements of an even count
-//   QuantileNearest     sorted[round(q (n - 1))]
+//   QuantileNearest     sorted[round(q (n - 1))]; TrackedQuantile the same over a sequence
+//                       of arrays that change little from one to the next
 //   QuantileNearestRank sorted[ceil(q n) - 1] (Middlebury's A50 .. A99)
 //   Percentile          linear interpolation between closest ranks (NumPy's default)
 // The *InPlace forms partially reorder their input (std::nth_element) and need n >= 1.
@@ -48,10 +49,49 @@ T QuantileNearestInPlace(std::vector<T>* values, double q) {
   const size_t n = values->size();
   return NthSmallestInPlace(values, std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5)));
 }
+
 // The same on a copy, or `if_empty`.
 inline double QuantileNearest(std::vector<double> values, double q, double if_empty = 0) {
   return values.empty() ? if_empty : QuantileNearestInPlace(&values, q);
 }
+
+// QuantileNearestInPlace(values, q) of a sequence of arrays whose values change a little
+// from one to the next, exactly and without selecting over every value each time: the
+// result is the rank-k order statistic, k = round(q (n - 1)); the values at most `margin`
+// beyond the last result (below it for a lower end, above for an upper one) hold it
+// whenever there are enough of them (for a lower end, more than k; all the others lie
+// beyond them), and only those are selected from. Where there are too few (the first
+// array, or a jump larger than the margin) every value is. Every array has the same
+// n >= 1 values; `upper`: q is near 1 (the candidates lie above the last result).
+class TrackedQuantile {
+ public:
+  TrackedQuantile(size_t n, double q, bool upper, double margin)
+      : n_(n), k_(std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5))), upper_(upper), margin_(margin) {}
+  double Next(const std::vector<double>& values) {
+    if (have_) {
+      c_.clear();
+      const double t = upper_ ? last_ - margin_ : last_ + margin_;
+      for (const double x : values)
+        if (upper_ ? x >= t : x <= t) c_.push_back(x);
+      // Lower end: the rank-k value is the rank-k of the candidates when they are more
+      // than k. Upper end: it is rank k - (n - |c|) among them when that is not negative.
+      if (!upper_ && c_.size() > k_) return Keep(NthSmallestInPlace(&c_, k_));
+      if (upper_ && c_.size() + k_ >= n_) return Keep(NthSmallestInPlace(&c_, k_ + c_.size() - n_));
+    }
+    c_.assign(values.begin(), values.end());
+    have_ = true;
+    return Keep(NthSmallestInPlace(&c_, k_));
+  }
+
+ private:
+  double Keep(double x) { return last_ = x; }
+  size_t n_, k_;
+  bool upper_;
+  double margin_;
+  bool have_ = false;
+  double last_ = 0;
+  std::vector<double> c_;
+};
 
 // sorted[ceil(q n) - 1] (the nearest-rank definition), q in (0, 1], of values already
 // sorted ascending; NaN for none.

@@ -141,10 +141,9 @@ RunRecord MakeRun(const render::StereoPair& pair, const pipeline::Measurement& m
     break;
   }
 
-  for (const auto& s : m.stages)
-    if (s.name == "floor_fit" && s.figures.is_object() && s.figures.contains("source") &&
-        s.figures["source"].is_string())
-      r.floor_source = s.figures["source"].get<std::string>();
+  if (const pipeline::StageReport* f = m.Stage("floor_fit"))
+    if (f->figures.is_object() && f->figures.contains("source") && f->figures["source"].is_string())
+      r.floor_source = f->figures["source"].get<std::string>();
 
   // Dense disparity, as the Middlebury SDK scores it, in the true box's region and on the
   // visible floor: the floor's pixels that the right camera sees too (the occlusion mask,

@@ -1,6 +1,7 @@
 // Order statistics (core/stats.h): each convention on small sets whose answer is
 // known by hand, so that a caller switching conventions would fail here first.
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -64,6 +65,32 @@ TEST(Stats, PercentileInterpolates) {
   EXPECT_DOUBLE_EQ(Percentile({3}, 95), 3);
   EXPECT_DOUBLE_EQ(Percentile({4, 1, 3, 2}, 50), 2.5);
   EXPECT_DOUBLE_EQ(Percentile({0, 10}, 95), 9.5);
+}
+
+// TrackedQuantile gives QuantileNearest's value on every array of a rotating point set
+// (the footprint search's use: 0.5 deg steps, the margin it sets), at both ends, with
+// ties, and across a jump larger than the margin (where it selects over every value).
+TEST(Stats, TrackedQuantileIsQuantileNearestOfEachArray) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 0.05);
+  const size_t n = 997;
+  std::vector<double> x(n), y(n);
+  for (size_t i = 0; i < n; ++i) x[i] = 0.6 + g(rng), y[i] = 0.3 * g(rng);
+  for (size_t i = 0; i < 40; ++i) x[i + 40] = x[i], y[i + 40] = y[i];  // ties
+  const double step = 0.5 * 3.14159265358979 / 180;
+  for (const double q : {0.0, 0.01, 0.1, 0.5, 0.9, 0.99, 1.0}) {
+    const bool upper = q > 0.5;
+    TrackedQuantile tracked(n, q, upper, 1.05 * step * 0.9);  // every point lies within 0.9 m
+    std::vector<double> u(n);
+    for (int k = 0; k < 400; ++k) {
+      const double th = (k == 200 ? 60 : 1) * step * k;  // one jump of far more than a step
+      for (size_t i = 0; i < n; ++i) u[i] = std::cos(th) * x[i] + std::sin(th) * y[i];
+      ASSERT_EQ(tracked.Next(u), QuantileNearest(u, q)) << "q " << q << " step " << k;
+    }
+  }
+  TrackedQuantile one(1, 0.99, true, 0.0);  // a single value, and a margin of 0
+  EXPECT_EQ(one.Next({2.0}), 2.0);
+  EXPECT_EQ(one.Next({3.0}), 3.0);
 }
 
 }  // namespace stats_test
