@@ -172,7 +172,8 @@ if want sweep; then
     if [ -f "$base/runs.csv" ]; then
       echo "runs.csv against $base/runs.csv (the committed evaluation; scripts/compare_runs.py, timings aside):"
       echo; echo '```'
-      python3 scripts/compare_runs.py "$base" "$tmp/sweep" 2>&1 | tail -n 12 || true
+      # (the temporary folder's name, which differs per run, written as <bench tmpdir>)
+      python3 scripts/compare_runs.py "$base" "$tmp/sweep" 2>&1 | tail -n 12 | sed "s#$tmp/#<bench tmpdir>/#g" || true
       echo '```'; echo
       echo "Accuracy (summary.json, per method: median and p95 of |error| of H, L, W in mm; before -> after):"
       echo; echo '```'

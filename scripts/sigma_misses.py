@@ -7,8 +7,11 @@ Over the detected robust runs that report a sigma, per axis (length, width): the
 whose |error| exceeds 2 sigma, how many of them are fits too large (error > 0) or too
 small, and how many are over 30 mm, 5-30 mm, under 5 mm off. Then the thin fits: runs whose
 fitted length or width lies in [LO, HI) m (default 0.005-0.03), with the error of their
-largest extent and the sigma of their thin one. Tabulates results/accuracy.md's figures on
-collapsed fits and on the misses."""
+largest extent and the sigma of their thin one. Then the runs over 5 mm off on length or
+width, by whether the miss is beyond 2 sigma and by the box's dense-disparity coverage
+(10 %) and segmentation IoU (0.5); the scale of the sigmas that would put 93 % within 2 sigma;
+and, where runs.csv has floor_source and prior, the 2-sigma coverage by both. Tabulates
+results/accuracy.md's figures on collapsed fits and on the misses."""
 import argparse
 import csv
 
@@ -48,6 +51,41 @@ def main():
         print(f"  fits with an extent of {1000 * lo:g}-{1000 * hi:g} mm: {len(thin)}")
         for scene, ext, worst, sig in thin:
             print(f"    {scene}: {ext:.0f} mm; largest extent {worst:.0f} mm off; thin extent's sigma {sig:.1f} mm")
+        classes(R)
+
+
+def z(r, ax):
+    return abs(float(r[f"err_{ax}_mm"])) / (1000 * float(r[f"sigma_{ax}_m"]))
+
+
+def classes(R):
+    off = [r for r in R if max(abs(float(r["err_length_mm"])), abs(float(r["err_width_mm"]))) > 5]
+    beyond = [r for r in off if max(z(r, "length"), z(r, "width")) > 2]
+    within = [r for r in off if r not in beyond]
+
+    def low_cov(r):
+        return float(r["disp_coverage"] or "nan") < 0.1
+
+    def found(r):
+        return not low_cov(r) and float(r["seg_iou"] or "nan") >= 0.5
+
+    print(f"  over 5 mm off on length or width: {len(off)}; beyond 2 sigma on one of them {len(beyond)} "
+          f"(box coverage >= 10 % and IoU >= 0.5: {sum(found(r) for r in beyond)}; coverage < 10 %: "
+          f"{sum(low_cov(r) for r in beyond)}); within 2 sigma {len(within)} (coverage < 10 %: "
+          f"{sum(low_cov(r) for r in within)})")
+    for ax in ("length", "width", "height"):
+        zs = sorted(z(r, ax) for r in R)
+        q93 = zs[min(len(zs) - 1, int(0.93 * len(zs)))]
+        print(f"  {ax}: |e| / sigma at the 93rd percentile {q93:.2f}: a sigma scale of {q93 / 2:.2f} holds "
+              f"93 % within 2 sigma, and then {100 * sum(x <= q93 / 2 for x in zs) / len(zs):.0f} % lie within 1")
+    if R and "floor_source" in R[0] and "prior" in R[0]:
+        for src in ("fitted", "calib"):
+            for prior in ("exact", "typical", "poor"):
+                g = [r for r in R if r["floor_source"] == src and r["prior"] == prior]
+                if g:
+                    cov = " ".join(f"{ax[0].upper()} {100 * sum(z(r, ax) <= 2 for r in g) / len(g):.0f} %"
+                                   for ax in ("length", "width"))
+                    print(f"  floor {src}, prior {prior}: {len(g)} runs, within 2 sigma {cov}")
 
 
 if __name__ == "__main__":
