@@ -165,14 +165,17 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
     for (const auto& r : t.runs) any = any || !r.floor_source.empty();
     if (any) {
       md << "## The floor plane: fitted to the cloud, or calib.yml's\n\n"
-            "`fitted`: the plane the method fitted to its full-frame cloud; `calib`: the fit was refused (too far "
-            "from calib.yml's belief, or too few floor points) and calib.yml's floor was used. A method that stops "
+            "`fitted`: the plane the method fitted to its full-frame cloud; `calib_updated`: the fit was refused "
+            "(too far from calib.yml's belief, too few floor points, nearly collinear ones) and calib.yml's floor, "
+            "taken as a prior, was updated by the cloud's points near it; `calib`: calib.yml's floor as it stands "
+            "(no update: too few points near it, points that make no plane, or an update beyond its sigmas). "
+            "A method that stops "
             "before its floor stage has none. Errors as above; coverage: the fraction of the detected runs with "
             "|error| within 1 and 2 of its sigma, per axis.\n\n"
             "| method | floor | n | detected | L p95 mm | W p95 mm | H p95 mm | within 1 sigma L / W / H | "
             "within 2 sigma L / W / H | unsafe |\n|---|---|---|---|---|---|---|---|---|---|\n";
       for (const auto& m : methods)
-        for (const char* source : {"fitted", "calib"}) {
+        for (const char* source : {"fitted", "calib_updated", "calib"}) {
           std::vector<const RunRecord*> runs;
           for (const RunRecord* r : SelectRuns(t, m))
             if (r->floor_source == source) runs.push_back(r);

@@ -16,7 +16,7 @@ if(STEPOVER_UNITY)
 endif()
 
 stepover_add_library(stepover_robust
-  SOURCES robust_method.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc collapsed_depth.cc
+  SOURCES robust_method.cc prior_floor.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc collapsed_depth.cc
   DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
   PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
 
@@ -26,7 +26,7 @@ foreach(t robust_box robust_floor robust_yaw robust_nobox geometry)
     DEPS stepover_robust stepover_render TIMEOUT 180)
 endforeach()
 # Unit tests on synthetic input (no rendering).
-foreach(t point_cloud obstacle_cluster box_fit floor_model obstacle_mask box_edges free_space)
+foreach(t point_cloud obstacle_cluster box_fit floor_model prior_floor obstacle_mask box_edges free_space)
   stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
     DEPS stepover_robust TIMEOUT 60)
 endforeach()

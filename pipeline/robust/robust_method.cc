@@ -193,13 +193,13 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
   // at least 1 cm and 1.5 deg): on a weakly textured floor RANSAC can take a box's face or
   // top, or the few textured patches, within the fixed tolerances (small_box_near's
   // refined disparities: a floor 39 mm high).
+  const double prior_h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
+  const double prior_tilt = (calib.pitch_sigma || calib.roll_sigma)
+                                ? std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))
+                                : o.prior_tilt_sigma_deg;
   if (o.prior_sigmas > 0 && calib.floor_plane) {
-    const double h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
-    const double tilt = (calib.pitch_sigma || calib.roll_sigma)
-                            ? std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))
-                            : o.prior_tilt_sigma_deg;
-    fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * h));
-    fo.max_prior_angle_deg = std::min(fo.max_prior_angle_deg, std::max(1.5, o.prior_sigmas * tilt));
+    fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * prior_h));
+    fo.max_prior_angle_deg = std::min(fo.max_prior_angle_deg, std::max(1.5, o.prior_sigmas * prior_tilt));
   }
   D->floor = FitFloor(D->cloud.cloud, calib, fo);
   nlohmann::json fig = D->floor.Figures();
@@ -213,8 +213,18 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
     D->floor_plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]).normalized();
     D->floor_plane.d = fp[3];
     D->floor_from_calib = true;
+    D->prior_floor = PriorFloorResult();
+    if (o.prior_floor_update) {
+      // calib.yml's floor as a prior the cloud updates; its sigmas are the ones the
+      // refusal above used, at least 0.1 mm and 0.01 deg (a belief stated exact).
+      D->prior_floor = RefineFloorWithPrior(D->cloud.cloud.xyz, D->floor_plane, std::max(1e-4, prior_h),
+                                            Deg2Rad(std::max(0.01, prior_tilt)), o.floor_correlated_points,
+                                            o.prior_floor);
+      if (D->prior_floor.applied) D->floor_plane = D->prior_floor.plane;
+      fig["prior_update"] = D->prior_floor.Figures();
+    }
   }
-  fig["source"] = D->floor_from_calib ? "calib" : "fitted";
+  fig["source"] = !D->floor_from_calib ? "fitted" : D->prior_floor.applied ? "calib_updated" : "calib";
   m->stages.push_back({"floor_fit", D->floor.ms, fig});
   D->frame = MakeFloorFrame(D->floor_plane);
   return true;
@@ -407,6 +417,17 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
   std::vector<double> dist;
   for (const auto& p : D.cluster.points) dist.push_back(std::hypot(p.x(), p.y()));
   const double distance = dist.empty() ? 0.0 : Median(dist);
+  if (D.floor_from_calib && D.prior_floor.applied) {
+    // The posterior's sigma under the obstacle: at its points' median (camera frame; a
+    // point's height above the floor does not change the plane's error there).
+    std::vector<double> xs, ys, zs;
+    for (const auto& p : D.cluster.points) {
+      const Eigen::Vector3d c = D.frame.ToCamera(p);
+      xs.push_back(c.x()), ys.push_back(c.y()), zs.push_back(c.z());
+    }
+    if (xs.empty()) return D.prior_floor.HeightSigmaAt(Eigen::Vector3d::Zero());
+    return D.prior_floor.HeightSigmaAt(Eigen::Vector3d(Median(xs), Median(ys), Median(zs)));
+  }
   if (D.floor_from_calib) {
     const double h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
     const double tilt = Deg2Rad(std::max(calib.pitch_sigma.value_or(o.prior_tilt_sigma_deg),

@@ -10,7 +10,8 @@
 //   3. "point_cloud" (after the optional "refine_triangulation"): VoxelGrid, outlier
 //      removal                                          point_cloud.h, refine_triangulation.h
 //   4. "floor_fit": the floor plane fitted by RANSAC (camera height and pitch from the
-//      images), or calib.yml's                           floor_fit.h
+//      images), or, where that fit is refused, calib.yml's as a prior the cloud's points
+//      near it update                                    floor_fit.h, prior_floor.h
 //   5. "cluster": the obstacle's points above the floor, nearest in the walking path
 //      (geometry), and its region in the image: the segmentation's mask where it agrees
 //      with them, else their own region grown through the image
@@ -33,6 +34,7 @@
 #include "pipeline/robust/collapsed_depth.h"
 #include "pipeline/robust/box_result.h"
 #include "pipeline/robust/floor_fit.h"
+#include "pipeline/robust/prior_floor.h"
 #include "pipeline/robust/obstacle_cluster.h"
 #include "pipeline/robust/point_cloud.h"
 #include "pipeline/robust/refine_triangulation.h"
@@ -150,6 +152,12 @@ struct RobustOptions {
   // When the floor cannot be fitted: use calib.yml's floor_plane (if any) instead of
   // giving up.
   bool calib_floor_fallback = true;
+  // ... updated by the cloud (prior_floor.h): the maximum a posteriori plane from the
+  // points near the believed floor and its stated sigmas (those prior_sigmas reads); the
+  // floor's height sigma under the box is then the posterior's (floor_source
+  // "calib_updated"). false: calib.yml's floor as it stands (floor_source "calib").
+  bool prior_floor_update = true;
+  PriorFloorOptions prior_floor;
   // A fitted floor further from calib.yml's than this many of its sigmas (those it states,
   // camera_height_sigma and pitch_sigma/roll_sigma, else prior_height_sigma and
   // prior_tilt_sigma_deg; at least 1 cm, 1.5 deg) is refused (within FloorFitOptions'
@@ -291,6 +299,7 @@ struct RobustDetails {
   FloorFitResult floor;
   Plane floor_plane;                // the floor measured on: the fit's, or calib.yml's
   bool floor_from_calib = false;
+  PriorFloorResult prior_floor;     // calib.yml's floor updated by the cloud (when floor_from_calib)
   FloorFrame frame;
   ObstacleClusterResult cluster;
   BoxFitResult box;

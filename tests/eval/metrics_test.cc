@@ -154,6 +154,9 @@ TEST(Metrics, FloorSourceFromTheFloorStage) {
   m.stages.back().figures["source"] = "fitted";
   RunRecord fitted = MakeRun(pair, m, MetricsOptions{});
   EXPECT_EQ(fitted.floor_source, "fitted");
+  m.stages.back().figures["source"] = "calib_updated";
+  RunRecord updated = MakeRun(pair, m, MetricsOptions{});
+  EXPECT_EQ(updated.floor_source, "calib_updated");
   pipeline::Measurement paper;
   paper.method = "paper";
   paper.stages.push_back({"segmentation", 1.0, {{"found", true}}});
@@ -161,7 +164,7 @@ TEST(Metrics, FloorSourceFromTheFloorStage) {
   EXPECT_EQ(none.floor_source, "");
 
   RunTable t;
-  for (RunRecord* r : {&fitted, &calib, &none}) {
+  for (RunRecord* r : {&fitted, &calib, &none, &updated}) {
     r->detected = true;
     r->meas_dim[0] = r->true_dim[0] + 0.004, r->meas_dim[1] = r->true_dim[1], r->meas_dim[2] = r->true_dim[2];
     r->sigma_dim[0] = r->sigma_dim[1] = r->sigma_dim[2] = 0.003;
@@ -171,11 +174,12 @@ TEST(Metrics, FloorSourceFromTheFloorStage) {
   std::vector<std::string> lines;
   for (size_t at = 0, eol; (eol = csv.find('\n', at)) != std::string::npos; at = eol + 1)
     lines.push_back(csv.substr(at, eol - at));
-  ASSERT_EQ(lines.size(), 4u);
+  ASSERT_EQ(lines.size(), 5u);
   EXPECT_EQ(lines[0].substr(lines[0].rfind(',') + 1), "floor_source");
   EXPECT_EQ(lines[1].substr(lines[1].rfind(',') + 1), "fitted");
   EXPECT_EQ(lines[2].substr(lines[2].rfind(',') + 1), "calib");
   EXPECT_EQ(lines[3].substr(lines[3].rfind(',') + 1), "");
+  EXPECT_EQ(lines[4].substr(lines[4].rfind(',') + 1), "calib_updated");
   const RunTable back = RunsFromJson(RunsJson(t), "runs.json");
   EXPECT_EQ(back.runs.at(0).floor_source, "fitted");
   EXPECT_EQ(back.runs.at(1).floor_source, "calib");
@@ -193,7 +197,12 @@ TEST(Metrics, FloorSourceFromTheFloorStage) {
   // on L against a 3 mm sigma: within 2 sigma, not within 1.
   EXPECT_NE(md.find("| robust | fitted | 1 | 100.0 % | 4.00 | 0.00 | 0.00 | 0.0 % / 100.0 % / 100.0 % | "
                     "100.0 % / 100.0 % / 100.0 % |", at), std::string::npos) << md.substr(at, 900);
-  EXPECT_NE(md.find("| robust | calib | 1 |", at), std::string::npos);
+  // The three sources in this order: fitted, calib_updated, calib.
+  const size_t upd = md.find("| robust | calib_updated | 1 |", at);
+  EXPECT_NE(upd, std::string::npos);
+  const size_t cal = md.find("| robust | calib | 1 |", at);
+  EXPECT_NE(cal, std::string::npos);
+  EXPECT_GT(cal, upd);
   const std::string section = md.substr(at, md.find("\n## ", at + 1) - at);
   EXPECT_EQ(section.find("| paper |"), std::string::npos) << section;
 }

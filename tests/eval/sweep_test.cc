@@ -422,14 +422,27 @@ TEST(BroadScenes, ARestartOnSeenFloorIsNotKept) {
 // points both cameras see, 2 cm and more inside its footprint: 25 / 76 mm too long / wide.
 // Solved again with that seen floor kept out of its footprint (silhouette_seen_floor), it
 // no longer stands on floor (below the count that flags a box too large), and measures the
-// box to a few mm; each extent's 1-sigma holds half of how far that moved it.
+// box to a few mm; each extent's 1-sigma holds half of how far that moved it. (That is on
+// calib.yml's floor as it stands, the RANSAC fit refused: prior_floor_update off. With the
+// belief updated by the cloud, the region holds no floor and the first fit measures it.)
 TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
   const BroadCase c = LoadBroadCase("broad_0_r237");
   ASSERT_FALSE(c.pair.left.empty());
   const double length = c.length, width = c.width;
   const pipeline::StereoInput& in = c.in;
+  {
+    pipeline::RobustDetails du;
+    const pipeline::Measurement mu = pipeline::MeasureRobust(in, pipeline::RobustOptions{}, &du);
+    ASSERT_EQ(mu.obstacles.size(), 1u) << mu.reason;
+    EXPECT_TRUE(du.prior_floor.applied) << du.prior_floor.reason;
+    EXPECT_FALSE(du.box.floor_refit);
+    EXPECT_NEAR(mu.obstacles[0].length, length, 0.008);
+    EXPECT_NEAR(mu.obstacles[0].width, width, 0.008);
+  }
+  pipeline::RobustOptions base;
+  base.prior_floor_update = false;
   pipeline::RobustDetails d;
-  const pipeline::Measurement m = pipeline::MeasureRobust(in, pipeline::RobustOptions{}, &d);
+  const pipeline::Measurement m = pipeline::MeasureRobust(in, base, &d);
   ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
   const pipeline::Obstacle& o = m.obstacles[0];
   EXPECT_TRUE(d.box.floor_refit);
@@ -445,7 +458,7 @@ TEST(BroadScenes, SeenFloorIsKeptOutOfTheFootprint) {
   EXPECT_GT(d.box.sigma_length, std::hypot(d.box.sigma_length_cov, 0.5 * d.box.floor_refit_shift[0]) - 1e-12);
   EXPECT_GT(d.box.sigma_width, std::hypot(d.box.sigma_width_cov, 0.5 * d.box.floor_refit_shift[1]) - 1e-12);
 
-  pipeline::RobustOptions off;
+  pipeline::RobustOptions off = base;
   off.silhouette_seen_floor = false;
   pipeline::RobustDetails d0;
   const pipeline::Measurement m0 = pipeline::MeasureRobust(in, off, &d0);

@@ -128,7 +128,20 @@ TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
   EXPECT_NEAR(m.obstacles[0].height, t.height, 0.003);
   EXPECT_NEAR(m.obstacles[0].length, t.length, 0.004);
   EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
-  EXPECT_EQ(m.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib");
+  // calib.yml's floor (exact here, believed to the default 5 mm and 0.5 deg) is updated
+  // by the cloud's points near it (the box's foot and its shadow edge, on this floor), and
+  // stays within a millimetre and half its tilt sigma (0.14 deg here).
+  EXPECT_EQ(m.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib_updated");
+  EXPECT_TRUE(d.prior_floor.applied) << d.prior_floor.reason;
+  EXPECT_LT(std::abs(d.prior_floor.height_shift), 0.001);
+  EXPECT_LT(d.prior_floor.tilt_shift_deg, 0.25);
+  EXPECT_LT(d.prior_floor.HeightSigmaAt(Eigen::Vector3d(0, 0.2, 0.5)), 0.005);
+  // Without the update, calib.yml's floor as it stands.
+  o.prior_floor_update = false;
+  RobustDetails d0;
+  const Measurement m0 = MeasureRobust(testing::InputFromPair(pair), o, &d0);
+  EXPECT_EQ(m0.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib");
+  EXPECT_FALSE(d0.prior_floor.applied);
 }
 
 TEST(RobustFloor, UntexturedFloorMeasuredOverTheFullFrame) {

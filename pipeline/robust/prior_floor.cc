@@ -1,0 +1,145 @@
+#include "pipeline/robust/prior_floor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Dense>
+
+#include "core/error.h"
+#include "core/stats.h"
+
+namespace stepover::pipeline {
+
+void PriorFloorOptions::Check() const {
+  STEPOVER_CHECK_GT(gate_sigmas, 0.0);
+  STEPOVER_CHECK_GE(min_gate, 0.0);
+  STEPOVER_CHECK_GT(tukey_c, 0.0);
+  STEPOVER_CHECK_GT(min_scale, 0.0);
+  STEPOVER_CHECK_GE(iterations, 1);
+  STEPOVER_CHECK_GE(max_points, 1);
+  STEPOVER_CHECK_GE(min_points, 3);
+  STEPOVER_CHECK_GT(max_scale_to_gate, 0.0);
+  STEPOVER_CHECK_GE(max_shift_sigmas, 0.0);
+}
+
+double PriorFloorResult::HeightSigmaAt(const Eigen::Vector3d& x) const {
+  const Eigen::Vector3d j(e1.dot(x), e2.dot(x), 1.0);
+  return std::sqrt(std::max(0.0, j.dot(covariance * j)));
+}
+
+nlohmann::json PriorFloorResult::Figures() const {
+  nlohmann::json j = {{"applied", applied},
+                      {"gated", gated},
+                      {"weight", weight},
+                      {"scale", scale},
+                      {"gate", gate},
+                      {"height_shift", height_shift},
+                      {"tilt_shift_deg", tilt_shift_deg},
+                      {"shift_sigmas", shift_sigmas},
+                      {"sigma_height", std::sqrt(std::max(0.0, covariance(2, 2)))},
+                      {"plane", {plane.n.x(), plane.n.y(), plane.n.z(), plane.d}}};
+  if (!reason.empty()) j["reason"] = reason;
+  return j;
+}
+
+PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points, const Plane& prior,
+                                      double sigma_height, double sigma_tilt, double correlated_points,
+                                      const PriorFloorOptions& options) {
+  options.Check();
+  STEPOVER_CHECK_GT(sigma_height, 0.0);
+  STEPOVER_CHECK_GT(sigma_tilt, 0.0);
+  STEPOVER_CHECK_GE(correlated_points, 1.0);
+  PriorFloorResult res;
+  const Eigen::Vector3d n0 = prior.n.normalized();
+  res.plane = {n0, prior.d};
+  // e1 along the camera's x across the normal, e2 completing the pair.
+  Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - n0 * n0.x();
+  if (e1.norm() < 1e-6) e1 = Eigen::Vector3d::UnitZ() - n0 * n0.z();
+  e1.normalize();
+  res.e1 = e1;
+  res.e2 = n0.cross(e1).normalized();
+  Eigen::Matrix3d prior_info = Eigen::Matrix3d::Zero();
+  prior_info(0, 0) = prior_info(1, 1) = 1.0 / (sigma_tilt * sigma_tilt);
+  prior_info(2, 2) = 1.0 / (sigma_height * sigma_height);
+  res.covariance = prior_info.inverse();
+
+  // The points in the gate: their prior heights h0 and Jacobians (e1.X, e2.X, 1).
+  std::vector<double> h0;
+  std::vector<Eigen::Vector3d> J;
+  std::vector<double> gates;
+  const size_t step = (points.size() + options.max_points - 1) / std::max<size_t>(1, options.max_points);
+  for (size_t i = 0; i < points.size(); i += std::max<size_t>(1, step)) {
+    const Eigen::Vector3d& x = points[i];
+    const double h = n0.dot(x) + prior.d;
+    const double r = (x - n0 * n0.dot(x)).norm();  // in-plane distance from the camera's foot
+    const double gate = std::max(options.min_gate, options.gate_sigmas * std::hypot(sigma_height, r * sigma_tilt));
+    if (!(std::abs(h) <= gate)) continue;
+    h0.push_back(h);
+    gates.push_back(gate);
+    J.emplace_back(e1.dot(x), res.e2.dot(x), 1.0);
+  }
+  res.gated = static_cast<int>(h0.size());
+  if (res.gated < options.min_points) {
+    res.reason = "only " + std::to_string(res.gated) + " points near the believed floor (< " +
+                 std::to_string(options.min_points) + "): calib.yml's floor as it stands";
+    return res;
+  }
+
+  // Start from the prior moved to the gated points' median height, then IRLS.
+  Eigen::Vector3d theta(0, 0, -Median(h0));
+  std::vector<double> r(h0.size()), w(h0.size(), 1.0), absr(h0.size());
+  Eigen::Matrix3d A = prior_info;
+  for (int it = 0; it < options.iterations; ++it) {
+    for (size_t i = 0; i < h0.size(); ++i) {
+      r[i] = h0[i] + J[i].dot(theta);
+      absr[i] = std::abs(r[i]);
+    }
+    res.scale = std::max(options.min_scale, 1.4826 * Median(absr));
+    const double c = options.tukey_c * res.scale;
+    const double info = 1.0 / (res.scale * res.scale * correlated_points);
+    A = prior_info;
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    res.weight = 0;
+    for (size_t i = 0; i < h0.size(); ++i) {
+      const double u = r[i] / c;
+      w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+      if (w[i] == 0) continue;
+      res.weight += w[i];
+      A += w[i] * info * J[i] * J[i].transpose();
+      b -= w[i] * info * h0[i] * J[i];
+    }
+    theta = A.ldlt().solve(b);
+  }
+  res.gate = Median(gates);
+  if (res.scale > options.max_scale_to_gate * res.gate) {
+    res.reason = "the points near the believed floor do not make a plane (robust scale " +
+                 std::to_string(static_cast<int>(std::lround(1000 * res.scale))) + " mm in a gate of " +
+                 std::to_string(static_cast<int>(std::lround(1000 * res.gate))) + " mm): calib.yml's floor as it stands";
+    return res;
+  }
+  res.shift_sigmas = std::sqrt(std::max(0.0, theta.dot(prior_info * theta)));
+  if (options.max_shift_sigmas > 0 && res.shift_sigmas > options.max_shift_sigmas) {
+    char b[160];
+    std::snprintf(b, sizeof b, "the points near the believed floor would move it %.1f of its sigmas (max %.1f)",
+                  res.shift_sigmas, options.max_shift_sigmas);
+    res.reason = std::string(b) + ": calib.yml's floor as it stands";
+    return res;
+  }
+  res.covariance = A.inverse();
+  const Eigen::Vector3d n = n0 + theta(0) * e1 + theta(1) * res.e2;
+  const double norm = n.norm();
+  res.plane.n = n / norm;
+  res.plane.d = (prior.d + theta(2)) / norm;
+  res.height_shift = res.plane.d - prior.d;
+  res.tilt_shift_deg = Rad2Deg(std::acos(std::clamp(res.plane.n.dot(n0), -1.0, 1.0)));
+  res.applied = res.plane.n.allFinite() && std::isfinite(res.plane.d);
+  if (!res.applied) {
+    res.reason = "the refinement gave a non-finite plane";
+    res.plane = {n0, prior.d};
+    res.covariance = prior_info.inverse();
+  }
+  return res;
+}
+
+}  // namespace stepover::pipeline
