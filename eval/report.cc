@@ -168,7 +168,7 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
             "`fitted`: the plane the method fitted to its full-frame cloud; `calib_updated`: the fit was refused "
             "(too far from calib.yml's belief, too few floor points, nearly collinear ones) and calib.yml's floor, "
             "taken as a prior, was updated by the cloud's points near it; `calib`: calib.yml's floor as it stands "
-            "(no update: too few points near it, points that make no plane, or an update beyond its sigmas). "
+            "(no update: too few points near it, or points that make no plane or scatter like mismatches). "
             "A method that stops "
             "before its floor stage has none. Errors as above; coverage: the fraction of the detected runs with "
             "|error| within 1 and 2 of its sigma, per axis.\n\n"

@@ -19,7 +19,10 @@ void PriorFloorOptions::Check() const {
   STEPOVER_CHECK_GE(iterations, 1);
   STEPOVER_CHECK_GE(max_points, 1);
   STEPOVER_CHECK_GE(min_points, 3);
-  STEPOVER_CHECK_GT(max_scale_to_gate, 0.0);
+  STEPOVER_CHECK_GT(max_gate_fraction, 0.0);
+  STEPOVER_CHECK_GT(max_noise_px, 0.0);
+  STEPOVER_CHECK_GE(disparity_sigma_px, 0.0);
+  STEPOVER_CHECK_GT(min_point_sigma, 0.0);
   STEPOVER_CHECK_GE(max_shift_sigmas, 0.0);
 }
 
@@ -34,6 +37,7 @@ nlohmann::json PriorFloorResult::Figures() const {
                       {"weight", weight},
                       {"scale", scale},
                       {"gate", gate},
+                      {"gate_fraction", gate_fraction},
                       {"height_shift", height_shift},
                       {"tilt_shift_deg", tilt_shift_deg},
                       {"shift_sigmas", shift_sigmas},
@@ -44,8 +48,8 @@ nlohmann::json PriorFloorResult::Figures() const {
 }
 
 PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points, const Plane& prior,
-                                      double sigma_height, double sigma_tilt, double correlated_points,
-                                      const PriorFloorOptions& options) {
+                                      double sigma_height, double sigma_tilt, double focal_baseline,
+                                      double correlated_points, const PriorFloorOptions& options) {
   options.Check();
   STEPOVER_CHECK_GT(sigma_height, 0.0);
   STEPOVER_CHECK_GT(sigma_tilt, 0.0);
@@ -64,18 +68,23 @@ PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points
   prior_info(2, 2) = 1.0 / (sigma_height * sigma_height);
   res.covariance = prior_info.inverse();
 
-  // The points in the gate: their prior heights h0 and Jacobians (e1.X, e2.X, 1).
-  std::vector<double> h0;
+  // The points in the gate: their prior heights h0, Jacobians (e1.X, e2.X, 1) and
+  // disparity-noise height sigmas.
+  std::vector<double> h0, sig, gates;
   std::vector<Eigen::Vector3d> J;
-  std::vector<double> gates;
-  const size_t step = (points.size() + options.max_points - 1) / std::max<size_t>(1, options.max_points);
-  for (size_t i = 0; i < points.size(); i += std::max<size_t>(1, step)) {
+  const size_t step = std::max<size_t>(1, (points.size() + options.max_points - 1) / options.max_points);
+  for (size_t i = 0; i < points.size(); i += step) {
     const Eigen::Vector3d& x = points[i];
     const double h = n0.dot(x) + prior.d;
     const double r = (x - n0 * n0.dot(x)).norm();  // in-plane distance from the camera's foot
-    const double gate = std::max(options.min_gate, options.gate_sigmas * std::hypot(sigma_height, r * sigma_tilt));
+    // A floor point's height moves with its depth Z as |n.X| / Z, and sigma_Z = Z^2 sigma_d / (f B).
+    const double noise = focal_baseline > 0 ? std::abs(n0.dot(x)) * x.z() * options.disparity_sigma_px / focal_baseline
+                                            : 0.0;
+    const double gate =
+        std::max(options.min_gate, options.gate_sigmas * std::hypot(std::hypot(sigma_height, r * sigma_tilt), noise));
     if (!(std::abs(h) <= gate)) continue;
     h0.push_back(h);
+    sig.push_back(std::max(options.min_point_sigma, noise));
     gates.push_back(gate);
     J.emplace_back(e1.dot(x), res.e2.dot(x), 1.0);
   }
@@ -86,36 +95,51 @@ PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points
     return res;
   }
 
-  // Start from the prior moved to the gated points' median height, then IRLS.
+  // Start from the prior moved to the gated points' median height, then IRLS on the
+  // residuals in units of each point's sigma, times a robust scale (the matcher's noise
+  // against the model's).
   Eigen::Vector3d theta(0, 0, -Median(h0));
-  std::vector<double> r(h0.size()), w(h0.size(), 1.0), absr(h0.size());
+  std::vector<double> r(h0.size()), z(h0.size()), frac(h0.size());
   Eigen::Matrix3d A = prior_info;
   for (int it = 0; it < options.iterations; ++it) {
     for (size_t i = 0; i < h0.size(); ++i) {
       r[i] = h0[i] + J[i].dot(theta);
-      absr[i] = std::abs(r[i]);
+      z[i] = std::abs(r[i]) / sig[i];
     }
-    res.scale = std::max(options.min_scale, 1.4826 * Median(absr));
+    res.scale = std::max(options.min_scale, 1.4826 * Median(z));
     const double c = options.tukey_c * res.scale;
-    const double info = 1.0 / (res.scale * res.scale * correlated_points);
     A = prior_info;
     Eigen::Vector3d b = Eigen::Vector3d::Zero();
     res.weight = 0;
     for (size_t i = 0; i < h0.size(); ++i) {
-      const double u = r[i] / c;
-      w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-      if (w[i] == 0) continue;
-      res.weight += w[i];
-      A += w[i] * info * J[i] * J[i].transpose();
-      b -= w[i] * info * h0[i] * J[i];
+      const double u = r[i] / (c * sig[i]);
+      const double w = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+      if (w == 0) continue;
+      res.weight += w;
+      const double info = w / (res.scale * res.scale * sig[i] * sig[i] * correlated_points);
+      A += info * J[i] * J[i].transpose();
+      b -= info * h0[i] * J[i];
     }
     theta = A.ldlt().solve(b);
   }
+  for (size_t i = 0; i < h0.size(); ++i) frac[i] = std::abs(h0[i] + J[i].dot(theta)) / gates[i];
   res.gate = Median(gates);
-  if (res.scale > options.max_scale_to_gate * res.gate) {
-    res.reason = "the points near the believed floor do not make a plane (robust scale " +
-                 std::to_string(static_cast<int>(std::lround(1000 * res.scale))) + " mm in a gate of " +
-                 std::to_string(static_cast<int>(std::lround(1000 * res.gate))) + " mm): calib.yml's floor as it stands";
+  res.gate_fraction = Median(frac);
+  if (res.gate_fraction > options.max_gate_fraction) {
+    char b[200];
+    std::snprintf(b, sizeof b,
+                  "the points near the believed floor do not make a plane (their median residual is %.2f of the "
+                  "gate, max %.2f; a median gate of %.0f mm)",
+                  res.gate_fraction, options.max_gate_fraction, 1000 * res.gate);
+    res.reason = std::string(b) + ": calib.yml's floor as it stands";
+    return res;
+  }
+  if (focal_baseline > 0 && res.scale * options.disparity_sigma_px > options.max_noise_px) {
+    char b[200];
+    std::snprintf(b, sizeof b,
+                  "the points near the believed floor scatter like mismatches (%.1f px in disparity, max %.1f)",
+                  res.scale * options.disparity_sigma_px, options.max_noise_px);
+    res.reason = std::string(b) + ": calib.yml's floor as it stands";
     return res;
   }
   res.shift_sigmas = std::sqrt(std::max(0.0, theta.dot(prior_info * theta)));

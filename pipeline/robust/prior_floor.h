@@ -24,19 +24,33 @@
 namespace stepover::pipeline {
 
 struct PriorFloorOptions {
-  // A point takes part when within gate_sigmas of the prior's height sigma at its place
-  // (hypot(sigma_height, distance x sigma_tilt)), at least min_gate (m), of the prior floor.
+  // A point takes part when within gate_sigmas of its height's sigma (the prior's there,
+  // hypot(sigma_height, in-plane distance x sigma_tilt), and the disparity noise's, for
+  // disparity_sigma_px; at least min_gate, m) of the prior floor.
   double gate_sigmas = 3.0;
   double min_gate = 0.01;
-  // Tukey biweight at tukey_c robust scales; the scale is the points' MAD about the
-  // current plane, at least min_scale (m).
+  double disparity_sigma_px = 0.25;
+  // Tukey biweight at tukey_c robust scales; residuals in units of each point's noise
+  // sigma (at least min_point_sigma, m), the scale their MAD (at least min_scale).
   double tukey_c = 4.685;
-  double min_scale = 0.001;
+  double min_point_sigma = 0.0005;
+  double min_scale = 0.5;
   int iterations = 8;
-  // Points that do not form a plane (uniform noise in the gate has a robust scale of
-  // 0.74 gate): a scale over this fraction of the gated points' median gate leaves the
-  // prior alone. Else such points, many and all "near", would outweigh the belief.
-  double max_scale_to_gate = 0.3;
+  // Points that do not make a plane: uniform in the gate, a point's residual over its
+  // gate has a median of 0.5; a floor of Gaussian noise filling its 3-sigma gate, 0.22.
+  // Over max_gate_fraction the prior stands: else such points, many and all "near",
+  // would outweigh the belief. (Before the gate took the points' own noise, a gate of the
+  // prior's sigmas alone, this was a robust scale over 0.3 of the gate: it kept the prior
+  // on 20 of the 48 refused floors of the broad tune half, and let broad r227's carpet,
+  // whose matches scatter, move a poor prior 10 mm and the width 4 -> 278 mm at 0.9.) At
+  // 0.35 it keeps 2 on the tune half, neither changed by the update.
+  double max_gate_fraction = 0.35;
+  // Points scattered like mismatches, not a measured surface: their robust scale, in
+  // disparity, over max_noise_px (SGBM's left-right check allows 1 px) leaves the prior
+  // too (with f B given). Broad tune r227, a carpet whose matches scatter 2.4 px: the
+  // update moved a poor prior 12 mm and the width 4 -> 51 mm; the other 45 updates there
+  // scatter 0.2-1.1 px.
+  double max_noise_px = 1.5;
   // A posterior further from the belief than this many of its sigmas (the Mahalanobis
   // distance of the change in height and tilt under the prior) leaves the prior as it
   // stands, as a RANSAC fit that far is refused (0: no limit). Off: at 3 the broad tune
@@ -56,8 +70,9 @@ struct PriorFloorResult {
   Plane plane;              // the posterior floor (camera frame, n up)
   int gated = 0;            // points in the gate
   double weight = 0;        // their summed robust weights
-  double scale = 0;         // robust scale of their heights (m)
+  double scale = 0;         // robust scale of their residuals (in units of their noise sigmas)
   double gate = 0;          // the gated points' median gate (m)
+  double gate_fraction = 0; // the median of their residuals over their gates, at the solution
   double height_shift = 0;  // posterior d - prior d (m)
   double tilt_shift_deg = 0;  // angle between the posterior and prior normals
   double shift_sigmas = 0;    // the change's Mahalanobis distance under the prior
@@ -69,10 +84,11 @@ struct PriorFloorResult {
 };
 
 // `points`: the cloud (left camera frame, m); `prior`: calib.yml's floor (n up);
-// `sigma_height` (m) and `sigma_tilt` (rad): its stated 1-sigma; `correlated_points`:
-// how many neighbouring points count as one observation (they share matching windows).
+// `sigma_height` (m) and `sigma_tilt` (rad): its stated 1-sigma; `focal_baseline`: f B
+// (px m) for the points' noise (0: none); `correlated_points`: how many neighbouring
+// points count as one observation (they share matching windows).
 PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points, const Plane& prior,
-                                      double sigma_height, double sigma_tilt, double correlated_points,
-                                      const PriorFloorOptions& options);
+                                      double sigma_height, double sigma_tilt, double focal_baseline,
+                                      double correlated_points, const PriorFloorOptions& options);
 
 }  // namespace stepover::pipeline

@@ -218,8 +218,8 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
       // calib.yml's floor as a prior the cloud updates; its sigmas are the ones the
       // refusal above used, at least 0.1 mm and 0.01 deg (a belief stated exact).
       D->prior_floor = RefineFloorWithPrior(D->cloud.cloud.xyz, D->floor_plane, std::max(1e-4, prior_h),
-                                            Deg2Rad(std::max(0.01, prior_tilt)), o.floor_correlated_points,
-                                            o.prior_floor);
+                                            Deg2Rad(std::max(0.01, prior_tilt)), calib.f() * calib.baseline(),
+                                            o.floor_correlated_points, o.prior_floor);
       if (D->prior_floor.applied) D->floor_plane = D->prior_floor.plane;
       fig["prior_update"] = D->prior_floor.Figures();
     }

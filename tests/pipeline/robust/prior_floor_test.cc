@@ -50,7 +50,7 @@ TEST(PriorFloor, AWrongBeliefMovesOntoTheFloorAndNotOntoABoxFoot) {
   std::uniform_real_distribution<double> h(0.0, 0.02), s(-0.1, 0.1);
   const Eigen::Vector3d foot = FloorPoints(truth, 1, 0.0, 3)[0];
   for (int i = 0; i < 600; ++i) pts.push_back(foot + Eigen::Vector3d(s(rng), 0, s(rng)) + h(rng) * truth.n);
-  const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 9.0, PriorFloorOptions());
+  const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
   ASSERT_TRUE(r.applied) << r.reason;
   EXPECT_NEAR(r.plane.d, truth.d, 0.001);
   EXPECT_LT(std::acos(std::min(1.0, r.plane.n.dot(truth.n))), Deg2Rad(0.1));
@@ -66,9 +66,9 @@ TEST(PriorFloor, PointsThatMakeNoPlaneLeaveTheBelief) {
   // Uniform in the gate: matches scattered over a textureless floor.
   std::mt19937 rng(4);
   std::vector<Eigen::Vector3d> pts = FloorPoints(prior, 2000, 0.0, 5);
-  std::uniform_real_distribution<double> off(-0.025, 0.025);
+  std::uniform_real_distribution<double> off(-0.08, 0.08);  // fills the gate (about 45 mm)
   for (auto& p : pts) p += off(rng) * prior.n;
-  const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 9.0, PriorFloorOptions());
+  const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
   EXPECT_FALSE(r.applied);
   EXPECT_NE(r.reason.find("do not make a plane"), std::string::npos) << r.reason;
   EXPECT_DOUBLE_EQ(r.plane.d, prior.d);
@@ -78,7 +78,7 @@ TEST(PriorFloor, PointsThatMakeNoPlaneLeaveTheBelief) {
 TEST(PriorFloor, TooFewPointsLeaveTheBelief) {
   const Plane prior = Believed(0.5, 0.005);
   const PriorFloorResult r =
-      RefineFloorWithPrior(FloorPoints(TrueFloor(), 10, 0.001, 6), prior, 0.01, Deg2Rad(1.0), 9.0, PriorFloorOptions());
+      RefineFloorWithPrior(FloorPoints(TrueFloor(), 10, 0.001, 6), prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
   EXPECT_FALSE(r.applied);
   EXPECT_EQ(r.gated, 10);
   EXPECT_DOUBLE_EQ(r.plane.d, prior.d);
@@ -88,7 +88,7 @@ TEST(PriorFloor, AnAlmostExactBeliefHoldsAgainstNoisyPoints) {
   // Stated sigmas of 0.1 mm and 0.01 deg: 1000 points with 3 mm noise cannot move it far.
   const Plane truth = TrueFloor();
   const Plane prior = Believed(0.0, 0.0);
-  const PriorFloorResult r = RefineFloorWithPrior(FloorPoints(truth, 1000, 0.003, 7), prior, 1e-4, Deg2Rad(0.01), 9.0,
+  const PriorFloorResult r = RefineFloorWithPrior(FloorPoints(truth, 1000, 0.003, 7), prior, 1e-4, Deg2Rad(0.01), 48.0, 9.0,
                                                   PriorFloorOptions());
   ASSERT_TRUE(r.applied) << r.reason;
   EXPECT_LT(std::abs(r.height_shift), 3e-4);
