@@ -13,6 +13,13 @@
 // with e1, e2 an orthonormal pair across n0; a point X's height is then
 // h0(X) + a e1.X + b e2.X + c. Prior sigmas of 1 deg move n by 0.017: the linearisation's
 // error (second order) is under 0.2 mm at 1 m.
+//
+// floor_model.h's FitFloorMap is the same idea in disparity space, for the experimental
+// geometry method (geometry_method.h), where it is the floor's first estimate. This one
+// works on the robust method's cloud, where the RANSAC fit comes first, in closed form
+// (no Ceres: it stays in this library's Ceres-free part), and adds the two tests the
+// refused floors of the broad tune half needed: points that make no plane, and points
+// scattered like mismatches, leave the belief as it stands.
 #include <string>
 #include <vector>
 
