@@ -54,8 +54,9 @@ struct RunRecord {
   // |d - gt| and bad-1 % over the covered pixels, the covered fraction (issue 12).
   double floor_disp_epe = NAN, floor_disp_bad1 = NAN, floor_disp_coverage = NAN;
   // Where the method's floor plane came from, as its floor_fit stage says: "fitted" (from
-  // the cloud) or "calib" (calib.yml's prior, the fit refused); empty for a method with no
-  // such stage, or a run that stopped before it.
+  // the cloud), "calib_updated" (the fit refused, calib.yml's prior updated by the cloud)
+  // or "calib" (the fit refused, calib.yml's prior as it stands); empty for a method with
+  // no such stage, or a run that stopped before it.
   std::string floor_source;
   double obstacle_z = NAN;       // median true depth over the obstacle (m)
   double sigma_z_budget = NAN;   // Z^2 sigma_d / (f B) with the nominal sigma_d (m)

@@ -79,7 +79,7 @@ def classes(R):
         print(f"  {ax}: |e| / sigma at the 93rd percentile {q93:.2f}: a sigma scale of {q93 / 2:.2f} holds "
               f"93 % within 2 sigma, and then {100 * sum(x <= q93 / 2 for x in zs) / len(zs):.0f} % lie within 1")
     if R and "floor_source" in R[0] and "prior" in R[0]:
-        for src in ("fitted", "calib"):
+        for src in ("fitted", "calib_updated", "calib"):
             for prior in ("exact", "typical", "poor"):
                 g = [r for r in R if r["floor_source"] == src and r["prior"] == prior]
                 if g:

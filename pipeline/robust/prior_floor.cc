@@ -41,7 +41,7 @@ nlohmann::json PriorFloorResult::Figures() const {
                       {"height_shift", height_shift},
                       {"tilt_shift_deg", tilt_shift_deg},
                       {"shift_sigmas", shift_sigmas},
-                      {"sigma_height", std::sqrt(std::max(0.0, covariance(2, 2)))},
+                      {"sigma_camera_height", std::sqrt(std::max(0.0, covariance(2, 2)))},  // at the camera's foot
                       {"plane", {plane.n.x(), plane.n.y(), plane.n.z(), plane.d}}};
   if (!reason.empty()) j["reason"] = reason;
   return j;
@@ -78,8 +78,8 @@ PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points
     const double h = n0.dot(x) + prior.d;
     const double r = (x - n0 * n0.dot(x)).norm();  // in-plane distance from the camera's foot
     // A floor point's height moves with its depth Z as |n.X| / Z, and sigma_Z = Z^2 sigma_d / (f B).
-    const double noise = focal_baseline > 0 ? std::abs(n0.dot(x)) * x.z() * options.disparity_sigma_px / focal_baseline
-                                            : 0.0;
+    const double noise =
+        focal_baseline > 0 ? std::abs(n0.dot(x) * x.z()) * options.disparity_sigma_px / focal_baseline : 0.0;
     const double gate =
         std::max(options.min_gate, options.gate_sigmas * std::hypot(std::hypot(sigma_height, r * sigma_tilt), noise));
     if (!(std::abs(h) <= gate)) continue;

@@ -77,7 +77,7 @@ struct PriorFloorResult {
   Plane plane;              // the posterior floor (camera frame, n up)
   int gated = 0;            // points in the gate
   double weight = 0;        // their summed robust weights
-  double scale = 0;         // robust scale of their residuals (in units of their noise sigmas)
+  double scale = 0;         // robust scale of their residuals (in units of their noise sigmas; of the last iteration's start)
   double gate = 0;          // the gated points' median gate (m)
   double gate_fraction = 0; // the median of their residuals over their gates, at the solution
   double height_shift = 0;  // posterior d - prior d (m)

@@ -57,6 +57,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(seg_max_rms_px, 0.0);
   STEPOVER_CHECK_GE(seg_min_cover, 0.0);
   STEPOVER_CHECK_GE(prior_sigmas, 0.0);
+  if (prior_floor_update) prior_floor.Check();
   STEPOVER_CHECK_GT(max_box_size, 0.0);
   STEPOVER_CHECK_GE(geometric_merge_distance, 0.0);
   STEPOVER_CHECK_GT(geometric_max_extent, 0.0);
@@ -184,8 +185,19 @@ RawPoints PointCloudStage(const StereoInput& in, const cv::Mat& disparity, const
   return raw;
 }
 
+// calib.yml's belief about its floor, to the sigmas it states (m, deg; each one it does not
+// state, RobustOptions::prior_height_sigma or prior_tilt_sigma_deg): the tilt's is the
+// larger of pitch's and roll's.
+double BelievedHeightSigma(const StereoCalib& calib, const RobustOptions& o) {
+  return calib.camera_height_sigma.value_or(o.prior_height_sigma);
+}
+double BelievedTiltSigmaDeg(const StereoCalib& calib, const RobustOptions& o) {
+  return std::max(calib.pitch_sigma.value_or(o.prior_tilt_sigma_deg), calib.roll_sigma.value_or(o.prior_tilt_sigma_deg));
+}
+
 // Stage 4: the floor plane fitted to the cloud, or, when the fit is refused, calib.yml's
-// (calib_floor_fallback). False when there is neither.
+// (calib_floor_fallback), updated by the cloud (prior_floor_update). False when there is
+// neither.
 bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails* D, Measurement* m) {
   FloorFitOptions fo = o.floor;
   // calib.yml's floor holds the fit to prior_sigmas of its sigmas (those it states, else
@@ -193,10 +205,9 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
   // at least 1 cm and 1.5 deg): on a weakly textured floor RANSAC can take a box's face or
   // top, or the few textured patches, within the fixed tolerances (small_box_near's
   // refined disparities: a floor 39 mm high).
-  const double prior_h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
-  const double prior_tilt = (calib.pitch_sigma || calib.roll_sigma)
-                                ? std::max(calib.pitch_sigma.value_or(0.0), calib.roll_sigma.value_or(0.0))
-                                : o.prior_tilt_sigma_deg;
+  D->floor_from_calib = false;  // MeasureRobust's second pass reuses the details
+  D->prior_floor = PriorFloorResult();
+  const double prior_h = BelievedHeightSigma(calib, o), prior_tilt = BelievedTiltSigmaDeg(calib, o);
   if (o.prior_sigmas > 0 && calib.floor_plane) {
     fo.max_prior_height = std::min(fo.max_prior_height, std::max(0.01, o.prior_sigmas * prior_h));
     fo.max_prior_angle_deg = std::min(fo.max_prior_angle_deg, std::max(1.5, o.prior_sigmas * prior_tilt));
@@ -213,7 +224,6 @@ bool FloorStage(const StereoCalib& calib, const RobustOptions& o, RobustDetails*
     D->floor_plane.n = Eigen::Vector3d(fp[0], fp[1], fp[2]).normalized();
     D->floor_plane.d = fp[3];
     D->floor_from_calib = true;
-    D->prior_floor = PriorFloorResult();
     if (o.prior_floor_update) {
       // calib.yml's floor as a prior the cloud updates; its sigmas are the ones the
       // refusal above used, at least 0.1 mm and 0.01 deg (a belief stated exact).
@@ -428,12 +438,8 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
     if (xs.empty()) return D.prior_floor.HeightSigmaAt(Eigen::Vector3d::Zero());
     return D.prior_floor.HeightSigmaAt(Eigen::Vector3d(Median(xs), Median(ys), Median(zs)));
   }
-  if (D.floor_from_calib) {
-    const double h = calib.camera_height_sigma.value_or(o.prior_height_sigma);
-    const double tilt = Deg2Rad(std::max(calib.pitch_sigma.value_or(o.prior_tilt_sigma_deg),
-                                         calib.roll_sigma.value_or(o.prior_tilt_sigma_deg)));
-    return std::hypot(h, distance * tilt);
-  }
+  if (D.floor_from_calib)
+    return std::hypot(BelievedHeightSigma(calib, o), distance * Deg2Rad(BelievedTiltSigmaDeg(calib, o)));
   const FloorFitResult& f = D.floor;
   const double n_eff = std::max(1.0, f.inliers / o.floor_correlated_points);
   const double offset = f.rms / std::sqrt(n_eff);

@@ -184,6 +184,7 @@ TEST(Metrics, FloorSourceFromTheFloorStage) {
   EXPECT_EQ(back.runs.at(0).floor_source, "fitted");
   EXPECT_EQ(back.runs.at(1).floor_source, "calib");
   EXPECT_EQ(back.runs.at(2).floor_source, "");
+  EXPECT_EQ(back.runs.at(3).floor_source, "calib_updated");
   EXPECT_TRUE(RunsJson(t)["runs"][2]["floor_source"].is_null());
 
   Sweep sweep;

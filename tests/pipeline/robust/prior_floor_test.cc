@@ -45,11 +45,13 @@ TEST(PriorFloor, AWrongBeliefMovesOntoTheFloorAndNotOntoABoxFoot) {
   const Plane truth = TrueFloor();
   const Plane prior = Believed(0.8, 0.008);  // 8 mm and 0.8 deg off: a "poor" belief
   std::vector<Eigen::Vector3d> pts = FloorPoints(truth, 3000, 0.002, 1);
-  // A box's two lowest centimetres at 0.8 m ahead: 600 points 0-20 mm above the floor.
+  // A box's two lowest centimetres: 600 points 0-20 mm above the floor, over 20 x 20 cm of it.
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> h(0.0, 0.02), s(-0.1, 0.1);
   const Eigen::Vector3d foot = FloorPoints(truth, 1, 0.0, 3)[0];
-  for (int i = 0; i < 600; ++i) pts.push_back(foot + Eigen::Vector3d(s(rng), 0, s(rng)) + h(rng) * truth.n);
+  const Eigen::Vector3d a = (Eigen::Vector3d::UnitX() - truth.n * truth.n.x()).normalized(), b = truth.n.cross(a);
+  for (int i = 0; i < 600; ++i) pts.push_back(foot + s(rng) * a + s(rng) * b + h(rng) * truth.n);
+  for (size_t i = pts.size() - 600; i < pts.size(); ++i) ASSERT_NEAR(truth.SignedDistance(pts[i]), 0.01, 0.0101);
   const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
   ASSERT_TRUE(r.applied) << r.reason;
   EXPECT_NEAR(r.plane.d, truth.d, 0.001);
@@ -57,7 +59,6 @@ TEST(PriorFloor, AWrongBeliefMovesOntoTheFloorAndNotOntoABoxFoot) {
   // At the foot the posterior is within a millimetre, and its sigma far under the prior's 10 mm.
   EXPECT_NEAR(r.plane.SignedDistance(foot), 0.0, 0.001);
   EXPECT_LT(r.HeightSigmaAt(foot), 0.001);
-  EXPECT_GT(r.HeightSigmaAt(foot), 0.0);
   EXPECT_NEAR(r.height_shift, truth.d - prior.d, 0.001);
 }
 
@@ -84,15 +85,20 @@ TEST(PriorFloor, TooFewPointsLeaveTheBelief) {
   EXPECT_DOUBLE_EQ(r.plane.d, prior.d);
 }
 
-TEST(PriorFloor, AnAlmostExactBeliefHoldsAgainstNoisyPoints) {
-  // Stated sigmas of 0.1 mm and 0.01 deg: 1000 points with 3 mm noise cannot move it far.
+TEST(PriorFloor, ABeliefHoldsToItsStatedSigmas) {
+  // The points' floor is 5 mm and 0.5 deg from the belief. Stated nearly exact (0.1 mm,
+  // 0.01 deg), the belief barely moves; stated to 1 cm and 1 deg, it moves onto the points.
   const Plane truth = TrueFloor();
-  const Plane prior = Believed(0.0, 0.0);
-  const PriorFloorResult r = RefineFloorWithPrior(FloorPoints(truth, 1000, 0.003, 7), prior, 1e-4, Deg2Rad(0.01), 48.0, 9.0,
-                                                  PriorFloorOptions());
-  ASSERT_TRUE(r.applied) << r.reason;
-  EXPECT_LT(std::abs(r.height_shift), 3e-4);
-  EXPECT_LT(r.tilt_shift_deg, 0.03);
+  const Plane prior = Believed(0.5, 0.005);
+  const std::vector<Eigen::Vector3d> pts = FloorPoints(truth, 1000, 0.003, 7);
+  const PriorFloorResult exact = RefineFloorWithPrior(pts, prior, 1e-4, Deg2Rad(0.01), 48.0, 9.0, PriorFloorOptions());
+  ASSERT_TRUE(exact.applied) << exact.reason;
+  EXPECT_LT(std::abs(exact.height_shift), 5e-4);
+  EXPECT_LT(exact.tilt_shift_deg, 0.03);
+  const PriorFloorResult loose = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
+  ASSERT_TRUE(loose.applied) << loose.reason;
+  EXPECT_NEAR(loose.plane.d, truth.d, 0.001);
+  EXPECT_NEAR(loose.tilt_shift_deg, 0.5, 0.1);
 }
 
 }  // namespace

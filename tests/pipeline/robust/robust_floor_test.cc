@@ -130,12 +130,16 @@ TEST(RobustFloor, ImplausibleFitFallsBackToCalibFloor) {
   EXPECT_NEAR(m.obstacles[0].width, t.width, 0.004);
   // calib.yml's floor (exact here, believed to the default 5 mm and 0.5 deg) is updated
   // by the cloud's points near it (the box's foot and its shadow edge, on this floor), and
-  // stays within a millimetre and half its tilt sigma (0.14 deg here).
+  // stays within a millimetre and half its tilt sigma; its sigma under the box is under
+  // half the belief's there.
   EXPECT_EQ(m.Stage("floor_fit")->figures.at("source").get<std::string>(), "calib_updated");
   EXPECT_TRUE(d.prior_floor.applied) << d.prior_floor.reason;
   EXPECT_LT(std::abs(d.prior_floor.height_shift), 0.001);
   EXPECT_LT(d.prior_floor.tilt_shift_deg, 0.25);
-  EXPECT_LT(d.prior_floor.HeightSigmaAt(Eigen::Vector3d(0, 0.2, 0.5)), 0.005);
+  ASSERT_FALSE(d.cluster.points.empty());
+  const Eigen::Vector3d at = d.frame.ToCamera(d.cluster.points[0]);
+  const double believed = std::hypot(o.prior_height_sigma, at.norm() * Deg2Rad(o.prior_tilt_sigma_deg));
+  EXPECT_LT(d.prior_floor.HeightSigmaAt(at), 0.5 * believed);
   // Without the update, calib.yml's floor as it stands.
   o.prior_floor_update = false;
   RobustDetails d0;
