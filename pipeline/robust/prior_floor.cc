@@ -23,7 +23,6 @@ void PriorFloorOptions::Check() const {
   STEPOVER_CHECK_GT(max_noise_px, 0.0);
   STEPOVER_CHECK_GE(disparity_sigma_px, 0.0);
   STEPOVER_CHECK_GT(min_point_sigma, 0.0);
-  STEPOVER_CHECK_GE(max_shift_sigmas, 0.0);
 }
 
 double PriorFloorResult::HeightSigmaAt(const Eigen::Vector3d& x) const {
@@ -125,44 +124,32 @@ PriorFloorResult RefineFloorWithPrior(const std::vector<Eigen::Vector3d>& points
   for (size_t i = 0; i < h0.size(); ++i) frac[i] = std::abs(h0[i] + J[i].dot(theta)) / gates[i];
   res.gate = Median(gates);
   res.gate_fraction = Median(frac);
-  if (res.gate_fraction > options.max_gate_fraction) {
-    char b[200];
-    std::snprintf(b, sizeof b,
-                  "the points near the believed floor do not make a plane (their median residual is %.2f of the "
+  // The prior stands, for this reason (printf-formatted).
+  auto stands = [&res](const char* format, auto... args) {
+    char why[200];
+    std::snprintf(why, sizeof why, format, args...);
+    res.reason = std::string(why) + ": calib.yml's floor as it stands";
+    return res;
+  };
+  if (res.gate_fraction > options.max_gate_fraction)
+    return stands("the points near the believed floor do not make a plane (their median residual is %.2f of the "
                   "gate, max %.2f; a median gate of %.0f mm)",
                   res.gate_fraction, options.max_gate_fraction, 1000 * res.gate);
-    res.reason = std::string(b) + ": calib.yml's floor as it stands";
-    return res;
-  }
-  if (focal_baseline > 0 && res.scale * options.disparity_sigma_px > options.max_noise_px) {
-    char b[200];
-    std::snprintf(b, sizeof b,
-                  "the points near the believed floor scatter like mismatches (%.1f px in disparity, max %.1f)",
+  if (focal_baseline > 0 && res.scale * options.disparity_sigma_px > options.max_noise_px)
+    return stands("the points near the believed floor scatter like mismatches (%.1f px in disparity, max %.1f)",
                   res.scale * options.disparity_sigma_px, options.max_noise_px);
-    res.reason = std::string(b) + ": calib.yml's floor as it stands";
-    return res;
-  }
-  res.shift_sigmas = std::sqrt(std::max(0.0, theta.dot(prior_info * theta)));
-  if (options.max_shift_sigmas > 0 && res.shift_sigmas > options.max_shift_sigmas) {
-    char b[160];
-    std::snprintf(b, sizeof b, "the points near the believed floor would move it %.1f of its sigmas (max %.1f)",
-                  res.shift_sigmas, options.max_shift_sigmas);
-    res.reason = std::string(b) + ": calib.yml's floor as it stands";
-    return res;
-  }
-  res.covariance = A.inverse();
   const Eigen::Vector3d n = n0 + theta(0) * e1 + theta(1) * res.e2;
-  const double norm = n.norm();
-  res.plane.n = n / norm;
-  res.plane.d = (prior.d + theta(2)) / norm;
-  res.height_shift = res.plane.d - prior.d;
-  res.tilt_shift_deg = Rad2Deg(std::acos(std::clamp(res.plane.n.dot(n0), -1.0, 1.0)));
-  res.applied = res.plane.n.allFinite() && std::isfinite(res.plane.d);
-  if (!res.applied) {
-    res.reason = "the refinement gave a non-finite plane";
-    res.plane = {n0, prior.d};
-    res.covariance = prior_info.inverse();
+  const double norm = n.norm(), d = (prior.d + theta(2)) / norm;
+  if (!(n.allFinite() && std::isfinite(d) && norm > 0)) {
+    res.reason = "the refinement gave a non-finite plane: calib.yml's floor as it stands";
+    return res;
   }
+  res.applied = true;
+  res.shift_sigmas = std::sqrt(std::max(0.0, theta.dot(prior_info * theta)));
+  res.covariance = A.inverse();
+  res.plane = {n / norm, d};
+  res.height_shift = d - prior.d;
+  res.tilt_shift_deg = Rad2Deg(std::acos(std::clamp(res.plane.n.dot(n0), -1.0, 1.0)));
   return res;
 }
 

@@ -55,17 +55,14 @@ struct PriorFloorOptions {
   // Points scattered like mismatches, not a measured surface: their robust scale, in
   // disparity, over max_noise_px (SGBM's left-right check allows 1 px) leaves the prior
   // too (with f B given). Broad tune r227, a carpet whose matches scatter 2.4 px: the
-  // update moved a poor prior 12 mm and the width 4 -> 51 mm; the other 45 updates there
-  // scatter 0.2-1.1 px.
+  // update moved a poor prior 12 mm and the width 4 -> 51 mm; the other 43 updates there
+  // scatter 0.2-1.1 px (prior_update's scale x disparity_sigma_px in measurement.json).
   double max_noise_px = 1.5;
-  // A posterior further from the belief than this many of its sigmas (the Mahalanobis
-  // distance of the change in height and tilt under the prior) leaves the prior as it
-  // stands, as a RANSAC fit that far is refused (0: no limit). Off: at 3 the broad tune
-  // half did not change (no update went that far there); on the test half it undid
-  // r470's lean onto a weakly textured floor (height 24 -> 0.6 mm) but also the updates of
-  // r038 and r065, whose beliefs were off by 4.4 and 2.3 of their stated tilt sigmas
-  // (r038: W 0.0 -> 98 mm, H 1.4 -> 39 mm). A belief's sigma is itself a belief.
-  double max_shift_sigmas = 0.0;
+  // (Tried and not kept: the prior standing where the update would move it more than 3 of
+  // its sigmas, the Mahalanobis distance shift_sigmas, as a RANSAC fit that far is refused.
+  // The broad tune half did not change; on the test half it undid r470's lean onto a weakly
+  // textured floor, H 24 -> 0.6 mm, but also the updates of r038 and r065, whose beliefs
+  // were off by 4.4 and 2.3 of their stated tilt sigmas: r038 W 0.0 -> 98 mm.)
   int max_points = 20000;  // evenly subsampled beyond
   int min_points = 20;     // fewer in the gate: the prior alone
   void Check() const;

@@ -424,9 +424,6 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
 // none); a fitted floor is known to its inliers' spread over their effective number (the
 // cloud's neighbouring points share matching windows), its tilt to that over its extent.
 double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const RobustDetails& D) {
-  std::vector<double> dist;
-  for (const auto& p : D.cluster.points) dist.push_back(std::hypot(p.x(), p.y()));
-  const double distance = dist.empty() ? 0.0 : Median(dist);
   if (D.floor_from_calib && D.prior_floor.applied) {
     // The posterior's sigma under the obstacle: at its points' median (camera frame; a
     // point's height above the floor does not change the plane's error there).
@@ -438,6 +435,9 @@ double FloorHeightSigma(const StereoCalib& calib, const RobustOptions& o, const 
     if (xs.empty()) return D.prior_floor.HeightSigmaAt(Eigen::Vector3d::Zero());
     return D.prior_floor.HeightSigmaAt(Eigen::Vector3d(Median(xs), Median(ys), Median(zs)));
   }
+  std::vector<double> dist;
+  for (const auto& p : D.cluster.points) dist.push_back(std::hypot(p.x(), p.y()));
+  const double distance = dist.empty() ? 0.0 : Median(dist);
   if (D.floor_from_calib)
     return std::hypot(BelievedHeightSigma(calib, o), distance * Deg2Rad(BelievedTiltSigmaDeg(calib, o)));
   const FloorFitResult& f = D.floor;

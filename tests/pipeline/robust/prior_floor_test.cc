@@ -76,6 +76,27 @@ TEST(PriorFloor, PointsThatMakeNoPlaneLeaveTheBelief) {
   EXPECT_NEAR(r.covariance(2, 2), 1e-4, 1e-12);  // the prior's own 10 mm
 }
 
+TEST(PriorFloor, PointsScatteredLikeMismatchesLeaveTheBelief) {
+  // A floor 5 mm off a poor belief, its points' heights scattered by 25 mm: within the gate
+  // (about 60 mm at 1 m) they still make a plane, but at about 8 times the noise that 0.25 px
+  // of disparity gives a floor point here, 2 px of disparity, over the 1.5 px allowed.
+  // Allowed 3 px, it updates.
+  const Plane truth = TrueFloor();
+  const Plane prior = Believed(0.0, 0.005);
+  std::vector<Eigen::Vector3d> pts = FloorPoints(truth, 2000, 0.0, 8);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> off(0.0, 0.025);
+  for (auto& p : pts) p += off(rng) * truth.n;
+  const PriorFloorResult r = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, PriorFloorOptions());
+  EXPECT_FALSE(r.applied);
+  EXPECT_NE(r.reason.find("scatter like mismatches"), std::string::npos) << r.reason;
+  EXPECT_DOUBLE_EQ(r.plane.d, prior.d);
+  PriorFloorOptions lax;
+  lax.max_noise_px = 3.0;
+  const PriorFloorResult u = RefineFloorWithPrior(pts, prior, 0.01, Deg2Rad(1.0), 48.0, 9.0, lax);
+  EXPECT_TRUE(u.applied) << u.reason;
+}
+
 TEST(PriorFloor, TooFewPointsLeaveTheBelief) {
   const Plane prior = Believed(0.5, 0.005);
   const PriorFloorResult r =
