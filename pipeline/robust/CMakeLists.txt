@@ -16,12 +16,12 @@ if(STEPOVER_UNITY)
 endif()
 
 stepover_add_library(stepover_robust
-  SOURCES robust_method.cc prior_floor.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc collapsed_depth.cc
+  SOURCES robust_method.cc prior_floor.cc robust_debug.cc geometry_method.cc box_result.cc obstacle_mask.cc box_edges.cc collapsed_depth.cc photo_refine.cc
   DEPS stepover_paper stepover_stereo stepover_pipeline stepover_core opencv_imgproc
   PRIVATE_DEPS stepover_robust_pcl stepover_robust_ceres)
 
 # Box dimensions clean/noisy, fitted floor, yawed box, no box + CLI.
-foreach(t robust_box robust_floor robust_yaw robust_nobox geometry)
+foreach(t robust_box robust_floor robust_yaw robust_nobox geometry photo_refine)
   stepover_add_test(pipeline/robust/${t} SOURCES ${CMAKE_SOURCE_DIR}/tests/pipeline/robust/${t}_test.cc
     DEPS stepover_robust stepover_render TIMEOUT 180)
 endforeach()

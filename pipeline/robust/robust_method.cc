@@ -43,6 +43,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(unseen_max_seen, 0.0);
   STEPOVER_CHECK_GE(collapsed_extent, 0.0);
   if (collapsed_from_edges) collapsed_depth.Check();
+  if (photo_refine) photo.Check();
   STEPOVER_CHECK_GE(floor_under_margin, 0.0);
   STEPOVER_CHECK_GE(floor_under_min_points, 0);
   STEPOVER_CHECK_GE(floor_under_min_fraction, 0.0);
@@ -631,6 +632,21 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
   const cv::Mat floor_seen = FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol);
   if (o.collapsed_from_edges && D.box.box.size_y < o.collapsed_extent) ExtendCollapsedFit(in, floor_seen, o, &D, &m);
+  if (o.photo_refine) {
+    StageTimer t;
+    const Box before = D.box.box;
+    const PhotoRefineResult pr =
+        RefineBoxPhotometric(in.left, in.right, in.calib, D.frame, before, D.box.mean_depth, o.photo);
+    D.box.box = pr.box;
+    nlohmann::json f = pr.Figures();
+    f["size_before"] = {before.size_x, before.size_y};
+    f["size_after"] = {pr.box.size_x, pr.box.size_y};
+    for (StageReport& st : m.stages)
+      if (st.name == "box_fit") {
+        st.figures["photo_refine"] = f;
+        st.ms += t.ms();
+      }
+  }
   const cv::Mat box_mask = BoxMask(D.box.box, D.frame, in.calib, in.left.size());
   if (!box_mask.empty()) m.mask = box_mask;
   Obstacle ob = ObstacleFromBox(D.box);

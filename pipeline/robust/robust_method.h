@@ -36,6 +36,7 @@
 #include "pipeline/robust/floor_fit.h"
 #include "pipeline/robust/prior_floor.h"
 #include "pipeline/robust/obstacle_cluster.h"
+#include "pipeline/robust/photo_refine.h"
 #include "pipeline/robust/point_cloud.h"
 #include "pipeline/robust/refine_triangulation.h"
 #include "pipeline/stereo/region_growing.h"
@@ -248,6 +249,13 @@ struct RobustOptions {
   // nearest peak of half the strongest instead of the strongest (r189's length 2 -> 113 mm).
   bool collapsed_from_edges = true;
   CollapsedDepthOptions collapsed_depth;
+  // Then each side face of the box moves to where the images agree best with it
+  // (photo_refine.h: the right image, sampled at the disparities the box and the floor
+  // predict, against the left), where the move is significant. The box's points place a
+  // face only where SGBM gave it disparity; a plain top or face gives none, and its
+  // outline in both images is the evidence left. The sigmas stay the fit's.
+  bool photo_refine = true;
+  PhotoRefineOptions photo;
   // Floor under the fitted box (box_result.h CountFloorUnderBox): where at least
   // floor_under_min_points of the cloud's points inside the footprint shrunk by
   // floor_under_margin (m), and floor_under_min_fraction of them, lie within
