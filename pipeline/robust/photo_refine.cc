@@ -149,6 +149,72 @@ class PhotoCost {
     return out;
   }
 
+  // Sum() of best with one face moved by each of `deltas` (MoveFace), at once: every box
+  // is taken in best's own frame, where they differ in one bound, and what does not depend
+  // on the face (each ray's direction, its slab interval on the other axes, its floor
+  // point's) is computed once per ray.
+  std::vector<double> FaceSums(const Box& best, int face, const std::vector<double>& deltas) const {
+    std::vector<double> sums(deltas.size(), 0.0);
+    const LocalBox b(best);
+    const int axis = face < 2 ? 0 : 1;
+    const bool upper = face % 2 == 0;
+    double ol[3], orr[3];
+    b.Point(cl_, ol);
+    b.Point(cr_, orr);
+    // The interval of t where o + t d lies inside the bounds of every axis but `axis`.
+    auto fixed = [&](const double o[3], const double d[3], double lo, double hi) {
+      for (int k = 0; k < 3; ++k) {
+        if (k == axis) continue;
+        const double a = k == 2 ? 0.0 : -b.h[k], c = b.h[k];
+        if (std::abs(d[k]) < 1e-12) {
+          if (o[k] < a || o[k] > c) return std::pair<double, double>(1, 0);
+          continue;
+        }
+        double t0 = (a - o[k]) / d[k], t1 = (c - o[k]) / d[k];
+        if (t0 > t1) std::swap(t0, t1);
+        lo = std::max(lo, t0), hi = std::min(hi, t1);
+      }
+      return std::pair<double, double>(lo, hi);
+    };
+    // Entry into the moved box given the other axes' interval; inf when none.
+    auto enter = [&](const double o[3], const double d[3], std::pair<double, double> iv, double delta) {
+      if (iv.first > iv.second) return kInf;
+      const double a = upper ? -b.h[axis] : -b.h[axis] - delta, c = upper ? b.h[axis] + delta : b.h[axis];
+      if (std::abs(d[axis]) < 1e-12) return o[axis] < a || o[axis] > c ? kInf : iv.first;
+      double t0 = (a - o[axis]) / d[axis], t1 = (c - o[axis]) / d[axis];
+      if (t0 > t1) std::swap(t0, t1);
+      const double lo = std::max(iv.first, t0), hi = std::min(iv.second, t1);
+      return lo > hi ? kInf : lo;
+    };
+    for (const Ray& r : rays_) {
+      double dl[3];
+      b.Direction(r.dir, dl);
+      const auto left = fixed(ol, dl, 1e-6, r.t_floor);
+      double qf[3] = {0, 0, 0}, floor_cost = -1;
+      std::pair<double, double> right_floor(1, 0);
+      if (std::isfinite(r.t_floor)) {
+        for (int k = 0; k < 3; ++k) qf[k] = ol[k] + r.t_floor * dl[k] - orr[k];
+        right_floor = fixed(orr, qf, 1e-6, 1 - 1e-6);
+        floor_cost = MatchCost(r, fb_ / r.t_floor - doffs_);
+      }
+      for (size_t j = 0; j < deltas.size(); ++j) {
+        const double tb = enter(ol, dl, left, deltas[j]);
+        double c = r.hidden;
+        if (std::isfinite(tb)) {
+          const double q[3] = {ol[0] + tb * dl[0] - orr[0], ol[1] + tb * dl[1] - orr[1], ol[2] + tb * dl[2] - orr[2]};
+          if (!std::isfinite(enter(orr, q, fixed(orr, q, 1e-6, 1 - 1e-6), deltas[j]))) {
+            const double m = MatchCost(r, fb_ / tb - doffs_);
+            if (m >= 0) c = m;
+          }
+        } else if (std::isfinite(r.t_floor)) {
+          if (!std::isfinite(enter(orr, qf, right_floor, deltas[j])) && floor_cost >= 0) c = floor_cost;
+        }
+        sums[j] += c;
+      }
+    }
+    return sums;
+  }
+
   // The sum of the rays' costs under `box`; each ray's cost in `per_ray` when given.
   double Sum(const Box& box, std::vector<float>* per_ray = nullptr) const {
     if (per_ray) per_ray->resize(rays_.size());
@@ -276,13 +342,13 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
       const double reach = n * step - inner;  // the slab's thickness
       slab = MoveFace(slab, face ^ 1, -(extent + n * step - reach));  // its other side to the innermost position
       const PhotoCost sub = cost.Affected(slab, best);
-      double face_best = sub.Sum(best), face_delta = 0;
-      for (int k = -n; k <= n; ++k) {
-        const double delta = k * step;
-        if (k == 0 || extent + delta < o.min_extent) continue;
-        const double c = sub.Sum(MoveFace(best, face, delta));
-        if (c < face_best) face_best = c, face_delta = delta;
-      }
+      std::vector<double> deltas = {0.0};
+      for (int k = -n; k <= n; ++k)
+        if (k != 0 && extent + k * step >= o.min_extent) deltas.push_back(k * step);
+      const std::vector<double> sums = sub.FaceSums(best, face, deltas);
+      double face_best = sums[0], face_delta = 0;
+      for (size_t j = 1; j < deltas.size(); ++j)
+        if (sums[j] < face_best) face_best = sums[j], face_delta = deltas[j];
       if (face_delta == 0) continue;
       sub.Sum(best, &c0);
       sub.Sum(MoveFace(best, face, face_delta), &c1);
