@@ -28,7 +28,8 @@ nlohmann::json PhotoRefineResult::Figures() const {
   for (const Move& m : moves)
     mv.push_back({{"pass", m.pass}, {"face", m.face}, {"delta", m.delta}, {"tstat", m.tstat}, {"changed", m.changed}});
   return {{"ran", ran}, {"cost_before", cost_before}, {"cost_after", cost_after}, {"pixels", pixels},
-          {"moves", mv}, {"max_tstat", max_tstat}};
+          {"moves", mv}, {"max_tstat", max_tstat},
+          {"refused_delta", refused_delta}, {"refused_tstat", refused_tstat}, {"swapped", swapped}};
 }
 
 namespace {
@@ -354,7 +355,11 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
       sub.Sum(MoveFace(best, face, face_delta), &c1);
       const auto [t, changed] = PairedT(c0, c1);
       res.max_tstat[face] = std::max(res.max_tstat[face], t);
-      if (t < o.min_tstat) continue;
+      if (t < o.min_tstat) {
+        res.refused_delta[face] = face_delta, res.refused_tstat[face] = t;
+        continue;
+      }
+      res.refused_delta[face] = 0, res.refused_tstat[face] = 0;
       best = MoveFace(best, face, face_delta);
       res.moves.push_back({pass, face, face_delta, t, changed});
       moved = true;
@@ -363,6 +368,7 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
   }
   res.cost_after = cost.Sum(best) / cost.size();
   if (best.size_x < best.size_y) {
+    res.swapped = true;
     std::swap(best.size_x, best.size_y);
     best.yaw_deg += best.yaw_deg < 0 ? 90 : -90;
   }

@@ -638,6 +638,11 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
     const PhotoRefineResult pr =
         RefineBoxPhotometric(in.left, in.right, in.calib, D.frame, before, D.box.mean_depth, o.photo);
     D.box.box = pr.box;
+    if (pr.swapped) {
+      // The refined box's length is the fitted box's width: the sigmas follow their extents.
+      std::swap(D.box.sigma_length, D.box.sigma_width);
+      std::swap(D.box.sigma_length_cov, D.box.sigma_width_cov);
+    }
     nlohmann::json f = pr.Figures();
     f["size_before"] = {before.size_x, before.size_y};
     f["size_after"] = {pr.box.size_x, pr.box.size_y};

@@ -253,7 +253,8 @@ struct RobustOptions {
   // (photo_refine.h: the right image, sampled at the disparities the box and the floor
   // predict, against the left), where the move is significant. The box's points place a
   // face only where SGBM gave it disparity; a plain top or face gives none, and its
-  // outline in both images is the evidence left. The sigmas stay the fit's.
+  // outline in both images is the evidence left. The sigmas stay the fit's (each with its
+  // extent, where a face moved past the other extent and length and width swap).
   bool photo_refine = true;
   PhotoRefineOptions photo;
   // Floor under the fitted box (box_result.h CountFloorUnderBox): where at least

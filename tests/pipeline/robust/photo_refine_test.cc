@@ -85,6 +85,21 @@ TEST(PhotoRefine, TheRenderedBoxStays) {
   EXPECT_DOUBLE_EQ(res.box.height(), r.truth.height());
 }
 
+// The result keeps the contract's order (size_x >= size_y) and says when that swapped the
+// input's axes (the method's sigmas follow their extents).
+TEST(PhotoRefine, SwappedAxesAreReported) {
+  const Rendered& r = PlainBox();
+  Box turned = r.truth;
+  std::swap(turned.size_x, turned.size_y);
+  turned.yaw_deg += 90;
+  const PhotoRefineResult res = Refine(r, turned);
+  EXPECT_TRUE(res.swapped);
+  EXPECT_GE(res.box.size_x, res.box.size_y);
+  EXPECT_NEAR(res.box.length(), r.truth.length(), 0.003);
+  const PhotoRefineResult same = Refine(r, r.truth);
+  EXPECT_FALSE(same.swapped);
+}
+
 TEST(PhotoRefine, InsignificantMovesAreNotMade) {
   const Rendered& r = PlainBox();
   PhotoRefineOptions o;
