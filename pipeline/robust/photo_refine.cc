@@ -127,10 +127,16 @@ class PhotoCost {
   // sweeps), the rest of the box being `box`: their left ray up to its point (on `box` or
   // the floor), or the right camera's view of that point, crosses the slab. Every other
   // ray meets the same surface, seen or hidden alike, under every position.
+  // The slab is grown by a micrometre: a ray that ends on a side face next to the moving
+  // one touches the slab at its end alone, and rounding (the slab's centre is not the
+  // box's) would decide whether it counts.
   PhotoCost Affected(const Box& slab, const Box& box) const {
     PhotoCost out = *this;
     out.rays_.clear();
-    const LocalBox s(slab), b(box);
+    constexpr double kGrow = 1e-6;
+    Box grown = slab;
+    grown.size_x += 2 * kGrow, grown.size_y += 2 * kGrow, grown.size_z += kGrow;
+    const LocalBox s(grown), b(box);
     double sl[3], sr[3], bl[3];
     s.Point(cl_, sl);
     s.Point(cr_, sr);
@@ -307,6 +313,7 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
     u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
     d_hi = std::max(d_hi, fb / p.z() - calib.doffs() + 2);
   }
+  d_hi = std::min(d_hi, static_cast<double>(left.cols));  // no match lies further
   const cv::Rect rect = cv::Rect(cv::Point(static_cast<int>(std::floor(u0)), static_cast<int>(std::floor(v0))),
                                  cv::Point(static_cast<int>(std::ceil(u1)) + 1, static_cast<int>(std::ceil(v1)) + 1)) &
                         cv::Rect(0, 0, left.cols, left.rows);
@@ -331,14 +338,15 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
 
   Box best = box;
   res.cost_before = cost.Sum(best) / cost.size();
-  const int n = static_cast<int>(std::floor(range / step));
+  const int n = static_cast<int>(std::floor(o.search_px / o.step_px + 1e-9));
   std::vector<float> c0, c1;
   for (int pass = 0; pass < o.passes; ++pass) {
     bool moved = false;
     for (int face = 0; face < 4; ++face) {
       // Only the pixels whose rays meet the slab the face sweeps can change.
       const double extent = face < 2 ? best.size_x : best.size_y;
-      const double inner = std::max(-n * step, o.min_extent - extent);
+      // The innermost position searched (none inside a box already under min_extent).
+      const double inner = std::min(0.0, std::max(-n * step, o.min_extent - extent));
       Box slab = MoveFace(best, face, n * step);
       const double reach = n * step - inner;  // the slab's thickness
       slab = MoveFace(slab, face ^ 1, -(extent + n * step - reach));  // its other side to the innermost position

@@ -8,16 +8,19 @@
 // disparity, and they do not match. Where the box's points cannot place a face (a plain
 // top or face gives SGBM no disparity), its outline in both images still can.
 //
-// The cost of a pixel is its absolute grey-level difference, truncated; a pixel the box
-// hides from the right camera costs what its best match anywhere along the row costs, plus
-// hidden_margin (a hypothesis gains nothing by hiding a pixel, nor by claiming a hidden
-// pixel visible at a wrong disparity that happens to match). Every pixel of the box's
-// neighbourhood takes part: a flat one costs alike under every hypothesis, and textured
-// floor is the evidence that stops a face. Each side face in turn moves along its normal
-// to the position of least cost (coordinate descent over the four, passes rounds), the
-// floor and the height as fitted. A move is made only when it is significant: the paired
-// t statistic of the per-pixel cost differences between the two positions (over the
-// pixels whose cost changes) is at least min_tstat.
+// The cost of a pixel is its absolute grey-level difference, truncated. A pixel the box
+// hides from the right camera costs its best match along its row (at the disparities from
+// its floor's, less 4 px, to the box's largest) plus hidden_margin: a hypothesis gains
+// little by hiding a pixel, and nothing by claiming a hidden pixel visible at a wrong
+// disparity that happens to match. (In a flat region that leaves hidden pixels dearer by
+// the margin than visible ones, which favours boxes that hide fewer of them.) Every
+// pixel of the box's neighbourhood takes part, subsampled by a stride over the rectangle's
+// pixels in raster order: a flat visible one costs alike under every hypothesis, and
+// textured floor is the evidence that stops a face. Each side face in turn moves along
+// its normal to the position of least cost (coordinate descent over the four, passes
+// rounds), the floor and the height as fitted. A move is made only when it is
+// significant: the paired t statistic of the per-pixel cost differences between the two
+// positions (over the pixels whose cost changes) is at least min_tstat.
 //
 // Chosen on the broad sweep's tune half (results/accuracy.md), against the method without
 // it (axis-runs better / worse by > 3 mm): without the significance test, 34 / 293 (a
@@ -73,7 +76,9 @@ struct PhotoRefineResult {
 
 // `left` and `right`: the rectified pair (BGR or grey, 8-bit). `box` in `frame` (the
 // floor frame from the camera's floor plane), standing on the floor; `depth`: the box's
-// mean depth from the left camera (m), for the pixel-sized steps.
+// mean depth from the left camera (m), for the pixel-sized steps. `swapped` says the
+// result's axes are the input's transposed (with an input of size_x >= size_y, as the box
+// fit gives: its length is the input's width).
 PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right, const StereoCalib& calib,
                                        const FloorFrame& frame, const Box& box, double depth,
                                        const PhotoRefineOptions& options);

@@ -111,6 +111,8 @@ TEST(PhotoRefine, InsignificantMovesAreNotMade) {
   EXPECT_GT(res.max_tstat[1], 0.0);  // the short face's best position was found, and refused
 }
 
+// Flat images: every pixel a position changes costs the hidden margin more or less alike,
+// so no position differs significantly.
 TEST(PhotoRefine, FlatImagesMoveNothing) {
   const Rendered& r = PlainBox();
   const cv::Mat grey(r.pair.left.size(), CV_8UC3, cv::Scalar(128, 128, 128));
