@@ -8,7 +8,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
-#include "core/stage_timer.h"
 
 namespace stepover::pipeline {
 
@@ -28,8 +27,7 @@ nlohmann::json PhotoRefineResult::Figures() const {
   for (const Move& m : moves)
     mv.push_back({{"pass", m.pass}, {"face", m.face}, {"delta", m.delta}, {"tstat", m.tstat}, {"changed", m.changed}});
   return {{"ran", ran}, {"cost_before", cost_before}, {"cost_after", cost_after}, {"pixels", pixels},
-          {"moves", mv}, {"max_tstat", max_tstat},
-          {"refused_delta", refused_delta}, {"refused_tstat", refused_tstat}, {"swapped", swapped}};
+          {"moves", mv}, {"max_tstat", max_tstat}, {"swapped", swapped}};
 }
 
 namespace {
@@ -43,6 +41,16 @@ cv::Mat GreyFloat(const cv::Mat& img) {
   else cv::cvtColor(img, g, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
   g.convertTo(f, CV_32F);
   return f;
+}
+
+// Narrows [lo, hi] to the parameters t where o + t d lies in [a, c] along one axis (slab
+// test); false when that leaves nothing.
+bool Clip(double o, double d, double a, double c, double* lo, double* hi) {
+  if (std::abs(d) < 1e-12) return o >= a && o <= c;
+  double t0 = (a - o) / d, t1 = (c - o) / d;
+  if (t0 > t1) std::swap(t0, t1);
+  *lo = std::max(*lo, t0), *hi = std::min(*hi, t1);
+  return *lo <= *hi;
 }
 
 // The box in its own frame: [-h0, h0] x [-h1, h1] x [0, h2].
@@ -62,19 +70,11 @@ struct LocalBox {
   // does not (slab test).
   double Enter(const double o[3], const double d[3], double t_min, double t_max) const {
     double lo = t_min, hi = t_max;
-    for (int k = 0; k < 3; ++k) {
-      const double a = k == 2 ? 0.0 : -h[k], b = h[k];
-      if (std::abs(d[k]) < 1e-12) {
-        if (o[k] < a || o[k] > b) return kInf;
-        continue;
-      }
-      double t0 = (a - o[k]) / d[k], t1 = (b - o[k]) / d[k];
-      if (t0 > t1) std::swap(t0, t1);
-      lo = std::max(lo, t0), hi = std::min(hi, t1);
-      if (lo > hi) return kInf;
-    }
+    for (int k = 0; k < 3; ++k)
+      if (!Clip(o[k], d[k], Low(k), h[k], &lo, &hi)) return kInf;
     return lo;
   }
+  double Low(int k) const { return k == 2 ? 0.0 : -h[k]; }
 };
 
 // A left-image pixel: its ray (floor frame, scaled so that the parameter is the depth
@@ -95,6 +95,10 @@ class PhotoCost {
       : right_(&right), truncate_(truncate), fb_(calib.f() * calib.baseline()), doffs_(calib.doffs()),
         cl_(frame.FromCamera(Eigen::Vector3d::Zero())),
         cr_(frame.FromCamera(Eigen::Vector3d(calib.baseline(), 0, 0))) {}
+
+  PhotoCost(const cv::Mat& right, double truncate, double fb, double doffs, const Eigen::Vector3d& cl,
+            const Eigen::Vector3d& cr)
+      : right_(&right), truncate_(truncate), fb_(fb), doffs_(doffs), cl_(cl), cr_(cr) {}
 
   std::vector<Ray>& rays() { return rays_; }
   size_t size() const { return rays_.size(); }
@@ -131,8 +135,7 @@ class PhotoCost {
   // one touches the slab at its end alone, and rounding (the slab's centre is not the
   // box's) would decide whether it counts.
   PhotoCost Affected(const Box& slab, const Box& box) const {
-    PhotoCost out = *this;
-    out.rays_.clear();
+    PhotoCost out(*right_, truncate_, fb_, doffs_, cl_, cr_);
     constexpr double kGrow = 1e-6;
     Box grown = slab;
     grown.size_x += 2 * kGrow, grown.size_y += 2 * kGrow, grown.size_z += kGrow;
@@ -169,29 +172,17 @@ class PhotoCost {
     b.Point(cl_, ol);
     b.Point(cr_, orr);
     // The interval of t where o + t d lies inside the bounds of every axis but `axis`.
+    // (Empty: first > second.)
     auto fixed = [&](const double o[3], const double d[3], double lo, double hi) {
-      for (int k = 0; k < 3; ++k) {
-        if (k == axis) continue;
-        const double a = k == 2 ? 0.0 : -b.h[k], c = b.h[k];
-        if (std::abs(d[k]) < 1e-12) {
-          if (o[k] < a || o[k] > c) return std::pair<double, double>(1, 0);
-          continue;
-        }
-        double t0 = (a - o[k]) / d[k], t1 = (c - o[k]) / d[k];
-        if (t0 > t1) std::swap(t0, t1);
-        lo = std::max(lo, t0), hi = std::min(hi, t1);
-      }
+      for (int k = 0; k < 3; ++k)
+        if (k != axis && !Clip(o[k], d[k], b.Low(k), b.h[k], &lo, &hi)) return std::pair<double, double>(1, 0);
       return std::pair<double, double>(lo, hi);
     };
     // Entry into the moved box given the other axes' interval; inf when none.
     auto enter = [&](const double o[3], const double d[3], std::pair<double, double> iv, double delta) {
       if (iv.first > iv.second) return kInf;
-      const double a = upper ? -b.h[axis] : -b.h[axis] - delta, c = upper ? b.h[axis] + delta : b.h[axis];
-      if (std::abs(d[axis]) < 1e-12) return o[axis] < a || o[axis] > c ? kInf : iv.first;
-      double t0 = (a - o[axis]) / d[axis], t1 = (c - o[axis]) / d[axis];
-      if (t0 > t1) std::swap(t0, t1);
-      const double lo = std::max(iv.first, t0), hi = std::min(iv.second, t1);
-      return lo > hi ? kInf : lo;
+      const double a = upper ? b.Low(axis) : b.Low(axis) - delta, c = upper ? b.h[axis] + delta : b.h[axis];
+      return Clip(o[axis], d[axis], a, c, &iv.first, &iv.second) ? iv.first : kInf;
     };
     for (const Ray& r : rays_) {
       double dl[3];
@@ -293,7 +284,6 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
                                        const FloorFrame& frame, const Box& box, double depth,
                                        const PhotoRefineOptions& o) {
   o.Check();
-  StageTimer timer;
   PhotoRefineResult res;
   res.box = box;
   STEPOVER_CHECK(left.size() == right.size());
@@ -363,11 +353,7 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
       sub.Sum(MoveFace(best, face, face_delta), &c1);
       const auto [t, changed] = PairedT(c0, c1);
       res.max_tstat[face] = std::max(res.max_tstat[face], t);
-      if (t < o.min_tstat) {
-        res.refused_delta[face] = face_delta, res.refused_tstat[face] = t;
-        continue;
-      }
-      res.refused_delta[face] = 0, res.refused_tstat[face] = 0;
+      if (t < o.min_tstat) continue;
       best = MoveFace(best, face, face_delta);
       res.moves.push_back({pass, face, face_delta, t, changed});
       moved = true;
@@ -381,7 +367,6 @@ PhotoRefineResult RefineBoxPhotometric(const cv::Mat& left, const cv::Mat& right
     best.yaw_deg += best.yaw_deg < 0 ? 90 : -90;
   }
   res.box = best;
-  res.ms = timer.ms();
   return res;
 }
 

@@ -66,11 +66,7 @@ struct PhotoRefineResult {
   };
   std::vector<Move> moves;
   std::array<double, 4> max_tstat = {0, 0, 0, 0};  // per face, of its best positions (made or not)
-  // Per face, the last best position not moved to (m from where the face stood; 0 when
-  // every best position was taken) and its t statistic.
-  std::array<double, 4> refused_delta = {0, 0, 0, 0}, refused_tstat = {0, 0, 0, 0};
   bool swapped = false;  // the refined box's x axis is the input's y (its length the input's width)
-  double ms = 0;                           // (in the stage's time; not in Figures, which a run repeats exactly)
   nlohmann::json Figures() const;
 };
 
