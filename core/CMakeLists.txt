@@ -8,10 +8,10 @@ add_custom_target(stepover_revision
   COMMENT "Stamping the git revision")
 
 stepover_add_library(stepover_core
-  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc progress.cc robot.cc
-    rectify.cc stereo_calibration.cc threads.cc
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc module.cc progress.cc
+    robot.cc rectify.cc stereo_calibration.cc threads.cc
   DEPS opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE_DEPS OpenEXR::OpenEXR)
+  PRIVATE_DEPS OpenEXR::OpenEXR ${CMAKE_DL_LIBS})
 add_dependencies(stepover_core stepover_revision)
 target_include_directories(stepover_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
