@@ -99,10 +99,14 @@ if(STEPOVER_BENCH)
 endif()
 
 # Installation: the program and the data it ships, found at run time from the
-# executable's path (core/environment.h DataDir): <prefix>/bin/stepover and
-# <prefix>/share/stepover/{scenes, eval/bounds}.
+# executable's path (core/environment.h DataDir): <prefix>/bin/stepover,
+# <prefix>/lib/stepover/*.so and <prefix>/share/stepover/{scenes, eval/bounds}.
 include(GNUInstallDirs)
 install(TARGETS stepover RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The modules the program loads on first use (core/module.h), where it looks for them:
+# <prefix>/lib/stepover (not the multiarch library folder: the program finds it from its
+# own path, ../lib/stepover).
+install(TARGETS stepover-opencv LIBRARY DESTINATION lib/stepover)
 install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/scenes)
 install(DIRECTORY eval/bounds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/eval/bounds)
 install(FILES README.md eval/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -1,7 +1,8 @@
 
 # Robust vs paper method on the ten rendered scenes (issue 4's closing note; not a test).
 add_executable(robust_vs_paper robust_vs_paper.cc)
-target_link_libraries(robust_vs_paper PRIVATE stepover_robust stepover_paper stepover_pipeline stepover_render stepover_core)
+target_link_libraries(robust_vs_paper PRIVATE stepover_robust stepover_paper stepover_pipeline stepover_render stepover_core
+                      opencv_imgcodecs)
 target_compile_definitions(robust_vs_paper PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # Render benchmark (issue 2): renderer vs Embree alone (streams and one ray at a time).

@@ -9,7 +9,12 @@ macro(stepover_require pkg debian)
 endmacro()
 
 stepover_require(embree libembree-dev 3)
+# imgcodecs (with GDAL, GDCM, ... ~115 shared libraries) only in the module
+# stepover-opencv.so and the tests: the program reads and writes PNG and JPEG itself,
+# through libpng and libjpeg (core/image_codecs.h).
 stepover_require(OpenCV libopencv-dev 4 COMPONENTS core imgproc imgcodecs features2d calib3d)
+stepover_require(PNG libpng-dev)
+stepover_require(JPEG libjpeg62-turbo-dev)
 # The OpenCV peers of eval-real (contrib: ximgproc's WLS filter, stereo's QuasiDenseStereo).
 stepover_require(OpenCV libopencv-contrib-dev 4 COMPONENTS ximgproc stereo)
 stepover_require(Eigen3 libeigen3-dev 3.3 NO_MODULE)

@@ -99,7 +99,9 @@ endfunction()
 # The test executable `target`: the tests' main, flags and precompiled header.
 function(stepover_add_test_executable target)
   add_executable(${target} ${ARGN})
-  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gtest_main)
+  # The tests read and write images with OpenCV's imgcodecs to check stepover's own
+  # codecs and files against it (the program does not link it, core/image_codecs.h).
+  target_link_libraries(${target} PRIVATE GTest::gtest GTest::gtest_main opencv_imgcodecs)
   stepover_test_flags(${target})
   add_dependencies(${target} stepover)
   if(STEPOVER_PCH)

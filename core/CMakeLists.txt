@@ -8,10 +8,13 @@ add_custom_target(stepover_revision
   COMMENT "Stamping the git revision")
 
 stepover_add_library(stepover_core
-  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc json.cc module.cc progress.cc
-    robot.cc rectify.cc stereo_calibration.cc threads.cc
-  DEPS opencv_core opencv_imgcodecs opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE_DEPS OpenEXR::OpenEXR ${CMAKE_DL_LIBS})
+  SOURCES atomic_file.cc calib.cc decision.cc environment.cc error.cc geometry.cc image_io.cc jpeg_codec.cc json.cc
+    module.cc png_codec.cc progress.cc robot.cc rectify.cc stereo_calibration.cc threads.cc
+  DEPS opencv_core opencv_imgproc opencv_calib3d Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+  PRIVATE_DEPS OpenEXR::OpenEXR PNG::PNG JPEG::JPEG ${CMAKE_DL_LIBS})
+# The codecs' setjmp points (png_codec.cc, jpeg_codec.cc) are in functions of their own:
+# keep them out of unity batches, whose other files need not care.
+set_source_files_properties(png_codec.cc jpeg_codec.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 add_dependencies(stepover_core stepover_revision)
 target_include_directories(stepover_core PRIVATE ${CMAKE_BINARY_DIR}/generated)
 set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
@@ -19,6 +22,9 @@ set_source_files_properties(environment.cc PROPERTIES COMPILE_DEFINITIONS
 target_include_directories(stepover_core PRIVATE ${EMBREE_INCLUDE_DIRS})
 
 stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS stepover_core)
+# stepover's PNG and JPEG codecs against OpenCV's, and the formats left to OpenCV.
+stepover_add_test(core/image_codecs SOURCES ${CMAKE_SOURCE_DIR}/tests/core/image_codecs_test.cc
+  DEPS stepover_core PNG::PNG TIMEOUT 120)
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
 stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/json SOURCES ${CMAKE_SOURCE_DIR}/tests/core/json_test.cc DEPS stepover_core TIMEOUT 60)

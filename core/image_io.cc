@@ -5,6 +5,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <mutex>
 #include <sstream>
 #include <vector>
 
@@ -14,31 +17,69 @@
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
 #include <ImfStdIO.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/image_codecs.h"
+#include "core/module.h"
+#include "core/opencv_io.h"
 
 namespace stepover {
+
+const OpencvIoApi& OpencvIo() {
+  static const OpencvIoApi* api = nullptr;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    api = static_cast<const OpencvIoApi*>(LoadModuleApi("stepover-opencv.so", "stepover_opencv_io_api"));
+  });
+  return *api;
+}
 
 void WriteImageAtomic(const std::string& path, const cv::Mat& image) {
   const auto dot = path.rfind('.');
   const std::string ext = dot == std::string::npos ? std::string(".png") : path.substr(dot);
+  std::string lower = ext;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   std::vector<unsigned char> buf;
-  if (!cv::imencode(ext, image, buf)) throw std::runtime_error("cannot encode image " + path);
+  // PNG of the types it holds (all stepover writes) here; anything else as OpenCV encodes it.
+  if (!(lower == ".png" && EncodePng(image, &buf)) && !OpencvIo().imencode(ext, image, &buf))
+    throw std::runtime_error("cannot encode image " + path);
   WriteFileAtomic(path, buf);
 }
 
 cv::Mat ReadImage(const std::string& path, int flags) {
+  const auto unreadable = [&](const std::string& why) {
+    return InputError(path, "", "a readable image (PNG, JPEG, PPM, ...)" + why);
+  };
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw unreadable("");
+  // PNG (by its signature, as imread tells formats apart) here; anything else by OpenCV.
+  unsigned char signature[8] = {0};
+  in.read(reinterpret_cast<char*>(signature), sizeof signature);
+  if (in.gcount() == sizeof signature && IsPng(signature, sizeof signature) && DecodePngHandles(flags)) {
+    in.seekg(0);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    cv::Mat img;
+    if (DecodePng(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), flags, path, &img)) return img;
+  }
+  in.close();
   cv::Mat img;
   try {
-    img = cv::imread(path, flags);
+    img = OpencvIo().imread(path, flags);
   } catch (const cv::Exception& e) {
     // A header OpenCV refuses by throwing (a size past OPENCV_IO_MAX_IMAGE_PIXELS, ...).
-    throw InputError(path, "", "a readable image (PNG, JPEG, PPM, ...): " + e.err);
+    throw unreadable(": " + e.err);
   }
-  if (img.empty()) throw InputError(path, "", "a readable image (PNG, JPEG, PPM, ...)");
+  if (img.empty()) throw unreadable("");
   return img;
+}
+
+cv::Mat TryReadImage(const std::string& path, int flags) {
+  try {
+    return ReadImage(path, flags);
+  } catch (const InputError&) {
+    return cv::Mat();
+  }
 }
 
 void WritePfm(const std::string& path, const cv::Mat& image) {

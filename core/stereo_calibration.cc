@@ -4,10 +4,11 @@
 #include <cmath>
 
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // the IMREAD_* flags only: the codecs are core/image_io.h
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/image_io.h"
 
 namespace stepover {
 
@@ -222,8 +223,8 @@ StereoCalibrationResult CalibrateStereo(const std::vector<std::string>& left_pat
   std::vector<cv::Mat> l, r;
   std::vector<std::string> names;
   for (size_t i = 0; i < left_paths.size(); ++i) {
-    l.push_back(cv::imread(left_paths[i], cv::IMREAD_GRAYSCALE));
-    r.push_back(cv::imread(right_paths[i], cv::IMREAD_GRAYSCALE));
+    l.push_back(TryReadImage(left_paths[i], cv::IMREAD_GRAYSCALE));
+    r.push_back(TryReadImage(right_paths[i], cv::IMREAD_GRAYSCALE));
     names.push_back(left_paths[i]);
   }
   StereoCalibrationResult res = CalibrateStereo(l, r, names, options);

@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <utility>
 
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // the IMREAD_* flags only: the codecs are core/image_io.h
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
@@ -17,7 +17,7 @@ namespace {
 // by 1/257 (full range to full range); grey images are replicated to three channels.
 cv::Mat LoadEye(const std::string& path, int* channels_out) {
   if (!std::filesystem::exists(path)) throw InputError(path, "", "an image file (PNG), but it does not exist");
-  cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+  cv::Mat raw = TryReadImage(path, cv::IMREAD_UNCHANGED);
   if (raw.empty()) throw InputError(path, "", "a readable image (PNG 8- or 16-bit), but OpenCV cannot decode it");
   if (raw.depth() != CV_8U && raw.depth() != CV_16U)
     throw InputError(path, "", "an 8- or 16-bit image, got another pixel depth");

@@ -1,6 +1,6 @@
 stepover_add_library(stepover_render
   SOURCES scene.cc camera_rig.cc embree_scene.cc textures.cc renderer.cc sensor.cc ground_truth.cc stereo_pair.cc
-  DEPS stepover_core opencv_imgcodecs opencv_imgproc opencv_calib3d
+  DEPS stepover_core opencv_imgproc opencv_calib3d
   PRIVATE_DEPS embree TBB::tbb)
 # The vectorised loops (render/simd.h): no fused multiply-adds, so that every ISA version
 # computes the same floats; no errno or FP traps, so that sqrt and compares vectorise.

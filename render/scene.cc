@@ -6,11 +6,12 @@
 #include <set>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // the IMREAD_* flags only: the codecs are core/image_io.h
 #include <opencv2/imgproc.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/image_io.h"
 #include "core/json.h"
 #include "core/robot.h"
 
@@ -150,7 +151,7 @@ Texture ParseTexture(const json& j, const std::string& file, const std::string& 
     std::error_code ec;
     if (!fs::is_regular_file(t.resolved_path, ec))
       r.Fail(r.Key("path"), "an existing image file; \"" + t.resolved_path + "\" does not exist");
-    cv::Mat img = cv::imread(t.resolved_path, cv::IMREAD_COLOR);
+    cv::Mat img = TryReadImage(t.resolved_path, cv::IMREAD_COLOR);
     if (img.empty()) r.Fail(r.Key("path"), "an image OpenCV can read (PNG, JPEG, ...); \"" + t.resolved_path + "\" is not one");
     cv::cvtColor(img, img, cv::COLOR_BGR2RGB);  // Texture::image is RGB, OpenCV reads BGR
     // sRGB 8-bit to linear float.

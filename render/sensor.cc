@@ -4,11 +4,11 @@
 #include <cmath>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include "core/image_codecs.h"
 #include "render/random.h"
 #include "render/simd.h"
 
@@ -179,9 +179,9 @@ cv::Mat ApplySensor(const cv::Mat& radiance, const SensorSpec& s, uint64_t seed,
   // JPEG round trip; libjpeg is 8-bit, so a deeper image goes through 8 bits and back.
   cv::Mat eight = out;
   if (bits != 8) out.convertTo(eight, CV_8UC3, 255.0 / levels);
-  std::vector<unsigned char> buf;
-  cv::imencode(".jpg", eight, buf, {cv::IMWRITE_JPEG_QUALITY, std::clamp(s.jpeg_quality, 1, 100)});
-  cv::Mat decoded = cv::imdecode(buf, cv::IMREAD_COLOR);
+  // libjpeg directly, byte for byte as cv::imencode / cv::imdecode did (core/image_codecs.h).
+  const std::vector<unsigned char> buf = EncodeJpeg(eight, std::clamp(s.jpeg_quality, 1, 100));
+  cv::Mat decoded = DecodeJpeg(buf.data(), buf.size(), true, "the sensor's JPEG round trip");
   if (bits == 8) return decoded;
   cv::Mat back;
   decoded.convertTo(back, bits <= 8 ? CV_8UC3 : CV_16UC3, levels / 255.0);

@@ -12,6 +12,7 @@ PACKAGES=(
   libembree-dev                       # Embree 3 ray tracing
   libopencv-dev                       # OpenCV 4 (SIFT in features2d, calib3d, SGBM)
   libopencv-contrib-dev               # OpenCV contrib (ximgproc WLS filter, QuasiDenseStereo: eval-real peers)
+  libpng-dev libjpeg62-turbo-dev      # PNG and JPEG codecs (core/image_codecs.h; OpenCV's own libraries)
   libeigen3-dev                       # Eigen 3
   libopenexr-dev                      # OpenEXR 3 (depth maps)
   libceres-dev                        # Ceres Solver (box fit, covariance)
