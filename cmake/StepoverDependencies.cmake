@@ -15,7 +15,8 @@ stepover_require(embree libembree-dev 3)
 stepover_require(OpenCV libopencv-dev 4 COMPONENTS core imgproc imgcodecs features2d calib3d)
 stepover_require(PNG libpng-dev)
 stepover_require(JPEG libjpeg62-turbo-dev)
-# The OpenCV peers of eval-real (contrib: ximgproc's WLS filter, stereo's QuasiDenseStereo).
+# The OpenCV peers of eval-real (contrib: ximgproc's WLS filter, stereo's QuasiDenseStereo;
+# in the module stepover-opencv.so).
 stepover_require(OpenCV libopencv-contrib-dev 4 COMPONENTS ximgproc stereo)
 stepover_require(Eigen3 libeigen3-dev 3.3 NO_MODULE)
 stepover_require(OpenEXR libopenexr-dev 3)

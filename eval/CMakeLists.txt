@@ -1,8 +1,9 @@
 stepover_add_library(stepover_eval
   SOURCES disparity_metrics.cc sha256.cc sweep.cc dataset.cc metrics.cc evaluate.cc eval_journal.cc report.cc plots.cc check.cc real_stereo.cc real_data.cc
     eval_benchmark.cc
-  DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core
-  PRIVATE_DEPS opencv_ximgproc opencv_stereo)
+  DEPS stepover_robust stepover_paper stepover_stereo stepover_pipeline stepover_render stepover_core)
+# opencv-sgbm-wls and opencv-qds (ximgproc, stereo) are in the module stepover-opencv.so
+# (eval/opencv_peers.h, app/CMakeLists.txt).
 # SceneLock::Impl holds a type of dataset.cc's anonymous namespace: fine in its own
 # translation unit, a -Wsubobject-linkage warning inside a unity batch.
 set_source_files_properties(dataset.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -7,15 +7,16 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <sstream>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/stereo/quasi_dense_stereo.hpp>
-#include <opencv2/ximgproc/disparity_filter.hpp>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/module.h"
+#include "eval/opencv_peers.h"
 #include "pipeline/paper/sparse_matching.h"
 #include "pipeline/stereo/region_growing.h"
 #include "pipeline/stereo/sgbm_disparity.h"
@@ -23,11 +24,10 @@
 namespace stepover::eval {
 
 namespace {
-constexpr float kInf = std::numeric_limits<float>::infinity();
-
-double Ms(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
+using internal::Gray;
+using internal::kInf;
+using internal::Ms;
+using internal::SixteenMultiple;
 
 cv::Matx33d ParseK(const std::string& path, const std::string& key, std::string v) {
   for (char& c : v)
@@ -61,15 +61,6 @@ int ParseInt(const std::string& path, const std::string& key, const std::string&
   return static_cast<int>(d);
 }
 
-int SixteenMultiple(int n) { return std::max(16, (n + 15) / 16 * 16); }
-
-cv::Mat Gray(const cv::Mat& img) {
-  if (img.channels() == 1) return img;
-  cv::Mat g;
-  cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
-  return g;
-}
-
 StereoMatcherResult RunOpenCvSgbm(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
   StereoMatcherResult r;
   const auto t0 = std::chrono::steady_clock::now();
@@ -84,67 +75,6 @@ StereoMatcherResult RunOpenCvSgbm(const cv::Mat& left, const cv::Mat& right, con
   r.disparity.setTo(kInf, raw < 0);
   r.ms = Ms(t0);
   r.figures = {{"num_disparities", nd}, {"block_size", b}, {"valid", cv::countNonZero(raw >= 0)}};
-  return r;
-}
-
-// OpenCV's disparity_filtering sample (ximgproc), its SGBM defaults: a left and a right
-// SGBM_3WAY matcher (window 3, P1 = 24 w^2, P2 = 96 w^2, preFilterCap 63), the WLS filter
-// (lambda 8000, sigma_color 1.5) guided by the left image, with the left-right confidence.
-StereoMatcherResult RunOpenCvSgbmWls(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
-  StereoMatcherResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  const int w = 3;
-  const int nd = SixteenMultiple(o.ndisp);
-  cv::Ptr<cv::StereoSGBM> left_matcher = cv::StereoSGBM::create(0, nd, w);
-  left_matcher->setP1(24 * w * w);
-  left_matcher->setP2(96 * w * w);
-  left_matcher->setPreFilterCap(63);
-  left_matcher->setMode(cv::StereoSGBM::MODE_SGBM_3WAY);
-  cv::Ptr<cv::ximgproc::DisparityWLSFilter> wls = cv::ximgproc::createDisparityWLSFilter(left_matcher);
-  cv::Ptr<cv::StereoMatcher> right_matcher = cv::ximgproc::createRightMatcher(left_matcher);
-  cv::Mat left_disp, right_disp, filtered;
-  left_matcher->compute(left, right, left_disp);
-  right_matcher->compute(right, left, right_disp);
-  wls->setLambda(8000.0);
-  wls->setSigmaColor(1.5);
-  wls->filter(left_disp, left, filtered, right_disp);  // CV_16S, 4 fractional bits
-  filtered.convertTo(r.disparity, CV_32F, 1.0 / 16.0);
-  r.disparity.setTo(kInf, filtered < 0);
-  r.ms = Ms(t0);
-  r.figures = {{"num_disparities", nd}, {"window", w}, {"lambda", 8000.0}, {"sigma_color", 1.5},
-               {"valid", cv::countNonZero(filtered >= 0)}};
-  return r;
-}
-
-// OpenCV contrib's cv::stereo::QuasiDenseStereo with its default parameters (LK-tracked
-// GFTT seeds, best-first ZNCC propagation): the library's own seed-and-grow peer of the
-// paper's matcher. Its disparity map holds |p_left - p_right| (NaN = no match): the
-// signed horizontal disparity is taken from the dense matches instead, with no
-// constraint added (a match off the row keeps its x difference).
-StereoMatcherResult RunQuasiDense(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& o) {
-  StereoMatcherResult r;
-  const auto t0 = std::chrono::steady_clock::now();
-  const cv::Mat gl = Gray(left), gr = Gray(right);
-  cv::Ptr<cv::stereo::QuasiDenseStereo> qds = cv::stereo::QuasiDenseStereo::create(gl.size());
-  qds->process(gl, gr);
-  std::vector<cv::stereo::MatchQuasiDense> dense, sparse;
-  qds->getDenseMatches(dense);
-  qds->getSparseMatches(sparse);
-  r.disparity = cv::Mat(gl.size(), CV_32F, cv::Scalar(kInf));
-  int valid = 0, off_range = 0;
-  for (const auto& m : dense) {
-    if (m.p0.x < 0 || m.p0.y < 0 || m.p0.x >= gl.cols || m.p0.y >= gl.rows) continue;
-    const float d = static_cast<float>(m.p0.x - m.p1.x);
-    if (d < 0 || d >= o.ndisp) {  // outside the searched range: the other matchers cannot answer it
-      ++off_range;
-      continue;
-    }
-    float& out = r.disparity.at<float>(m.p0.y, m.p0.x);
-    if (!std::isfinite(out)) ++valid;
-    out = d;
-  }
-  r.ms = Ms(t0);
-  r.figures = {{"seeds", sparse.size()}, {"dense_matches", dense.size()}, {"valid", valid}, {"off_range", off_range}};
   return r;
 }
 
@@ -274,6 +204,15 @@ void StereoMatcherOptions::Check() const {
     throw InputError("--block", std::to_string(block_size), "an odd block size in 1..11");
 }
 
+const OpencvPeersApi& OpencvPeers() {
+  static const OpencvPeersApi* api = nullptr;
+  static std::once_flag once;
+  std::call_once(once, [] {
+    api = static_cast<const OpencvPeersApi*>(LoadModuleApi("stepover-opencv.so", "stepover_opencv_peers_api"));
+  });
+  return *api;
+}
+
 StereoMatcherResult RunStereoMatcher(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& options) {
   options.Check();
   if (left.empty() || right.empty() || left.size() != right.size() || left.type() != right.type())
@@ -281,8 +220,9 @@ StereoMatcherResult RunStereoMatcher(const cv::Mat& left, const cv::Mat& right, 
   if (left.depth() != CV_8U || (left.channels() != 1 && left.channels() != 3))
     throw InputError("", "left/right", "8-bit grey or BGR images");
   if (options.method == "opencv-sgbm") return RunOpenCvSgbm(left, right, options);
-  if (options.method == "opencv-sgbm-wls") return RunOpenCvSgbmWls(left, right, options);
-  if (options.method == "opencv-qds") return RunQuasiDense(left, right, options);
+  // The contrib peers live in the lazily loaded module (eval/opencv_peers.h).
+  if (options.method == "opencv-sgbm-wls") return OpencvPeers().sgbm_wls(left, right, options);
+  if (options.method == "opencv-qds") return OpencvPeers().quasi_dense(left, right, options);
   if (options.method == "sgbm") return RunProjectSgbm(left, right, options);
   return RunGrow(left, right, options);
 }
