@@ -106,7 +106,7 @@ install(TARGETS stepover RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The modules the program loads on first use (core/module.h), where it looks for them:
 # <prefix>/lib/stepover (not the multiarch library folder: the program finds it from its
 # own path, ../lib/stepover).
-install(TARGETS stepover-opencv LIBRARY DESTINATION lib/stepover)
+install(TARGETS stepover-pcl stepover-opencv LIBRARY DESTINATION lib/stepover)
 install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/scenes)
 install(DIRECTORY eval/bounds/ DESTINATION ${CMAKE_INSTALL_DATADIR}/stepover/eval/bounds)
 install(FILES README.md eval/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -27,7 +27,8 @@ stepover_require(CLI11 libcli11-dev)
 if(STEPOVER_TESTS)
   stepover_require(GTest libgtest-dev)
 endif()
-# PCL last: its config drags in VTK and Boost; only the components we use.
+# PCL last: its config drags in VTK and Boost; only the components we use (in the module
+# stepover-pcl.so).
 stepover_require(PCL libpcl-dev 1.10 COMPONENTS common filters sample_consensus segmentation search kdtree io)
 if(STEPOVER_BENCH)
   find_package(benchmark QUIET)

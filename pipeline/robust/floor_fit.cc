@@ -6,16 +6,10 @@
 #include <string>
 
 #include <Eigen/Eigenvalues>
-#include <pcl/ModelCoefficients.h>
-#include <pcl/PointIndices.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/sample_consensus/method_types.h>
-#include <pcl/sample_consensus/model_types.h>
-#include <pcl/segmentation/sac_segmentation.h>
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "pipeline/robust/robust_pcl.h"
 
 namespace stepover::pipeline {
 
@@ -95,34 +89,19 @@ FloorFitResult FitFloor(const Cloud& cloud, const StereoCalib& calib, const Floo
     res.ms = timer.ms();
     return res;
   }
-  pcl::PointCloud<pcl::PointXYZ>::Ptr pc(new pcl::PointCloud<pcl::PointXYZ>);
-  pc->reserve(cloud.size());
-  for (const auto& p : cloud.xyz) pc->emplace_back(float(p.x()), float(p.y()), float(p.z()));
-
-  // RANSAC plane whose normal is within max_tilt_deg of the camera's up axis.
-  pcl::SACSegmentation<pcl::PointXYZ> seg;
-  seg.setOptimizeCoefficients(true);
-  seg.setModelType(pcl::SACMODEL_PERPENDICULAR_PLANE);
-  seg.setAxis(Eigen::Vector3f(0, -1, 0));
-  seg.setEpsAngle(Deg2Rad(options.max_tilt_deg));
-  seg.setMethodType(pcl::SAC_RANSAC);
-  seg.setDistanceThreshold(options.distance_threshold);
-  seg.setMaxIterations(options.max_iterations);
-  seg.setInputCloud(pc);
-  pcl::PointIndices inliers;
-  pcl::ModelCoefficients coeff;
-  std::srand(12345);  // PCL's RANSAC draws with std::rand: seed it for determinism
-  seg.segment(inliers, coeff);
-  if (static_cast<int>(inliers.indices.size()) < options.min_inliers || coeff.values.size() != 4) {
-    res.reason = "no floor plane found (" + std::to_string(inliers.indices.size()) + " RANSAC inliers)";
+  std::vector<float> coefficients;
+  int inliers = 0;
+  RobustPcl().ransac_floor(cloud.xyz, options, &coefficients, &inliers);
+  if (inliers < options.min_inliers || coefficients.size() != 4) {
+    res.reason = "no floor plane found (" + std::to_string(inliers) + " RANSAC inliers)";
     res.ms = timer.ms();
     return res;
   }
   Plane pl;
-  pl.n = Eigen::Vector3d(coeff.values[0], coeff.values[1], coeff.values[2]);
+  pl.n = Eigen::Vector3d(coefficients[0], coefficients[1], coefficients[2]);
   const double nn = pl.n.norm();
   pl.n /= nn;
-  pl.d = coeff.values[3] / nn;
+  pl.d = coefficients[3] / nn;
   if (pl.d < 0) pl.n = -pl.n, pl.d = -pl.d;
 
   // Least-squares refits on the points near the plane (trims RANSAC's hard band).

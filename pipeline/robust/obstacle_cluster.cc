@@ -4,15 +4,10 @@
 #include <limits>
 
 #include <opencv2/core.hpp>
-#include <pcl/PointIndices.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/filters/statistical_outlier_removal.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
 
 #include "core/error.h"
 #include "core/stage_timer.h"
+#include "pipeline/robust/robust_pcl.h"
 
 namespace stepover::pipeline {
 
@@ -50,7 +45,7 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   options.Check();
   StageTimer timer;
   ObstacleClusterResult res;
-  pcl::PointCloud<pcl::PointXYZ>::Ptr above(new pcl::PointCloud<pcl::PointXYZ>);
+  std::vector<Eigen::Vector3f> above;  // what PCL clusters: the floor-frame points in float
   std::vector<int> above_index;
   std::vector<Eigen::Vector3d> above_floor_frame;
   for (size_t i = 0; i < cloud.size(); ++i) {
@@ -60,49 +55,36 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
       continue;
     }
     if (q.z() > options.max_height) continue;
-    above->emplace_back(float(q.x()), float(q.y()), float(q.z()));
+    above.emplace_back(float(q.x()), float(q.y()), float(q.z()));
     above_index.push_back(static_cast<int>(i));
     above_floor_frame.push_back(q);
   }
-  res.above_floor = static_cast<int>(above->size());
-  if (options.outlier_mean_k > 0 && static_cast<int>(above->size()) > options.outlier_mean_k) {
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setInputCloud(above);
-    sor.setMeanK(options.outlier_mean_k);
-    sor.setStddevMulThresh(options.outlier_stddev);
-    pcl::Indices kept;
-    sor.filter(kept);
-    pcl::PointCloud<pcl::PointXYZ>::Ptr a(new pcl::PointCloud<pcl::PointXYZ>);
+  res.above_floor = static_cast<int>(above.size());
+  if (options.outlier_mean_k > 0 && static_cast<int>(above.size()) > options.outlier_mean_k) {
+    const std::vector<int> kept = RobustPcl().outlier_indices(above, options.outlier_mean_k, options.outlier_stddev);
+    std::vector<Eigen::Vector3f> a;
     std::vector<int> ai;
     std::vector<Eigen::Vector3d> af;
     for (const auto k : kept) {
-      a->push_back((*above)[k]);
+      a.push_back(above[k]);
       ai.push_back(above_index[k]);
       af.push_back(above_floor_frame[k]);
     }
-    above = a, above_index = std::move(ai), above_floor_frame = std::move(af);
+    above = std::move(a), above_index = std::move(ai), above_floor_frame = std::move(af);
   }
-  if (static_cast<int>(above->size()) < options.min_cluster_points) {
-    res.reason = "too few points above the floor (" + std::to_string(above->size()) + " higher than " +
+  if (static_cast<int>(above.size()) < options.min_cluster_points) {
+    res.reason = "too few points above the floor (" + std::to_string(above.size()) + " higher than " +
                  cv::format("%.3f", options.min_height) + " m and " + cv::format("%.0f", options.height_sigmas) +
                  " depth sigmas; " + std::to_string(options.min_cluster_points) + " needed)";
     res.ms = timer.ms();
     return res;
   }
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  tree->setInputCloud(above);
-  std::vector<pcl::PointIndices> clusters;
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(options.cluster_tolerance);
   const int min_merge = options.min_merge_points > 0 ? std::min(options.min_merge_points, options.min_cluster_points)
                                                      : options.min_cluster_points;
-  ec.setMinClusterSize(min_merge);
-  ec.setMaxClusterSize(options.max_cluster_points);
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(above);
-  ec.extract(clusters);
+  const std::vector<std::vector<int>> clusters =
+      RobustPcl().euclidean_clusters(above, options.cluster_tolerance, min_merge, options.max_cluster_points);
   res.clusters = 0;
-  for (const auto& c : clusters) res.clusters += static_cast<int>(c.indices.size()) >= options.min_cluster_points;
+  for (const auto& c : clusters) res.clusters += static_cast<int>(c.size()) >= options.min_cluster_points;
 
   // The cluster in the walking path (its centroid within the path) nearest ahead.
   int best = -1;
@@ -110,12 +92,12 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   for (size_t c = 0; c < clusters.size(); ++c) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     double xmin = std::numeric_limits<double>::infinity();
-    for (int k : clusters[c].indices) {
+    for (int k : clusters[c]) {
       mean += above_floor_frame[k];
       xmin = std::min(xmin, above_floor_frame[k].x());
     }
-    mean /= static_cast<double>(clusters[c].indices.size());
-    if (static_cast<int>(clusters[c].indices.size()) < options.min_cluster_points) continue;  // merged only
+    mean /= static_cast<double>(clusters[c].size());
+    if (static_cast<int>(clusters[c].size()) < options.min_cluster_points) continue;  // merged only
     if (std::abs(mean.y()) > options.path_half_width || mean.x() <= 0 || xmin > options.max_distance) continue;
     ++res.in_path;
     if (xmin < best_x) best_x = xmin, best = static_cast<int>(c);
@@ -136,7 +118,7 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   };
   std::vector<Rect2> rect(clusters.size());
   for (size_t c = 0; c < clusters.size(); ++c)
-    for (int k : clusters[c].indices) {
+    for (int k : clusters[c]) {
       const auto& q = above_floor_frame[k];
       rect[c].x0 = std::min(rect[c].x0, q.x()), rect[c].x1 = std::max(rect[c].x1, q.x());
       rect[c].y0 = std::min(rect[c].y0, q.y()), rect[c].y1 = std::max(rect[c].y1, q.y());
@@ -161,7 +143,7 @@ ObstacleClusterResult ClusterObstacle(const Cloud& cloud, const FloorFrame& fram
   }
   for (size_t c = 0; c < clusters.size(); ++c) {
     if (!taken[c]) continue;
-    for (int k : clusters[c].indices) {
+    for (int k : clusters[c]) {
       res.points.push_back(above_floor_frame[k]);
       res.cloud_indices.push_back(above_index[k]);
     }

@@ -12,6 +12,7 @@
 #include "core/stats.h"
 #include "pipeline/robust/box_result.h"
 #include "pipeline/robust/floor_model.h"
+#include "pipeline/robust/robust_pcl.h"
 
 namespace stepover::pipeline {
 
@@ -570,6 +571,9 @@ void ExtendCollapsedFit(const StereoInput& in, const cv::Mat& floor_seen, const 
 }
 
 Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
+  // The PCL module is loaded (once per process, robust_pcl.h) before any timer starts:
+  // the stages' milliseconds stay the work's alone.
+  RobustPcl();
   StageTimer total;
   RobustDetails local;
   RobustDetails& D = details ? *details : local;
