@@ -31,15 +31,23 @@ else
 fi
 bin=$prefix/bin/stepover
 data=$prefix/share/stepover
-for f in "$bin" "$data/scenes/paper_box.json" "$data/scenes/sweeps/default.json" "$data/eval/bounds/ci.json"; do
+# The modules the binary loads on first use (core/module.h) sit in <prefix>/lib/stepover.
+modules=("$prefix/lib/stepover/stepover-pcl.so" "$prefix/lib/stepover/stepover-opencv.so")
+for f in "$bin" "${modules[@]}" "$data/scenes/paper_box.json" "$data/scenes/sweeps/default.json" "$data/eval/bounds/ci.json"; do
   [ -e "$f" ] || { echo "package: $f missing" >&2; exit 1; }
 done
-if grep -qF "$src" "$bin"; then echo "package: the binary holds the source path $src" >&2; exit 1; fi
+for f in "$bin" "${modules[@]}"; do
+  if grep -qF "$src" "$f"; then echo "package: $f holds the source path $src" >&2; exit 1; fi
+done
 cd "$work"
 unset STEPOVER_DATA_DIR
 "$bin" --version
 STEPOVER_PROGRESS=0 "$bin" render "$data/scenes/paper_box.json" --out pair
 STEPOVER_PROGRESS=0 "$bin" measure pair --out measurement.json
+# The robust method loads stepover-pcl.so.
+STEPOVER_PROGRESS=0 "$bin" measure pair --method robust --out measurement_robust.json
+python3 -c "import json; m = json.load(open('measurement_robust.json')); assert m['obstacles'], m.get('reason')"
+echo "package: the installed modules load (robust measure ok)"
 python3 - <<'PY'
 import json
 m = json.load(open("measurement.json"))
