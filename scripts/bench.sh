@@ -71,8 +71,9 @@ if want blender; then
       t0=$(now); "$bin" dataset bench/render8.json --out "$tmp/ds2" --threads 2 --quiet > /dev/null; t1=$(now)
       ours2=$(secs "$t0" "$t1")
       ours=$(python3 -c "print(min($ours1, $ours2))")
-      # The process's start-up alone (the dynamic loader on ~170 shared libraries: Debian's
-      # OpenCV imgcodecs brings GDAL and GDCM, PCL's segmentation ~130k symbol relocations).
+      # The process's start-up alone (the dynamic loader on the program's shared libraries;
+      # PCL and OpenCV's imgcodecs, ximgproc and stereo are modules it loads when a run needs
+      # them, core/module.h).
       su=()
       for _ in 1 2 3; do t0=$(now); "$bin" --version > /dev/null; t1=$(now); su+=("$(secs "$t0" "$t1")"); done
       startup=$(python3 -c "print(min(${su[0]}, ${su[1]}, ${su[2]}))")
@@ -89,8 +90,7 @@ if want blender; then
       echo "| Blender, whole process (start-up, scene set-up) | $bl_total | $(python3 -c "print('%.3f' % ($bl_total / 8))") | $(python3 -c "print('%.1fx' % ($bl_total / $ours))") |"
       echo
       echo "Of stepover's wall, $startup s is the process start-up alone (\`stepover --version\`, fastest of 3:" \
-           "the dynamic loader on its ~170 shared libraries, most of them Debian's OpenCV imgcodecs' GDAL and" \
-           "GDCM and PCL's). Without it: Blender's render calls / stepover's $(python3 -c "print('%.2f' % ($ours - $startup))") s =" \
+           "the dynamic loader on its $(ldd "$bin" | wc -l) shared libraries; \`dataset\` loads no module). Without it: Blender's render calls / stepover's $(python3 -c "print('%.2f' % ($ours - $startup))") s =" \
            "$(python3 -c "print('%.1fx' % ($bl_render / ($ours - $startup)))")."
       echo
       echo "Target (issue 10): Blender / stepover >= 25x."
