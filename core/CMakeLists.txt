@@ -25,6 +25,9 @@ stepover_add_test(core/io SOURCES ${CMAKE_SOURCE_DIR}/tests/core/io_test.cc DEPS
 # stepover's PNG and JPEG codecs against OpenCV's, and the formats left to OpenCV.
 stepover_add_test(core/image_codecs SOURCES ${CMAKE_SOURCE_DIR}/tests/core/image_codecs_test.cc
   DEPS stepover_core PNG::PNG TIMEOUT 120)
+# The module loader: a missing module's message, the built modules' tables, and the
+# commands that run without any module (the program under test, with STEPOVER_MODULE_DIR).
+stepover_add_test(core/module SOURCES ${CMAKE_SOURCE_DIR}/tests/core/module_test.cc DEPS stepover_core TIMEOUT 120)
 stepover_add_test(core/geometry SOURCES ${CMAKE_SOURCE_DIR}/tests/core/geometry_test.cc DEPS stepover_core)
 stepover_add_test(core/error SOURCES ${CMAKE_SOURCE_DIR}/tests/core/error_test.cc DEPS stepover_core TIMEOUT 60)
 stepover_add_test(core/json SOURCES ${CMAKE_SOURCE_DIR}/tests/core/json_test.cc DEPS stepover_core TIMEOUT 60)
