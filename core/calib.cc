@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <sstream>
+#include <vector>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -170,6 +171,10 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
   out.reserve(text.size());
   bool seen_content = false, seen_start = false, seen_end = false;
   size_t line_no = 0;
+  // The block indentation: the enclosing blocks' indents, innermost last; the depth of
+  // [ ] and { } collections open at the end of the previous line.
+  std::vector<size_t> indents;
+  int flow_depth = 0;
   for (size_t pos = 0; pos < text.size();) {
     const size_t eol = std::min(text.find('\n', pos), text.size());
     std::string line = text.substr(pos, eol - pos);
@@ -228,6 +233,34 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
     } else {
       if (seen_end) throw InputError(path, where, "nothing after the document's end \"...\"");
       seen_content = true;
+      // Block indentation (outside a [ ] or { } collection that goes on from an earlier
+      // line): a line indented less than the one before must line up with a block it
+      // closes, as YAML requires. OpenCV 4.6's reader loops forever on some lines that
+      // do not ("   dt: d\n  .0\n-", found by fuzz/calib_yml).
+      if (flow_depth == 0) {
+        if (indents.empty() || lead > indents.back()) {
+          indents.push_back(lead);  // the first block, a nested one, or a plain value going on
+        } else {
+          while (!indents.empty() && indents.back() > lead) indents.pop_back();
+          if (indents.empty() || indents.back() != lead)
+            throw InputError(path, where, "an indentation that lines up with an enclosing block (YAML), got " +
+                                              std::to_string(lead) + " spaces");
+        }
+      }
+      // The [ ] and { } depth at the line's end (outside quotes).
+      char q = 0;
+      for (size_t i = lead; i < line.size(); ++i) {
+        const char ch = line[i];
+        if (q) {
+          if (ch == q) q = 0;
+        } else if (ch == '"' || ch == '\'') {
+          q = ch;
+        } else if (ch == '[' || ch == '{') {
+          ++flow_depth;
+        } else if ((ch == ']' || ch == '}') && flow_depth > 0) {
+          --flow_depth;
+        }
+      }
     }
     out += line + "\n";
   }

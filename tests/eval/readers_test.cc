@@ -88,6 +88,16 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nimage_height: |\n  12\n"), "line 2");
   EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nimage_height: 1\x01" "2\n"), "line 2");
   EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\n...\nimage_height: 12\n"), "line 3");
+  // A line indented less than the one before that lines up with no enclosing block: OpenCV
+  // 4.6's reader never returned on this one (fuzz/calib_yml timeout).
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dt: d\n  .0\n-"), "line 5");
+  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   rows: 3\n  cols: 3\n"), "line 3");
+  // Layouts YAML allows pass the check (OpenCV then reads them, and the missing key is what
+  // is refused): nested blocks closed to an outer one, a sequence under its key, a flow
+  // collection going on over lines at any deeper indentation.
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\na:\n   b:\n      c: 1\n   d: 2\ne:\n   - 1\n   - 2\n"
+                                "f: [ 1,\n        2,\n  3 ]\ng: 4\n"),
+            "image_width");
   // A real calibration with comments (any text there, '%' and UTF-8 too) and CRLF line
   // ends reads as the same calibration.
   const StereoCalib c = MakeParallelRig(640, 480, 600, 600, 319.5, 239.5, 0.06);
