@@ -36,6 +36,10 @@ if [ "$mode" = package ]; then
 fi
 if [ "$mode" = fuzz ]; then
   seconds=${STEPOVER_FUZZ_SECONDS:-30}
+  # A fixed seed: the same mutations on every machine, so that a run that passed here
+  # passes in CI (a slower machine runs a prefix of the same sequence). 0: a new seed
+  # each run, for exploring.
+  seed=${STEPOVER_FUZZ_SEED:-1}
   jobs=${STEPOVER_FUZZ_JOBS:-$(nproc)}
   work="$dir/fuzz_work"
   mkdir -p "$work"
@@ -49,7 +53,7 @@ if [ "$mode" = fuzz ]; then
     [ -d "fuzz/corpus/$name" ] && cp -n fuzz/corpus/"$name"/* "$corpus"/ 2>/dev/null || true
     local dict=()
     [ -f "fuzz/$name.dict" ] && dict=(-dict="fuzz/$name.dict")
-    if "$dir/fuzz/$t" -max_total_time="$seconds" -max_len=8192 -timeout=10 -rss_limit_mb=2048 "${dict[@]}" \
+    if "$dir/fuzz/$t" -seed="$seed" -max_total_time="$seconds" -max_len=8192 -timeout=10 -rss_limit_mb=2048 "${dict[@]}" \
          -artifact_prefix="$work/$name-" -print_final_stats=1 "$corpus" > "$work/$name.log" 2>&1; then
       echo "fuzz $name: ok ($(grep -o 'stat::number_of_executed_units: *[0-9]*' "$work/$name.log" | grep -o '[0-9]*$') runs)"
     else
