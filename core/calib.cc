@@ -233,11 +233,17 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
     } else {
       if (seen_end) throw InputError(path, where, "nothing after the document's end \"...\"");
       seen_content = true;
-      // Block indentation (outside a [ ] or { } collection that goes on from an earlier
-      // line): a line indented less than the one before must line up with a block it
-      // closes, as YAML requires. OpenCV 4.6's reader loops forever on some lines that
-      // do not ("   dt: d\n  .0\n-", found by fuzz/calib_yml).
-      if (flow_depth == 0) {
+      // Indentation, as YAML requires it: a line indented less than the one before lines
+      // up with a block it closes; a [ ] or { } that goes on over lines does so deeper
+      // than its key; the file does not end inside one. OpenCV 4.6's reader loops forever
+      // on some lines that break the first rule ("   dt: d\n  .0\n-", found by
+      // fuzz/calib_yml, and "   dtD2[: d\n  .0\n-", where the '[' is part of a key).
+      if (flow_depth > 0) {
+        // A collection going on over lines: deeper than the block that holds it (YAML).
+        if (!indents.empty() && lead <= indents.back())
+          throw InputError(path, where, "a [ ] or { } going on over lines indented deeper than its key, got " +
+                                            std::to_string(lead) + " spaces");
+      } else {
         if (indents.empty() || lead > indents.back()) {
           indents.push_back(lead);  // the first block, a nested one, or a plain value going on
         } else {
@@ -247,8 +253,10 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
                                               std::to_string(lead) + " spaces");
         }
       }
-      // The [ ] and { } depth at the line's end (outside quotes).
-      char q = 0;
+      // The [ ] and { } depth at the line's end (outside quotes). Outside a collection, a
+      // bracket opens one only where a value starts (the line's content, after "- " or
+      // after a key's ": "): in "a[: 1" it is part of the key, as YAML reads it.
+      char q = 0, before = 0;  // the last non-blank character outside quotes
       for (size_t i = lead; i < line.size(); ++i) {
         const char ch = line[i];
         if (q) {
@@ -256,14 +264,18 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
         } else if (ch == '"' || ch == '\'') {
           q = ch;
         } else if (ch == '[' || ch == '{') {
-          ++flow_depth;
+          if (flow_depth > 0 || i == lead || (before == ':' && line[i - 1] == ' ') ||
+              (before == '-' && i >= 2 && line[i - 1] == ' ' && line.find_first_not_of(" \t-", lead) == i))
+            ++flow_depth;
         } else if ((ch == ']' || ch == '}') && flow_depth > 0) {
           --flow_depth;
         }
+        if (!q && ch != ' ' && ch != '\t') before = ch;
       }
     }
     out += line + "\n";
   }
+  if (flow_depth > 0) throw InputError(path, "", "every [ and { closed (the file ends inside one)");
   return out;
 }
 }  // namespace

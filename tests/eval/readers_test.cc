@@ -92,6 +92,11 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // 4.6's reader never returned on this one (fuzz/calib_yml timeout).
   EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dt: d\n  .0\n-"), "line 5");
   EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   rows: 3\n  cols: 3\n"), "line 3");
+  // A '[' inside a key opens no collection; one in a value must close, on lines deeper
+  // than its key.
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dtD2[: d\n  .0\n-"), "line 5");
+  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n   2 ]\n"), "line 3");
+  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n      2,\n"), "(none)");
   // Layouts YAML allows pass the check (OpenCV then reads them, and the missing key is what
   // is refused): nested blocks closed to an outer one, a sequence under its key, a flow
   // collection going on over lines at any deeper indentation.
