@@ -7,7 +7,6 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
-#include <mutex>
 #include <sstream>
 #include <vector>
 
@@ -27,12 +26,8 @@
 namespace stepover {
 
 const OpencvIoApi& OpencvIo() {
-  static const OpencvIoApi* api = nullptr;
-  static std::once_flag once;
-  std::call_once(once, [] {
-    api = static_cast<const OpencvIoApi*>(LoadModuleApi("stepover-opencv.so", "stepover_opencv_io_api"));
-  });
-  return *api;
+  static const OpencvIoApi& api = ModuleApi<OpencvIoApi>("stepover-opencv.so", "stepover_opencv_io_api");
+  return api;
 }
 
 void WriteImageAtomic(const std::string& path, const cv::Mat& image) {

@@ -18,4 +18,10 @@ namespace stepover {
 // std::runtime_error naming every path tried (and dlopen's reason) when none loads.
 const void* LoadModuleApi(const std::string& file, const char* symbol);
 
+// LoadModuleApi's table as the interface it is (each module's header declares its Api).
+template <class Api>
+const Api& ModuleApi(const std::string& file, const char* symbol) {
+  return *static_cast<const Api*>(LoadModuleApi(file, symbol));
+}
+
 }  // namespace stepover

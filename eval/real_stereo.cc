@@ -7,7 +7,6 @@
 #include <filesystem>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <sstream>
 
 #include <opencv2/calib3d.hpp>
@@ -205,12 +204,8 @@ void StereoMatcherOptions::Check() const {
 }
 
 const OpencvPeersApi& OpencvPeers() {
-  static const OpencvPeersApi* api = nullptr;
-  static std::once_flag once;
-  std::call_once(once, [] {
-    api = static_cast<const OpencvPeersApi*>(LoadModuleApi("stepover-opencv.so", "stepover_opencv_peers_api"));
-  });
-  return *api;
+  static const OpencvPeersApi& api = ModuleApi<OpencvPeersApi>("stepover-opencv.so", "stepover_opencv_peers_api");
+  return api;
 }
 
 StereoMatcherResult RunStereoMatcher(const cv::Mat& left, const cv::Mat& right, const StereoMatcherOptions& options) {

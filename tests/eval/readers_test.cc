@@ -96,7 +96,13 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // than its key.
   EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dtD2[: d\n  .0\n-"), "line 5");
   EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n   2 ]\n"), "line 3");
-  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n      2,\n"), "(none)");
+  WriteFileAtomic(p, "K1: !!opencv-matrix\n   data: [ 1,\n      2,\n");
+  try {
+    ReadCalibYml(p);
+    ADD_FAILURE() << "a file ending inside [ read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("every [ and { closed"), std::string::npos) << e.what();
+  }
   // Layouts YAML allows pass the check (OpenCV then reads them, and the missing key is what
   // is refused): nested blocks closed to an outer one, a sequence under its key, a flow
   // collection going on over lines at any deeper indentation.
