@@ -307,12 +307,16 @@ void Morphology(cv::Mat& mask, const HsiSegmentationOptions& o) {
                      cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(o.close_kernel, o.close_kernel)));
 }
 
+// Holes: background regions that do not reach the image's edge (4-connected), over the
+// mask's bounding box (outside it all is background, reaching the edge).
 void FillHoles(cv::Mat& mask) {
-  cv::Mat padded;
-  cv::copyMakeBorder(mask, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const cv::Rect bb = cv::boundingRect(mask);
+  if (bb.empty()) return;
+  cv::Mat sub = mask(bb), padded;
+  cv::copyMakeBorder(sub, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(255));
-  cv::Mat holes = ~padded(cv::Rect(1, 1, mask.cols, mask.rows));
-  mask |= holes;
+  cv::Mat holes = ~padded(cv::Rect(1, 1, sub.cols, sub.rows));
+  sub |= holes;
 }
 
 // Where the ray through pixel (u, v) meets the floor, in the floor frame; false when
@@ -335,30 +339,42 @@ bool PixelOnFloor(const StereoCalib& calib, double u, double v, Eigen::Vector3d*
 // Pixel-accurate border: in a band inside the border, drop the pixels that eq. 4 calls
 // floor on their own values (no neighbourhood mean), then keep the largest piece.
 void RefineBoundary(const cv::Mat& bgr, const cv::Mat& hsi, const FloorReference& floor,
-                    const HsiSegmentationOptions& o, cv::Mat* mask) {
+                    const HsiSegmentationOptions& o, cv::Mat* full_mask) {
+  // All of it happens within the mask's bounding box widened past the erosion's reach
+  // (its corner on even coordinates): outside, the mask is empty and stays so.
+  const cv::Rect image(0, 0, full_mask->cols, full_mask->rows);
+  const cv::Rect mb = cv::boundingRect(*full_mask);
+  if (mb.empty()) return;
+  const int e = o.boundary_refine + 2;
+  const int ax = std::max(0, mb.x - e), ay = std::max(0, mb.y - e);
+  const cv::Rect area =
+      cv::Rect(cv::Point(ax - (ax & 1), ay - (ay & 1)), cv::Point(mb.br().x + e, mb.br().y + e)) & image;
+  cv::Mat mask = (*full_mask)(area).clone();
   cv::Mat inner;
-  cv::erode(*mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
+  cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
             o.boundary_refine);
-  const cv::Mat band = *mask & ~inner;
+  const cv::Mat band = mask & ~inner;
   // Only the band's pixels are classified, over its bounding box (a 1-pixel
   // neighbourhood reads no pixel around it).
   const cv::Rect box = cv::boundingRect(band);
   if (!box.empty()) {
     HsiSegmentationOptions single = o;
     single.neighbourhood = 1;
-    const Means raw_means = NeighbourhoodMeans(bgr(box), hsi(box), single);
+    const cv::Rect at = box + area.tl();
+    const Means raw_means = NeighbourhoodMeans(bgr(at), hsi(at), single);
     int sh = 0, hu = 0;
     const cv::Mat raw = Classify(raw_means, floor, single, &sh, &hu);
-    (*mask)(box).setTo(0, band(box) & ~raw);
+    mask(box).setTo(0, band(box) & ~raw);
   }
   // Isolated specks left in the band go; the largest piece is the obstacle.
   cv::Mat labels, stats, cents;
-  const int n = cv::connectedComponentsWithStats(*mask, labels, stats, cents, 4, CV_32S);
-  int best = 0, area = 0;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, cents, 4, CV_32S);
+  int best = 0, area_px = 0;
   for (int k = 1; k < n; ++k)
-    if (stats.at<int>(k, cv::CC_STAT_AREA) > area) best = k, area = stats.at<int>(k, cv::CC_STAT_AREA);
-  *mask = best > 0 ? (labels == best) : cv::Mat::zeros(mask->size(), CV_8U);
-  if (o.fill_holes) FillHoles(*mask);
+    if (stats.at<int>(k, cv::CC_STAT_AREA) > area_px) best = k, area_px = stats.at<int>(k, cv::CC_STAT_AREA);
+  full_mask->setTo(0);
+  if (best > 0) (*full_mask)(area).setTo(255, labels == best);
+  if (o.fill_holes) FillHoles(*full_mask);
 }
 
 struct Component {
@@ -368,9 +384,10 @@ struct Component {
 
 // Eq. 4 over the image, clean-up, and the components of at least min_component_area:
 // out->floor, the counts, components and candidates; the components and their labels.
+// `all_boxes` (optional): every component's bounding box, by label (0 = the background).
 std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o,
                                          const FloorReference* reference, HsiSegmentationResult* result,
-                                         cv::Mat* labels_out) {
+                                         cv::Mat* labels_out, std::vector<cv::Rect>* all_boxes = nullptr) {
   HsiSegmentationResult& out = *result;
   const Means m = NeighbourhoodMeans(bgr, hsi, o);
   out.floor = reference ? *reference : MeasureFloor(hsi, m, ReferencePatch(bgr.size(), o), o);
@@ -383,6 +400,12 @@ std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi,
   const int n = cv::connectedComponentsWithStats(obst, labels, stats, centroids, 8, CV_32S);
   std::vector<Component> comps;
   std::vector<uchar> kept(n, 0);
+  if (all_boxes) {
+    all_boxes->assign(n, cv::Rect());
+    for (int k = 1; k < n; ++k)
+      (*all_boxes)[k] = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
+                                 stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+  }
   for (int k = 1; k < n; ++k) {
     const int area = stats.at<int>(k, cv::CC_STAT_AREA);
     if (area < o.min_component_area) continue;
@@ -451,7 +474,8 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
     out.reason = comps.empty() ? "segmentation: no region differs from the floor reference (eq. 4)"
                                : "segmentation: no obstacle region in the walking path";
   } else {
-    out.mask.setTo(255, labels == comps[best].label);
+    const cv::Rect bb = comps[best].bbox;
+    out.mask(bb).setTo(255, labels(bb) == comps[best].label);
     if (o.fill_holes) FillHoles(out.mask);
     if (o.boundary_refine > 0) RefineBoundary(bgr, hsi, out.floor, o, &out.mask);
     out.found = cv::countNonZero(out.mask) > 0;
@@ -481,37 +505,93 @@ cv::Mat SweepMaskLeft(const cv::Mat& mask, int min_disparity, int max_disparity)
   return out;
 }
 
+namespace {
+
+// The right image's choice (SegmentRightFromLeft) made over `area` of the image only: its
+// candidates under the left's floor reference, and the one with the most pixels in the
+// band (the left mask swept left by [0, max_disparity]), which lies in `area`. With
+// `strict`, false where that choice could differ from the whole image's:
+// - a component with pixels in the band reaches within kZone px of an edge of `area`
+//   that is not the image's. Farther in, a pixel's class, after the neighbourhood means
+//   and the morphology (at most neighbourhood + open + close kernels' reach), is the whole
+//   image's, so such components are the whole image's too; one that reaches the zone may
+//   go on outside `area`;
+// - two candidates tie for the most band pixels (the first of equals, in label order, is
+//   a whole image's label order).
+// On success r's mask, candidates (within `area`), counts and found are set.
+bool ChooseRight(const cv::Mat& right_bgr, const HsiSegmentationResult& left, const HsiSegmentationOptions& o,
+                 int max_disparity, const cv::Rect& area, bool strict, HsiSegmentationResult* r) {
+  const int zone = o.neighbourhood + o.open_kernel + o.close_kernel + 4;
+  const cv::Mat bgr = right_bgr(area);
+  HsiSegmentationResult c;
+  cv::Mat labels;
+  std::vector<cv::Rect> boxes;
+  const std::vector<Component> comps = SegmentCandidates(bgr, BgrToHsi(bgr), o, &left.floor, &c, &labels, &boxes);
+  const cv::Mat band = SweepMaskLeft(left.mask(area), 0, max_disparity);
+  std::vector<int> overlap(boxes.size(), 0);  // band pixels per label, every component
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* b = band.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (b[x]) ++overlap[l[x]];
+  }
+  if (strict) {
+    const cv::Rect image(0, 0, right_bgr.cols, right_bgr.rows);
+    const int x0 = area.x > 0 ? zone : std::numeric_limits<int>::min();
+    const int y0 = area.y > 0 ? zone : std::numeric_limits<int>::min();
+    const int x1 = area.br().x < image.br().x ? area.width - zone : std::numeric_limits<int>::max();
+    const int y1 = area.br().y < image.br().y ? area.height - zone : std::numeric_limits<int>::max();
+    for (size_t k = 1; k < boxes.size(); ++k)
+      if (overlap[k] > 0 && (boxes[k].x < x0 || boxes[k].y < y0 || boxes[k].br().x > x1 || boxes[k].br().y > y1))
+        return false;
+  }
+  // The candidate with the most pixels in the band (the first of equals, in label order,
+  // which is the components' scan order).
+  int best = -1, best_overlap = 0;
+  bool tie = false;
+  for (const Component& k : comps) {
+    if (overlap[k.label] > best_overlap) best = k.label, best_overlap = overlap[k.label], tie = false;
+    else if (best > 0 && overlap[k.label] == best_overlap) tie = true;
+  }
+  if (strict && tie) return false;
+  r->mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
+  r->candidates = cv::Mat::zeros(right_bgr.size(), CV_8U);
+  c.candidates.copyTo(r->candidates(area));
+  r->components = c.components;
+  r->shadow_pixels = c.shadow_pixels;
+  r->hue_undefined_pixels = c.hue_undefined_pixels;
+  r->found = best > 0;
+  if (r->found) {
+    r->mask(area).setTo(255, labels == best);
+    if (o.fill_holes) FillHoles(r->mask);
+  }
+  return true;
+}
+
+}  // namespace
+
 HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
-                                           const HsiSegmentationOptions& o, double max_disparity) {
+                                           const HsiSegmentationOptions& o, double max_disparity, bool whole_image) {
   o.Check();
   StageTimer timer;
   // The right image's candidates under the left's floor reference (SegmentObstacle's
   // choice of one component is not needed: the left mask's band chooses).
   HsiSegmentationResult r;
-  cv::Mat labels;
-  const std::vector<Component> comps = SegmentCandidates(right_bgr, BgrToHsi(right_bgr), o, &left.floor, &r, &labels);
+  r.floor = left.floor;
   r.mask = cv::Mat::zeros(right_bgr.size(), CV_8U);
   r.found = false;
-  if (left.found && !comps.empty()) {
-    // The candidate with the most pixels in the left mask's band (the first of equals, in
-    // label order, which is the components' scan order).
-    const cv::Mat band = SweepMaskLeft(left.mask, 0, std::max(1, static_cast<int>(std::ceil(max_disparity))));
-    std::vector<int> overlap(comps.back().label + 1, 0);
-    for (int y = 0; y < labels.rows; ++y) {
-      const int* l = labels.ptr<int>(y);
-      const uchar* b = band.ptr<uchar>(y);
-      const uchar* c = r.candidates.ptr<uchar>(y);
-      for (int x = 0; x < labels.cols; ++x)
-        if (b[x] && c[x]) ++overlap[l[x]];
-    }
-    int best = -1, best_overlap = 0;
-    for (const Component& c : comps)
-      if (overlap[c.label] > best_overlap) best = c.label, best_overlap = overlap[c.label];
-    if (best > 0) {
-      r.mask.setTo(255, labels == best);
-      if (o.fill_holes) FillHoles(r.mask);
-      r.found = true;
-    }
+  const int max_d = std::max(1, static_cast<int>(std::ceil(max_disparity)));
+  const cv::Rect image(0, 0, right_bgr.cols, right_bgr.rows);
+  const cv::Rect lb = left.found ? cv::boundingRect(left.mask) : cv::Rect();
+  if (!lb.empty()) {
+    // First over the band's bounding box widened by a margin (its corner on even
+    // coordinates), the whole image where that choice could differ from the whole image's.
+    constexpr int kMargin = 40;
+    const int bx = lb.x - max_d - kMargin, by = lb.y - kMargin;
+    const int ax = std::max(0, bx - (bx & 1)), ay = std::max(0, by - (by & 1));
+    const cv::Rect area = cv::Rect(cv::Point(ax, ay), cv::Point(lb.br().x + kMargin, lb.br().y + kMargin)) & image;
+    if (whole_image || area == image || !ChooseRight(right_bgr, left, o, max_d, area, true, &r))
+      ChooseRight(right_bgr, left, o, max_d, image, false, &r);
   }
   r.reason = r.found ? "" : "segmentation: no obstacle region in the right image";
   r.mask_area = cv::countNonZero(r.mask);

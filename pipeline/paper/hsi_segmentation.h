@@ -97,8 +97,13 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
 
 // The right image's mask: segment `right_bgr` with the left image's floor reference and
 // keep the component that overlaps most the left mask swept left by [0, max_disparity].
+// The image is segmented around that band first, and as a whole only where the choice
+// made there could differ (a component with pixels in the band reaching the area's edge,
+// or a tie): the same mask either way. `whole_image` segments it as a whole at once (for
+// tests). The result's candidates and pixel counts cover the area segmented.
 HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
-                                           const HsiSegmentationOptions& options, double max_disparity);
+                                           const HsiSegmentationOptions& options, double max_disparity,
+                                           bool whole_image = false);
 
 // The left mask swept left by every disparity in [min_disparity, max_disparity]: where
 // the obstacle can appear in the right image of a rectified pair.

@@ -44,7 +44,9 @@ nlohmann::json RegionGrowingResult::Figures() const {
 
 namespace {
 
+// The matching image as CV_32F grey: a CV_32F grey input as it is (shared, not copied).
 cv::Mat GreyF(const cv::Mat& img) {
+  if (img.type() == CV_32FC1) return img;
   cv::Mat g = img;
   if (img.channels() == 3) cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
   else if (img.channels() == 4) cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
@@ -61,38 +63,58 @@ struct Candidate {
 
 class Matcher {
  public:
-  Matcher(const cv::Mat& left, const cv::Mat& right, const RegionGrowingOptions& o)
+  // Matches are asked for at left pixels in `region` and disparities in [d_lo, d_hi] (and
+  // one beyond either end, for the sub-pixel step): the window statistics are taken over
+  // those pixels of each image only.
+  Matcher(const cv::Mat& left, const cv::Mat& right, const RegionGrowingOptions& o, const cv::Rect& region, double d_lo,
+          double d_hi)
       : L_(GreyF(left)), R_(GreyF(right)), o_(o), r_(o.window_radius) {
-    sl_ = ComputeWindowStats(L_, r_);
-    sr_ = ComputeWindowStats(R_, r_);
+    const int W = L_.cols;
+    const int lo = static_cast<int>(std::floor(std::clamp(d_lo, -1.0 * W, 1.0 * W))) - 1;
+    const int hi = static_cast<int>(std::ceil(std::clamp(d_hi, -1.0 * W, 1.0 * W))) + 1;
+    sl_ = ComputeWindowStats(L_, r_, region);
+    sr_ = ComputeWindowStats(R_, r_, cv::Rect(region.x - hi, region.y, region.width + hi - lo, region.height));
   }
   bool Inside(int x, int y, int d) const {
     const int xr = x - d;
     return y - r_ >= 0 && y + r_ < L_.rows && x - r_ >= 0 && x + r_ < L_.cols && xr - r_ >= 0 && xr + r_ < R_.cols;
   }
   bool Textured(int x, int y, int d) const {
-    return sl_.sigma.at<float>(y, x) >= o_.min_texture && sr_.sigma.at<float>(y, x - d) >= o_.min_texture;
+    return sl_.Sigma(x, y) >= o_.min_texture && sr_.Sigma(x - d, y) >= o_.min_texture;
   }
   // ZNCC of the left window at (x, y) and the right one at (x - d, y), from the window
   // statistics (zncc.h); -2 when undefined (outside, or a flat window).
   float Zncc(int x, int y, int d) {
     if (!Inside(x, y, d)) return -2.0f;
-    if (sl_.inv.at<float>(y, x) == 0.0f || sr_.inv.at<float>(y, x - d) == 0.0f) return -2.0f;
+    if (sl_.Inv(x, y) == 0.0f || sr_.Inv(x - d, y) == 0.0f) return -2.0f;
     ++evaluations;
     return ZnccWithStats(L_, R_, sl_, sr_, x, x - d, y, -2.0f);
   }
   long long evaluations = 0;
 
-  // ZNCC against the right image linearly interpolated at x - dd (dd real); -2 when
-  // undefined.
-  float ZnccInterp(int x, int y, double dd) {
-    const double xr = x - dd;
-    const int x0 = static_cast<int>(std::floor(xr));
-    const float a = static_cast<float>(xr - x0);
-    if (y - r_ < 0 || y + r_ >= L_.rows || x - r_ < 0 || x + r_ >= L_.cols || x0 - r_ < 0 || x0 + r_ + 1 >= R_.cols)
-      return -2.0f;
-    ++evaluations;
-    return static_cast<float>(ZnccInterpolatedAt(L_, R_, x, x0, a, y, r_, -2.0));
+  // ZNCC against the right image linearly interpolated at x - dd[k] (dd real), for the n
+  // disparities dd; -2 where undefined.
+  void ZnccInterp(int x, int y, const double* dd, int n, float* out) {
+    constexpr int kBatch = 32;
+    int x0[kBatch], idx[kBatch];
+    float a[kBatch];
+    double z[kBatch];
+    const bool rows_in = y - r_ >= 0 && y + r_ < L_.rows && x - r_ >= 0 && x + r_ < L_.cols;
+    for (int k0 = 0; k0 < n; k0 += kBatch) {
+      int m = 0;
+      for (int k = k0; k < std::min(n, k0 + kBatch); ++k) {
+        out[k] = -2.0f;
+        const double xr = x - dd[k];
+        const int x0k = static_cast<int>(std::floor(xr));
+        if (!rows_in || x0k - r_ < 0 || x0k + r_ + 1 >= R_.cols) continue;
+        x0[m] = x0k;
+        a[m] = static_cast<float>(xr - x0k);
+        idx[m++] = k;
+      }
+      evaluations += m;
+      ZnccInterpolatedMany(L_, R_, x, x0, a, m, y, r_, -2.0, z);
+      for (int j = 0; j < m; ++j) out[idx[j]] = static_cast<float>(z[j]);
+    }
   }
 
  private:
@@ -142,10 +164,13 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
   g.Check();
   RegionGrowingOptions ro;
   ro.window_radius = g.window_radius;
-  Matcher m(left, right, ro);
   cv::Mat inner = mask;
   if (!mask.empty() && g.mask_margin > 0)
     cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * g.mask_margin + 1, 2 * g.mask_margin + 1)));
+  // Grid points lie in the inner mask, at disparities from 0 (min_disparity is clamped
+  // there) to max_disparity.
+  Matcher m(left, right, ro, inner.empty() ? cv::Rect(0, 0, left.cols, left.rows) : cv::boundingRect(inner), 0.0,
+            std::ceil(max_disparity));
   std::vector<DenseSeed> seeds;
   std::vector<float> z;
   for (int y = g.window_radius; y < left.rows - g.window_radius; y += g.step)
@@ -181,8 +206,10 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   RegionGrowingResult out;
   out.seeds_given = static_cast<int>(seeds.size());
   out.mask_area = mask.empty() ? W * H : cv::countNonZero(mask);
-  Matcher matcher(left, right, o);
-  ZnccCache m(&matcher, mask.empty() ? cv::Rect(0, 0, W, H) : cv::boundingRect(mask));
+  // Every pixel asked for is in the mask.
+  const cv::Rect region = mask.empty() ? cv::Rect(0, 0, W, H) : cv::boundingRect(mask);
+  Matcher matcher(left, right, o, region, o.min_disparity, o.max_disparity);
+  ZnccCache m(&matcher, region);
   cv::Mat disp_int(H, W, CV_32S, cv::Scalar(std::numeric_limits<int>::min()));
   cv::Mat right_taken = cv::Mat::zeros(H, W, CV_8U);
   auto in_mask = [&](int x, int y) { return mask.empty() || mask.at<uchar>(y, x) != 0; };
@@ -239,8 +266,11 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   out.disparity.create(H, W, CV_32F);
   out.disparity.setTo(std::numeric_limits<float>::infinity());
   out.score = cv::Mat::zeros(H, W, CV_32F);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
+  const int K = o.subpixel_steps;
+  std::vector<double> fine_d(2 * K + 1);
+  std::vector<float> z(2 * K + 1);
+  for (int y = region.y; y < region.y + region.height; ++y)
+    for (int x = region.x; x < region.x + region.width; ++x) {
       const int d = disp_int.at<int>(y, x);
       if (d == std::numeric_limits<int>::min()) continue;
       const float c0 = m.Zncc(x, y, d);
@@ -250,16 +280,14 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
       float dd = static_cast<float>(d);
       if (o.subpixel && have_both) {
         if (const auto off = ParabolaPeakOffset(cm, c0, cp, 1e-6f)) dd += static_cast<float>(*off);
-        if (o.subpixel_steps > 0) {
+        if (K > 0) {
           // Fine search on the interpolated right image around the parabola's estimate.
-          const int K = o.subpixel_steps;
           const double step = 1.0 / K;
-          std::vector<float> z(2 * K + 1);
+          for (int k = -K; k <= K; ++k) fine_d[k + K] = dd + k * step * 0.5;
+          matcher.ZnccInterp(x, y, fine_d.data(), 2 * K + 1, z.data());
           int best = -1;
-          for (int k = -K; k <= K; ++k) {
-            z[k + K] = matcher.ZnccInterp(x, y, dd + k * step * 0.5);
+          for (int k = -K; k <= K; ++k)
             if (best < 0 || z[k + K] > z[best]) best = k + K;
-          }
           if (best > 0 && best < 2 * K && z[best - 1] > -2.0f && z[best + 1] > -2.0f) {
             const double off = ParabolaPeakOffset(z[best - 1], z[best], z[best + 1], 1e-9f).value_or(0.0);
             dd = static_cast<float>(dd + (best - K + off) * step * 0.5);
@@ -279,21 +307,24 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
     const int r = o.outlier_radius;
     const double t = o.outlier_threshold;
     cv::Mat keep = out.disparity.clone();
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) {
+    // Disparities exist in `region` only: the loops (and the neighbourhoods) stay in it.
+    const int rx0 = region.x, rx1 = region.x + region.width - 1;
+    const int ry0 = region.y, ry1 = region.y + region.height - 1;
+    for (int y = ry0; y <= ry1; ++y)
+      for (int x = rx0; x <= rx1; ++x) {
         const float d = out.disparity.at<float>(y, x);
         if (!std::isfinite(d)) continue;
         int n = 0, below = 0, above = 0;
-        const int x0 = std::max(0, x - r), x1 = std::min(W - 1, x + r);
-        for (int yy = std::max(0, y - r); yy <= std::min(H - 1, y + r); ++yy) {
+        const int x0 = std::max(rx0, x - r), x1 = std::min(rx1, x + r);
+        for (int yy = std::max(ry0, y - r); yy <= std::min(ry1, y + r); ++yy) {
           const float* row = out.disparity.ptr<float>(yy);
           for (int xx = x0; xx <= x1; ++xx) {
             const float v = row[xx];
-            if (!std::isfinite(v)) continue;
-            ++n;
+            const bool finite = std::abs(v) < std::numeric_limits<float>::infinity();
             const float e = d - v;
-            below += e > t;
-            above += -e > t;
+            n += finite;
+            below += finite & (e > t);
+            above += finite & (-e > t);
           }
         }
         if (BeyondUpperMedian(n, below, above)) {
