@@ -15,6 +15,9 @@
 #include <cmath>
 
 #include <opencv2/core.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace stepover::pipeline {
 
@@ -60,11 +63,41 @@ inline double ZnccInterpolatedAt(const cv::Mat& left, const cv::Mat& right, int 
 }
 
 namespace zncc_detail {
-// B positions of ZnccInterpolatedMany at once, their sums in registers.
+// The right-hand sums of B positions of ZnccInterpolatedMany at once (B <= 4), in
+// registers: rs, rr, lr, as ZnccInterpolatedAt takes them (the same operations in the same
+// order per position).
 template <int B>
 inline void InterpolatedBlock(const cv::Mat& left, const cv::Mat& right, int x, const int* x0, const float* t, int y,
-                              int r, double failure, double* out) {
-  double l = 0, ll = 0, rs[B] = {}, rr[B] = {}, lr[B] = {};
+                              int r, double* rs, double* rr, double* lr) {
+#if defined(__SSE2__)
+  if constexpr (B == 4) {
+    // Four positions in the lanes: the interpolation in float, the sums in double pairs.
+    const __m128 w0 = _mm_setr_ps(1.0f - t[0], 1.0f - t[1], 1.0f - t[2], 1.0f - t[3]);
+    const __m128 w1 = _mm_setr_ps(t[0], t[1], t[2], t[3]);
+    __m128d rs01 = _mm_setzero_pd(), rs23 = _mm_setzero_pd(), rr01 = _mm_setzero_pd(), rr23 = _mm_setzero_pd();
+    __m128d lr01 = _mm_setzero_pd(), lr23 = _mm_setzero_pd();
+    for (int dy = -r; dy <= r; ++dy) {
+      const float* a = left.ptr<float>(y + dy) + x;
+      const float* row = right.ptr<float>(y + dy);
+      const float *b0 = row + x0[0], *b1 = row + x0[1], *b2 = row + x0[2], *b3 = row + x0[3];
+      for (int dx = -r; dx <= r; ++dx) {
+        const __m128d u = _mm_set1_pd(a[dx]);
+        const __m128 p = _mm_setr_ps(b0[dx], b1[dx], b2[dx], b3[dx]);
+        const __m128 q = _mm_setr_ps(b0[dx + 1], b1[dx + 1], b2[dx + 1], b3[dx + 1]);
+        const __m128 v = _mm_add_ps(_mm_mul_ps(w0, p), _mm_mul_ps(w1, q));
+        const __m128d v01 = _mm_cvtps_pd(v), v23 = _mm_cvtps_pd(_mm_movehl_ps(v, v));
+        rs01 = _mm_add_pd(rs01, v01), rs23 = _mm_add_pd(rs23, v23);
+        rr01 = _mm_add_pd(rr01, _mm_mul_pd(v01, v01)), rr23 = _mm_add_pd(rr23, _mm_mul_pd(v23, v23));
+        lr01 = _mm_add_pd(lr01, _mm_mul_pd(u, v01)), lr23 = _mm_add_pd(lr23, _mm_mul_pd(u, v23));
+      }
+    }
+    _mm_storeu_pd(rs, rs01), _mm_storeu_pd(rs + 2, rs23);
+    _mm_storeu_pd(rr, rr01), _mm_storeu_pd(rr + 2, rr23);
+    _mm_storeu_pd(lr, lr01), _mm_storeu_pd(lr + 2, lr23);
+    return;
+  }
+#endif
+  double s[B] = {}, ss[B] = {}, sl[B] = {};
   float w0[B], w1[B];
   for (int k = 0; k < B; ++k) w0[k] = 1.0f - t[k], w1[k] = t[k];
   for (int dy = -r; dy <= r; ++dy) {
@@ -74,35 +107,45 @@ inline void InterpolatedBlock(const cv::Mat& left, const cv::Mat& right, int x, 
     for (int k = 0; k < B; ++k) b[k] = row + x0[k];
     for (int dx = -r; dx <= r; ++dx) {
       const double u = a[dx];
-      l += u, ll += u * u;
       for (int k = 0; k < B; ++k) {
         const double v = w0[k] * b[k][dx] + w1[k] * b[k][dx + 1];
-        rs[k] += v, rr[k] += v * v, lr[k] += u * v;
+        s[k] += v, ss[k] += v * v, sl[k] += u * v;
       }
     }
   }
-  const int w = 2 * r + 1;
-  for (int k = 0; k < B; ++k) {
-    ZnccSums s;
-    s.l = l, s.ll = ll, s.r = rs[k], s.rr = rr[k], s.lr = lr[k];
-    out[k] = Zncc(s, w * w, failure);
-  }
+  for (int k = 0; k < B; ++k) rs[k] = s[k], rr[k] = ss[k], lr[k] = sl[k];
 }
 }  // namespace zncc_detail
 
 // The same for n sub-pixel positions of the right window, t[k] in [0, 1) at x0[k] (each
 // as ZnccInterpolatedAt takes it): out[k] is ZnccInterpolatedAt(left, right, x, x0[k],
-// t[k], y, r, failure), bit for bit (each position's sums are taken in the same order).
-// The positions' sums are independent: four at a time run side by side.
+// t[k], y, r, failure), bit for bit (each position's sums are taken in the same order;
+// the left window's own, the same for all, once). The positions' sums are independent:
+// four at a time run side by side.
 inline void ZnccInterpolatedMany(const cv::Mat& left, const cv::Mat& right, int x, const int* x0, const float* t,
                                  int n, int y, int r, double failure, double* out) {
-  int k = 0;
-  for (; k + 4 <= n; k += 4) zncc_detail::InterpolatedBlock<4>(left, right, x, x0 + k, t + k, y, r, failure, out + k);
-  switch (n - k) {
-    case 3: zncc_detail::InterpolatedBlock<3>(left, right, x, x0 + k, t + k, y, r, failure, out + k); break;
-    case 2: zncc_detail::InterpolatedBlock<2>(left, right, x, x0 + k, t + k, y, r, failure, out + k); break;
-    case 1: zncc_detail::InterpolatedBlock<1>(left, right, x, x0 + k, t + k, y, r, failure, out + k); break;
-    default: break;
+  double l = 0, ll = 0;
+  for (int dy = -r; dy <= r; ++dy) {
+    const float* a = left.ptr<float>(y + dy) + x;
+    for (int dx = -r; dx <= r; ++dx) {
+      const double u = a[dx];
+      l += u, ll += u * u;
+    }
+  }
+  const int w = 2 * r + 1;
+  for (int k = 0; k < n; k += 4) {
+    double rs[4], rr[4], lr[4];
+    switch (std::min(4, n - k)) {
+      case 4: zncc_detail::InterpolatedBlock<4>(left, right, x, x0 + k, t + k, y, r, rs, rr, lr); break;
+      case 3: zncc_detail::InterpolatedBlock<3>(left, right, x, x0 + k, t + k, y, r, rs, rr, lr); break;
+      case 2: zncc_detail::InterpolatedBlock<2>(left, right, x, x0 + k, t + k, y, r, rs, rr, lr); break;
+      default: zncc_detail::InterpolatedBlock<1>(left, right, x, x0 + k, t + k, y, r, rs, rr, lr); break;
+    }
+    for (int j = 0; j < std::min(4, n - k); ++j) {
+      ZnccSums s;
+      s.l = l, s.ll = ll, s.r = rs[j], s.rr = rr[j], s.lr = lr[j];
+      out[k + j] = Zncc(s, w * w, failure);
+    }
   }
 }
 
@@ -141,14 +184,20 @@ inline float ZnccWithStats(const cv::Mat& left, const cv::Mat& right, const Wind
   const float il = sl.Inv(x, y), ir = sr.Inv(xr, y);
   if (il == 0.0f || ir == 0.0f) return failure;
   const int r = sl.radius;
-  double sum = 0;
+  // A sum per row, then theirs (independent additions instead of one chain): a float
+  // product has 24 significant bits, and a window's sum of them fits double's 53 exactly
+  // unless a product lies below about 2^-7 of the largest, so the order rarely changes a
+  // bit.
+  double total = 0;
   for (int dy = -r; dy <= r; ++dy) {
     const float* l = left.ptr<float>(y + dy) + x;
     const float* rr = right.ptr<float>(y + dy) + xr;
-    for (int dx = -r; dx <= r; ++dx) sum += l[dx] * rr[dx];
+    double row = 0;
+    for (int dx = -r; dx <= r; ++dx) row += l[dx] * rr[dx];
+    total += row;
   }
   const double n = (2 * r + 1) * (2 * r + 1);
-  return static_cast<float>((sum - n * sl.Mean(x, y) * sr.Mean(xr, y)) * il * ir);
+  return static_cast<float>((total - n * sl.Mean(x, y) * sr.Mean(xr, y)) * il * ir);
 }
 
 }  // namespace stepover::pipeline

@@ -132,6 +132,43 @@ TEST(HsiSegmentation, ShadowRuleMatters) {
   EXPECT_GT(ia, ib + 0.05);
 }
 
+// The right image is segmented around the left mask's band first: the mask is the one a
+// segmentation of the whole image gives, on rendered pairs and where a component in the
+// band goes on far past that area (the whole image decides).
+TEST(HsiSegmentation, RightMaskAsFromTheWholeImage) {
+  const render::StereoPair& clean = CleanPaperBoxPair();
+  render::Scene noisy = CleanPaperBox();
+  noisy.sensor.read_sigma = 4.0;
+  noisy.render.spp = 4;
+  const render::StereoPair np = Render(noisy);
+  for (const render::StereoPair* p : {&clean, &np}) {
+    const HsiSegmentationResult l = SegmentObstacle(p->left, HsiSegmentationOptions{}, &p->calib);
+    ASSERT_TRUE(l.found);
+    for (const double max_d : {40.0, 120.0}) {
+      const HsiSegmentationResult a = SegmentRightFromLeft(p->right, l, HsiSegmentationOptions{}, max_d);
+      const HsiSegmentationResult b = SegmentRightFromLeft(p->right, l, HsiSegmentationOptions{}, max_d, true);
+      ASSERT_TRUE(a.found && b.found);
+      EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0) << max_d;
+      EXPECT_EQ(a.mask_area, b.mask_area);
+    }
+  }
+  // A red box on a green floor; in the right image a red bar joins it and runs on to the
+  // image's right edge, far past the band.
+  cv::Mat left(160, 240, CV_8UC3, cv::Scalar(60, 120, 90)), right = left.clone();
+  cv::rectangle(left, cv::Rect(100, 60, 30, 40), cv::Scalar(30, 30, 200), cv::FILLED);
+  cv::rectangle(right, cv::Rect(80, 60, 30, 40), cv::Scalar(30, 30, 200), cv::FILLED);
+  cv::rectangle(right, cv::Rect(100, 70, 140, 8), cv::Scalar(30, 30, 200), cv::FILLED);
+  const HsiSegmentationResult l = SegmentObstacle(left, HsiSegmentationOptions{});
+  ASSERT_TRUE(l.found) << l.reason;
+  const HsiSegmentationResult a = SegmentRightFromLeft(right, l, HsiSegmentationOptions{}, 20);
+  const HsiSegmentationResult b = SegmentRightFromLeft(right, l, HsiSegmentationOptions{}, 20, true);
+  ASSERT_TRUE(a.found && b.found);
+  EXPECT_EQ(cv::countNonZero(a.mask != b.mask), 0);
+  EXPECT_EQ(a.mask.at<uchar>(73, 235), 255);  // the bar's far end
+  EXPECT_EQ(a.mask.at<uchar>(80, 90), 255);   // the box
+  EXPECT_EQ(a.mask.at<uchar>(120, 90), 0);    // the floor
+}
+
 TEST(HsiSegmentation, SweepMaskLeft) {
   cv::Mat m = cv::Mat::zeros(5, 20, CV_8U);
   m.at<uchar>(2, 15) = 255;

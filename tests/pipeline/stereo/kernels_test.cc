@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "pipeline/stereo/subpixel.h"
 #include "pipeline/stereo/zncc.h"
@@ -71,8 +73,59 @@ TEST(Zncc, WindowStatisticsAgreeWithTheSums) {
       EXPECT_NEAR(ZnccWithStats(a, b, sa, sb, x, x, y, -2.0f), ZnccAt(a, b, x, x, y, 4, -2), 1e-4) << x << "," << y;
   const cv::Mat flat(40, 30, CV_32F, cv::Scalar(9));
   const WindowStats sf = ComputeWindowStats(flat, 4);
-  EXPECT_EQ(sf.inv.at<float>(10, 10), 0.0f);
+  EXPECT_EQ(sf.Inv(10, 10), 0.0f);
   EXPECT_EQ(ZnccWithStats(flat, flat, sf, sf, 10, 10, 10, -2.0f), -2.0f);
+}
+
+TEST(Zncc, ManyInterpolatedPositionsGiveEachPositionsOwnValue) {
+  // Bit for bit ZnccInterpolatedAt per position, for every count of positions (blocks of
+  // four and the rest), at positions spread over three columns.
+  const cv::Mat a = Noise(48, 24, 11), b = Noise(48, 24, 12);
+  for (int n = 1; n <= 13; ++n) {
+    std::vector<int> x0(n);
+    std::vector<float> t(n);
+    std::vector<double> got(n);
+    for (int k = 0; k < n; ++k) {
+      const double xr = 20.3 - 1.1 + 2.2 * k / n;
+      x0[k] = static_cast<int>(std::floor(xr));
+      t[k] = static_cast<float>(xr - x0[k]);
+    }
+    ZnccInterpolatedMany(a, b, 25, x0.data(), t.data(), n, 11, 4, -2.0, got.data());
+    for (int k = 0; k < n; ++k)
+      ASSERT_EQ(got[k], ZnccInterpolatedAt(a, b, 25, x0[k], t[k], 11, 4, -2.0)) << n << " " << k;
+  }
+  const cv::Mat flat(24, 48, CV_32F, cv::Scalar(3));
+  int x0 = 20;
+  float t = 0.25f;
+  double z = 0;
+  ZnccInterpolatedMany(a, flat, 25, &x0, &t, 1, 11, 4, -2.0, &z);
+  EXPECT_EQ(z, -2.0);
+}
+
+TEST(Zncc, WindowStatisticsOverARectAreTheWholeImages) {
+  // Over a rect, within the image or reaching its edges, each pixel's statistics are the
+  // whole image's, bit for bit: on integer grey levels and on a smoothed float image.
+  cv::Mat grey = Noise(60, 40, 13), smooth;
+  grey.convertTo(grey, CV_8U);
+  grey.convertTo(grey, CV_32F);
+  cv::blur(Noise(60, 40, 14), smooth, cv::Size(3, 3));
+  for (const cv::Mat& img : {grey, smooth}) {
+    const WindowStats whole = ComputeWindowStats(img, 4);
+    for (const cv::Rect rect : {cv::Rect(10, 8, 30, 20), cv::Rect(0, 0, 12, 40), cv::Rect(45, 30, 30, 30)}) {
+      const WindowStats part = ComputeWindowStats(img, 4, rect);
+      const cv::Rect in = rect & cv::Rect(0, 0, img.cols, img.rows);
+      EXPECT_EQ(part.origin, in.tl());
+      EXPECT_EQ(part.mean.size(), in.size());
+      for (int y = in.y; y < in.br().y; ++y)
+        for (int x = in.x; x < in.br().x; ++x) {
+          ASSERT_TRUE(part.Covers(x, y));
+          ASSERT_EQ(part.Mean(x, y), whole.Mean(x, y)) << x << "," << y;
+          ASSERT_EQ(part.Sigma(x, y), whole.Sigma(x, y)) << x << "," << y;
+          ASSERT_EQ(part.Inv(x, y), whole.Inv(x, y)) << x << "," << y;
+        }
+      EXPECT_FALSE(part.Covers(in.x - 1, in.y));
+    }
+  }
 }
 
 TEST(ParabolaPeakOffset, VertexClampAndRefusals) {
