@@ -85,10 +85,64 @@ class KeyCache {
   std::vector<Value> values_ = std::vector<Value>(size_t{1} << kBits);
 };
 
-uint32_t FloatBits(float f) {
-  uint32_t u;
-  std::memcpy(&u, &f, sizeof u);
-  return u;
+// A colour's HSI (eq. 1) and the unit vector of its hue, as floats.
+struct ColourHsi {
+  float h, s, i, c, sn;
+};
+
+ColourHsi ComputeHsi(const cv::Vec3b& c) {
+  const double B = c[0] / 255.0, G = c[1] / 255.0, R = c[2] / 255.0;
+  const double sum = R + G + B;
+  // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
+  const double num = 0.5 * ((R - G) + (R - B));
+  const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
+  double hd = 0;
+  if (den > 1e-12) {
+    hd = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
+    if (B > G) hd = 360.0 - hd;
+  }
+  const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
+  ColourHsi out;
+  out.h = static_cast<float>(hd);
+  out.s = static_cast<float>(s);
+  out.i = static_cast<float>(sum / 3.0);
+  const float a = static_cast<float>(Deg2Rad(out.h));
+  out.c = std::cos(a);
+  out.sn = std::sin(a);
+  return out;
+}
+
+uint32_t ColourKey(const cv::Vec3b& c) { return uint32_t{c[0]} | uint32_t{c[1]} << 8 | uint32_t{c[2]} << 16; }
+
+// The HSI of every pixel in planes (CV_32F), and the unit vector of the hue (cos, sin)
+// where `unit`.
+struct HsiPlanes {
+  cv::Mat h, s, i, c, sn;
+  HsiPlanes operator()(const cv::Rect& r) const {
+    HsiPlanes p{h(r), s(r), i(r), cv::Mat(), cv::Mat()};
+    if (!c.empty()) p.c = c(r), p.sn = sn(r);
+    return p;
+  }
+};
+
+HsiPlanes ToHsiPlanes(const cv::Mat& bgr, bool unit) {
+  STEPOVER_CHECK(bgr.type() == CV_8UC3);
+  HsiPlanes p;
+  for (cv::Mat* m : {&p.h, &p.s, &p.i}) m->create(bgr.size(), CV_32F);
+  if (unit) p.c.create(bgr.size(), CV_32F), p.sn.create(bgr.size(), CV_32F);
+  KeyCache<ColourHsi> colours;  // all five are functions of the colour alone
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3b* in = bgr.ptr<cv::Vec3b>(y);
+    float *h = p.h.ptr<float>(y), *s = p.s.ptr<float>(y), *i = p.i.ptr<float>(y);
+    float *c = unit ? p.c.ptr<float>(y) : nullptr, *sn = unit ? p.sn.ptr<float>(y) : nullptr;
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b col = in[x];
+      const ColourHsi v = colours.Get(ColourKey(col), [&] { return ComputeHsi(col); });
+      h[x] = v.h, s[x] = v.s, i[x] = v.i;
+      if (unit) c[x] = v.c, sn[x] = v.sn;
+    }
+  }
+  return p;
 }
 
 }  // namespace
@@ -96,30 +150,42 @@ uint32_t FloatBits(float f) {
 cv::Mat BgrToHsi(const cv::Mat& bgr) {
   STEPOVER_CHECK(bgr.type() == CV_8UC3);
   cv::Mat hsi(bgr.size(), CV_32FC3);
-  KeyCache<cv::Vec3f> colours;  // a colour's (H, S, I), all three functions of it alone
+  KeyCache<ColourHsi> colours;
   for (int y = 0; y < bgr.rows; ++y) {
     const cv::Vec3b* in = bgr.ptr<cv::Vec3b>(y);
     cv::Vec3f* out = hsi.ptr<cv::Vec3f>(y);
     for (int x = 0; x < bgr.cols; ++x) {
-      const cv::Vec3b c = in[x];
-      const uint32_t colour = uint32_t{c[0]} | uint32_t{c[1]} << 8 | uint32_t{c[2]} << 16;
-      out[x] = colours.Get(colour, [&] {
-        const double B = c[0] / 255.0, G = c[1] / 255.0, R = c[2] / 255.0;
-        const double sum = R + G + B;
-        // Eq. 1: H = acos(((R-G)+(R-B))/2 / sqrt((R-G)^2 + (R-B)(G-B))), 360 - H when B > G.
-        const double num = 0.5 * ((R - G) + (R - B));
-        const double den = std::sqrt((R - G) * (R - G) + (R - B) * (G - B));
-        double hd = 0;
-        if (den > 1e-12) {
-          hd = Rad2Deg(std::acos(std::clamp(num / den, -1.0, 1.0)));
-          if (B > G) hd = 360.0 - hd;
-        }
-        const double s = sum > 1e-12 ? 1.0 - 3.0 * std::min({R, G, B}) / sum : 0.0;
-        return cv::Vec3f(static_cast<float>(hd), static_cast<float>(s), static_cast<float>(sum / 3.0));
-      });
+      const cv::Vec3b col = in[x];
+      const ColourHsi v = colours.Get(ColourKey(col), [&] { return ComputeHsi(col); });
+      out[x] = cv::Vec3f(v.h, v.s, v.i);
     }
   }
   return hsi;
+}
+
+cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y) {
+  // cv::convertTo(CV_32FC3, 1 / 255)'s value of each level, from convertTo itself.
+  static const std::vector<float> level = [] {
+    cv::Mat ramp(1, 256, CV_8U), f;
+    for (int v = 0; v < 256; ++v) ramp.at<uchar>(0, v) = static_cast<uchar>(v);
+    ramp.convertTo(f, CV_32F, 1.0 / 255.0);
+    return std::vector<float>(f.begin<float>(), f.end<float>());
+  }();
+  auto reflect = [](int p, int n) {  // cv::BORDER_REFLECT: fedcba|abcdefgh|hgfedcb
+    while (p < 0 || p >= n) p = p < 0 ? -p - 1 : 2 * n - p - 1;
+    return p;
+  };
+  double sum[3] = {0, 0, 0};
+  for (int dy = 0; dy < k; ++dy) {
+    const cv::Vec3b* row = bgr.ptr<cv::Vec3b>(reflect(y - k / 2 + dy, bgr.rows));
+    for (int dx = 0; dx < k; ++dx) {
+      const cv::Vec3b c = row[reflect(x - k / 2 + dx, bgr.cols)];
+      for (int ch = 0; ch < 3; ++ch) sum[ch] += level[c[ch]];
+    }
+  }
+  const double scale = 1.0 / (k * k);
+  return cv::Vec3f(static_cast<float>(sum[0] * scale), static_cast<float>(sum[1] * scale),
+                   static_cast<float>(sum[2] * scale));
 }
 
 namespace {
@@ -131,7 +197,10 @@ struct Means {
   cv::Mat h;     // linear mean hue (CV_32F; only without circular_hue)
   cv::Mat c, s;  // mean (cos, sin) of the hue (CV_32F; only with circular_hue)
   cv::Mat sat, i;
-  cv::Mat bgr;   // mean colour, CV_32FC3 in [0, 1]
+  cv::Mat image;  // the BGR image, for the mean colour of the few pixels that need it
+  int k = 1;
+  // Mean colour in [0, 1] (BoxMeanColour: cv::blur's of the image in [0, 1]).
+  cv::Vec3f Bgr(int x, int y) const { return BoxMeanColour(image, k, x, y); }
 };
 
 // The mean hue of a pixel (circular_hue), in degrees [0, 360), as a float.
@@ -147,38 +216,23 @@ cv::Vec2f Chroma(const cv::Vec3f& v) {
   return cv::Vec2f(v[2] / sum, v[1] / sum);
 }
 
-Means NeighbourhoodMeans(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o) {
+// The means over `bgr` and its planes (views or whole images: the border is reflected at
+// their own edges).
+Means NeighbourhoodMeans(const cv::Mat& bgr, const HsiPlanes& hsi, const HsiSegmentationOptions& o) {
   const cv::Size k(o.neighbourhood, o.neighbourhood);
-  std::vector<cv::Mat> ch;
-  cv::split(hsi, ch);
+  const int border = cv::BORDER_REFLECT | cv::BORDER_ISOLATED;
   Means m;
-  cv::blur(ch[1], m.sat, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
-  cv::blur(ch[2], m.i, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  cv::blur(hsi.s, m.sat, k, cv::Point(-1, -1), border);
+  cv::blur(hsi.i, m.i, k, cv::Point(-1, -1), border);
   if (o.circular_hue) {
-    m.c.create(hsi.size(), CV_32F);
-    m.s.create(hsi.size(), CV_32F);
-    KeyCache<std::pair<float, float>> unit;  // a hue's (cos, sin), per distinct hue
-    for (int y = 0; y < hsi.rows; ++y) {
-      const float* hp = ch[0].ptr<float>(y);
-      float* cp = m.c.ptr<float>(y);
-      float* sp = m.s.ptr<float>(y);
-      for (int x = 0; x < hsi.cols; ++x) {
-        const float h = hp[x];
-        const std::pair<float, float> cs = unit.Get(FloatBits(h), [h] {
-          const float a = static_cast<float>(Deg2Rad(h));
-          return std::pair<float, float>(std::cos(a), std::sin(a));
-        });
-        cp[x] = cs.first;
-        sp[x] = cs.second;
-      }
-    }
-    cv::blur(m.c, m.c, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
-    cv::blur(m.s, m.s, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+    STEPOVER_CHECK(!hsi.c.empty());
+    cv::blur(hsi.c, m.c, k, cv::Point(-1, -1), border);
+    cv::blur(hsi.sn, m.s, k, cv::Point(-1, -1), border);
   } else {
-    cv::blur(ch[0], m.h, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+    cv::blur(hsi.h, m.h, k, cv::Point(-1, -1), border);
   }
-  bgr.convertTo(m.bgr, CV_32FC3, 1.0 / 255.0);
-  cv::blur(m.bgr, m.bgr, k, cv::Point(-1, -1), cv::BORDER_REFLECT);
+  m.image = bgr;
+  m.k = o.neighbourhood;
   return m;
 }
 
@@ -195,7 +249,7 @@ cv::Rect ReferencePatch(const cv::Size& size, const HsiSegmentationOptions& o) {
 }
 
 // Eq. 2: the floor patch's mean hue HA and saturation SA (and IA, chromaticity).
-FloorReference MeasureFloor(const cv::Mat& hsi, const Means& m, const cv::Rect& patch,
+FloorReference MeasureFloor(const HsiPlanes& hsi, const Means& m, const cv::Rect& patch,
                             const HsiSegmentationOptions& o) {
   FloorReference f;
   f.patch = patch;
@@ -203,13 +257,13 @@ FloorReference MeasureFloor(const cv::Mat& hsi, const Means& m, const cv::Rect& 
   const double n = static_cast<double>(patch.area());
   for (int y = patch.y; y < patch.y + patch.height; ++y)
     for (int x = patch.x; x < patch.x + patch.width; ++x) {
-      const cv::Vec3f v = hsi.at<cv::Vec3f>(y, x);
+      const cv::Vec3f v(hsi.h.at<float>(y, x), hsi.s.at<float>(y, x), hsi.i.at<float>(y, x));
       c += std::cos(Deg2Rad(v[0]));
       s += std::sin(Deg2Rad(v[0]));
       hsum += v[0];
       ssum += v[1];
       isum += v[2];
-      const cv::Vec2f rg = Chroma(m.bgr.at<cv::Vec3f>(y, x));
+      const cv::Vec2f rg = Chroma(m.Bgr(x, y));
       rsum += rg[0];
       gsum += rg[1];
     }
@@ -284,7 +338,7 @@ cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationO
       if (is_obst && o.shadow_handling) {
         const double ratio = i / ia;
         if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio) {
-          const cv::Vec2f rg = Chroma(m.bgr.at<cv::Vec3f>(y, x));
+          const cv::Vec2f rg = Chroma(m.Bgr(x, y));
           const double dr = rg[0] - f.chroma[0], dg = rg[1] - f.chroma[1];
           if (std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
             is_obst = false;
@@ -338,7 +392,7 @@ bool PixelOnFloor(const StereoCalib& calib, double u, double v, Eigen::Vector3d*
 
 // Pixel-accurate border: in a band inside the border, drop the pixels that eq. 4 calls
 // floor on their own values (no neighbourhood mean), then keep the largest piece.
-void RefineBoundary(const cv::Mat& bgr, const cv::Mat& hsi, const FloorReference& floor,
+void RefineBoundary(const cv::Mat& bgr, const HsiPlanes& hsi, const FloorReference& floor,
                     const HsiSegmentationOptions& o, cv::Mat* full_mask) {
   // All of it happens within the mask's bounding box widened past the erosion's reach
   // (its corner on even coordinates): outside, the mask is empty and stays so.
@@ -385,7 +439,7 @@ struct Component {
 // Eq. 4 over the image, clean-up, and the components of at least min_component_area:
 // out->floor, the counts, components and candidates; the components and their labels.
 // `all_boxes` (optional): every component's bounding box, by label (0 = the background).
-std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi, const HsiSegmentationOptions& o,
+std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const HsiPlanes& hsi, const HsiSegmentationOptions& o,
                                          const FloorReference* reference, HsiSegmentationResult* result,
                                          cv::Mat* labels_out, std::vector<cv::Rect>* all_boxes = nullptr) {
   HsiSegmentationResult& out = *result;
@@ -394,34 +448,42 @@ std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const cv::Mat& hsi,
   cv::Mat obst = Classify(m, out.floor, o, &out.shadow_pixels, &out.hue_undefined_pixels);
   Morphology(obst, o);
 
-  // Connected components, area filter.
+  // Connected components, area filter, over the candidates' bounding box (its corner on
+  // even coordinates, where the labelling's 2 x 2 blocks fall as over the whole image, so
+  // the labels are the whole image's too).
+  const cv::Rect image(0, 0, obst.cols, obst.rows);
+  const cv::Rect nz = cv::boundingRect(obst);
+  const cv::Rect area = nz.empty() ? cv::Rect() : cv::Rect(cv::Point(nz.x & ~1, nz.y & ~1), nz.br()) & image;
   cv::Mat& labels = *labels_out;
-  cv::Mat stats, centroids;
-  const int n = cv::connectedComponentsWithStats(obst, labels, stats, centroids, 8, CV_32S);
+  labels = cv::Mat::zeros(obst.size(), CV_32S);
+  cv::Mat stats, centroids, area_labels;
+  const int n = area.empty() ? 1 : cv::connectedComponentsWithStats(obst(area), area_labels, stats, centroids, 8, CV_32S);
+  if (!area.empty()) area_labels.copyTo(labels(area));
+  auto box = [&](int k) {
+    return cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) + area.x, stats.at<int>(k, cv::CC_STAT_TOP) + area.y,
+                    stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+  };
   std::vector<Component> comps;
   std::vector<uchar> kept(n, 0);
   if (all_boxes) {
     all_boxes->assign(n, cv::Rect());
-    for (int k = 1; k < n; ++k)
-      (*all_boxes)[k] = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
-                                 stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    for (int k = 1; k < n; ++k) (*all_boxes)[k] = box(k);
   }
   for (int k = 1; k < n; ++k) {
-    const int area = stats.at<int>(k, cv::CC_STAT_AREA);
-    if (area < o.min_component_area) continue;
+    const int px = stats.at<int>(k, cv::CC_STAT_AREA);
+    if (px < o.min_component_area) continue;
     Component c;
     c.label = k;
-    c.area = area;
-    c.bbox = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
-                      stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    c.area = px;
+    c.bbox = box(k);
     comps.push_back(c);
     kept[k] = 255;
   }
-  out.candidates.create(obst.size(), CV_8U);
-  for (int y = 0; y < labels.rows; ++y) {
+  out.candidates = cv::Mat::zeros(obst.size(), CV_8U);
+  for (int y = area.y; y < area.br().y; ++y) {
     const int* l = labels.ptr<int>(y);
     uchar* c = out.candidates.ptr<uchar>(y);
-    for (int x = 0; x < labels.cols; ++x) c[x] = kept[l[x]];
+    for (int x = area.x; x < area.br().x; ++x) c[x] = kept[l[x]];
   }
   out.components = static_cast<int>(comps.size());
   return comps;
@@ -434,7 +496,7 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
   o.Check();
   StageTimer timer;
   HsiSegmentationResult out;
-  const cv::Mat hsi = BgrToHsi(bgr);
+  const HsiPlanes hsi = ToHsiPlanes(bgr, o.circular_hue);
   cv::Mat labels;
   const std::vector<Component> comps = SegmentCandidates(bgr, hsi, o, reference, &out, &labels);
 
@@ -526,7 +588,7 @@ bool ChooseRight(const cv::Mat& right_bgr, const HsiSegmentationResult& left, co
   HsiSegmentationResult c;
   cv::Mat labels;
   std::vector<cv::Rect> boxes;
-  const std::vector<Component> comps = SegmentCandidates(bgr, BgrToHsi(bgr), o, &left.floor, &c, &labels, &boxes);
+  const std::vector<Component> comps = SegmentCandidates(bgr, ToHsiPlanes(bgr, o.circular_hue), o, &left.floor, &c, &labels, &boxes);
   const cv::Mat band = SweepMaskLeft(left.mask(area), 0, max_disparity);
   std::vector<int> overlap(boxes.size(), 0);  // band pixels per label, every component
   for (int y = 0; y < labels.rows; ++y) {

@@ -90,6 +90,13 @@ struct HsiSegmentationResult {
 // Raw per-pixel HSI of eq. 1 (CV_32FC3: H degrees [0,360), S [0,1], I [0,1]) of a BGR image.
 cv::Mat BgrToHsi(const cv::Mat& bgr);
 
+// The mean colour in [0, 1] of the k x k neighbourhood of (x, y) in a BGR image, the
+// border reflected at the image's edges: bit for bit cv::blur's (ksize k, anchor at the
+// centre, BORDER_REFLECT) of the image converted to CV_32FC3 in [0, 1], at that pixel
+// (the window's sum of the converted levels is exact in double). For the shadow rule,
+// which needs it at few pixels.
+cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y);
+
 // Eqs. 1-4 + clean-up + choice of the obstacle. `calib` (optional) gives the floor plane
 // for the walking path; `reference` (optional) reuses another image's floor reference.
 HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,
