@@ -69,10 +69,16 @@ class TrackedQuantile {
       : n_(n), k_(std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5))), upper_(upper), margin_(margin) {}
   double Next(const std::vector<double>& values) {
     if (have_) {
-      c_.clear();
+      // Every value is written, and the count advanced over those beyond t (no branch).
+      c_.resize(values.size());
       const double t = upper_ ? last_ - margin_ : last_ + margin_;
-      for (const double x : values)
-        if (upper_ ? x >= t : x <= t) c_.push_back(x);
+      size_t m = 0;
+      if (upper_) {
+        for (const double x : values) c_[m] = x, m += x >= t;
+      } else {
+        for (const double x : values) c_[m] = x, m += x <= t;
+      }
+      c_.resize(m);
       // Lower end: the rank-k value is the rank-k of the candidates when they are more
       // than k. Upper end: it is rank k - (n - |c|) among them when that is not negative.
       if (!upper_ && c_.size() > k_) return Keep(NthSmallestInPlace(&c_, k_));

@@ -98,17 +98,26 @@ ExtentsResult MeasureExtents(const std::vector<Eigen::Vector3d>& points, double 
     // by at most 0.5 deg x the point's distance from the origin): each is the order
     // statistic of the few values beyond the last step's end widened by that much, exactly
     // (TrackedQuantile); the same values, in 1/4 of the time of four full selections.
+    // The points are taken about their mean for the search (an area does not depend on
+    // the origin, and the ends move by at most 0.5 deg x a point's distance from it).
     const double step = Deg2Rad(0.5);
+    double mx = 0, my = 0;
+    for (const auto& p : top) mx += p.x(), my += p.y();
+    mx /= static_cast<double>(n), my /= static_cast<double>(n);
+    std::vector<double> px(n), py(n);
     double reach = 0;
-    for (const auto& p : top) reach = std::max(reach, std::hypot(p.x(), p.y()));
+    for (size_t i = 0; i < n; ++i) {
+      px[i] = top[i].x() - mx, py[i] = top[i].y() - my;
+      reach = std::max(reach, std::hypot(px[i], py[i]));
+    }
     const double margin = 1.05 * step * reach + 1e-12;
     TrackedQuantile ulo(n, 0.01, false, margin), uhi(n, 0.99, true, margin);
     TrackedQuantile vlo(n, 0.01, false, margin), vhi(n, 0.99, true, margin);
     for (int k = 0; k < 180; ++k) {
       const double th = Deg2Rad(0.5 * k), ct = std::cos(th), st = std::sin(th);
       for (size_t i = 0; i < n; ++i) {
-        u[i] = ct * top[i].x() + st * top[i].y();
-        v[i] = -st * top[i].x() + ct * top[i].y();
+        u[i] = ct * px[i] + st * py[i];
+        v[i] = -st * px[i] + ct * py[i];
       }
       const double area = (uhi.Next(u) - ulo.Next(u)) * (vhi.Next(v) - vlo.Next(v));
       if (area < best_area) best_area = area, theta = th;

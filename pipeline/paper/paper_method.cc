@@ -77,7 +77,16 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
   // 2. Sparse matching: SIFT in the masks, ratio + mutual, row constraint, RANSAC.
   SparseMatchingOptions so = o.sparse;
   so.max_disparity = std::min(so.max_disparity, max_disp);
-  const MatchingImages mi = MakeMatchingImages(in.left, in.right, D.seg_left.mask, o.matching_image);
+  // The correlations (SIFT's refinement, grid seeds, region growing) read the left image
+  // in the mask, the right one up to max_disp to its left, each within its window and a
+  // few pixels of search (sub-pixel steps, the refinement's search): `reach` around those.
+  const cv::Rect mb = cv::boundingRect(D.seg_left.mask);
+  const int reach = std::max({o.sparse.refine_radius + 2, o.grid_seeds.window_radius, o.growing.window_radius}) +
+                    o.sparse.refine_search + 4;
+  const int dmax = static_cast<int>(std::ceil(max_disp));
+  const cv::Rect left_area(mb.x - reach, mb.y - reach, mb.width + 2 * reach, mb.height + 2 * reach);
+  const cv::Rect right_area(mb.x - dmax - reach, mb.y - reach, mb.width + dmax + 2 * reach, mb.height + 2 * reach);
+  const MatchingImages mi = MakeMatchingImages(in.left, in.right, D.seg_left.mask, o.matching_image, left_area, right_area);
   D.sparse = MatchSparse(mi.left_8u, mi.right_8u, D.seg_left.mask, mask_right, so, mi.left, mi.right);
   {
     StageReport r{"sparse_matching", D.sparse.ms, D.sparse.Figures()};

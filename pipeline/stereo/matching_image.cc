@@ -45,7 +45,8 @@ cv::Mat To8u(const cv::Mat& f, double sigma, double floor_sd) {
 }  // namespace
 
 MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
-                                  const MatchingImageOptions& o) {
+                                  const MatchingImageOptions& o, const cv::Rect& left_area,
+                                  const cv::Rect& right_area) {
   o.Check();
   STEPOVER_CHECK(left.type() == CV_8UC3 && right.type() == CV_8UC3);
   MatchingImages m;
@@ -76,8 +77,17 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
   m.left_8u = To8u(m.left, o.normalise_sigma, o.normalise_floor);
   m.right_8u = To8u(m.right, o.normalise_sigma, o.normalise_floor);
   if (o.smooth_sigma > 0) {
-    cv::GaussianBlur(m.left, m.left, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
-    cv::GaussianBlur(m.right, m.right, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+    // Within each area only; the filter reads the pixels around it (the image's own, its
+    // edge replicated), so there each pixel is the whole image's smoothed value.
+    auto smooth = [&](cv::Mat& img, const cv::Rect& area) {
+      const cv::Rect a = area.width < 0 ? cv::Rect(0, 0, img.cols, img.rows) : area & cv::Rect(0, 0, img.cols, img.rows);
+      if (a.empty()) return;
+      cv::Mat s;
+      cv::GaussianBlur(img(a), s, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
+      s.copyTo(img(a));
+    };
+    smooth(m.left, left_area);
+    smooth(m.right, right_area);
   }
   return m;
 }

@@ -32,7 +32,11 @@ struct MatchingImages {
   cv::Vec3d axis{0.114, 0.587, 0.299};  // BGR weights used
 };
 
+// `left_area`, `right_area` (default: the whole images): where the correlation images
+// `left`, `right` are read. With smooth_sigma they are smoothed there only (each pixel as
+// in the whole smoothed image); outside they hold the projection unsmoothed.
 MatchingImages MakeMatchingImages(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const cv::Mat& mask_left,
-                                  const MatchingImageOptions& options);
+                                  const MatchingImageOptions& options, const cv::Rect& left_area = cv::Rect(0, 0, -1, -1),
+                                  const cv::Rect& right_area = cv::Rect(0, 0, -1, -1));
 
 }  // namespace stepover::pipeline

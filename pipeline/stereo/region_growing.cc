@@ -91,6 +91,21 @@ class Matcher {
     return ZnccWithStats(L_, R_, sl_, sr_, x, x - d, y, -2.0f);
   }
   long long evaluations = 0;
+  // Zncc(x, y, d) for d = d0 .. d1, into out[d - d0]: four disparities at a time where all
+  // four are defined (ZnccWithStats4, the same values).
+  void ZnccRange(int x, int y, int d0, int d1, float* out) {
+    auto defined = [&](int d) { return Inside(x, y, d) && sl_.Inv(x, y) != 0.0f && sr_.Inv(x - d, y) != 0.0f; };
+    for (int d = d0; d <= d1;) {
+      if (d + 3 <= d1 && defined(d) && defined(d + 1) && defined(d + 2) && defined(d + 3)) {
+        ZnccWithStats4(L_, R_, sl_, sr_, x, x - d, y, out + (d - d0));
+        evaluations += 4;
+        d += 4;
+      } else {
+        out[d - d0] = Zncc(x, y, d);
+        ++d;
+      }
+    }
+  }
 
   // ZNCC against the right image linearly interpolated at x - dd[k] (dd real), for the n
   // disparities dd; -2 where undefined.
@@ -180,11 +195,10 @@ std::vector<DenseSeed> GridSeeds(const cv::Mat& left, const cv::Mat& right, cons
       const int d1 = static_cast<int>(std::ceil(max_disparity));
       if (d1 - d0 < 2) continue;
       z.assign(d1 - d0 + 1, -2.0f);
+      m.ZnccRange(x, y, d0, d1, z.data());
       int best = -1;
-      for (int d = d0; d <= d1; ++d) {
-        z[d - d0] = m.Zncc(x, y, d);
+      for (int d = d0; d <= d1; ++d)
         if (best < 0 || z[d - d0] > z[best]) best = d - d0;
-      }
       if (best <= 0 || best >= static_cast<int>(z.size()) - 1 || z[best] < g.min_zncc) continue;
       float second = -1.0f;
       for (int k = 0; k < static_cast<int>(z.size()); ++k)
@@ -210,7 +224,9 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   const cv::Rect region = mask.empty() ? cv::Rect(0, 0, W, H) : cv::boundingRect(mask);
   Matcher matcher(left, right, o, region, o.min_disparity, o.max_disparity);
   ZnccCache m(&matcher, region);
-  cv::Mat disp_int(H, W, CV_32S, cv::Scalar(std::numeric_limits<int>::min()));
+  // The integer disparities, over `region` (every pixel matched is in the mask).
+  cv::Mat disp_region(region.size(), CV_32S, cv::Scalar(std::numeric_limits<int>::min()));
+  auto disp_int = [&](int x, int y) -> int& { return disp_region.at<int>(y - region.y, x - region.x); };
   cv::Mat right_taken = cv::Mat::zeros(H, W, CV_8U);
   auto in_mask = [&](int x, int y) { return mask.empty() || mask.at<uchar>(y, x) != 0; };
   auto d_ok = [&](int d) { return d >= o.min_disparity && d <= o.max_disparity; };
@@ -242,7 +258,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   while (!queue.empty()) {
     const Candidate c = queue.top();
     queue.pop();
-    int& dl = disp_int.at<int>(c.y, c.x);
+    int& dl = disp_int(c.x, c.y);
     if (dl != std::numeric_limits<int>::min()) continue;
     if (o.uniqueness && right_taken.at<uchar>(c.y, c.x - c.d)) continue;
     dl = c.d;
@@ -250,7 +266,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
     for (int k = 0; k < nn; ++k) {
       const int x = c.x + nbr[k][0], y = c.y + nbr[k][1];
       if (x < 0 || y < 0 || x >= W || y >= H || !in_mask(x, y)) continue;
-      if (disp_int.at<int>(y, x) != std::numeric_limits<int>::min()) continue;
+      if (disp_int(x, y) != std::numeric_limits<int>::min()) continue;
       Candidate best{-2.0f, x, y, 0};
       for (int d = c.d - o.max_disparity_step; d <= c.d + o.max_disparity_step; ++d) {
         if (!d_ok(d) || !matcher.Inside(x, y, d) || !matcher.Textured(x, y, d)) continue;
@@ -271,7 +287,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   std::vector<float> z(2 * K + 1);
   for (int y = region.y; y < region.y + region.height; ++y)
     for (int x = region.x; x < region.x + region.width; ++x) {
-      const int d = disp_int.at<int>(y, x);
+      const int d = disp_int(x, y);
       if (d == std::numeric_limits<int>::min()) continue;
       const float c0 = m.Zncc(x, y, d);
       const float cm = m.Zncc(x, y, d - 1), cp = m.Zncc(x, y, d + 1);
@@ -306,7 +322,7 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   if (o.outlier_radius > 0) {
     const int r = o.outlier_radius;
     const double t = o.outlier_threshold;
-    cv::Mat keep = out.disparity.clone();
+    std::vector<cv::Point> drop;  // applied after the pass, which reads the disparities before it
     // Disparities exist in `region` only: the loops (and the neighbourhoods) stay in it.
     const int rx0 = region.x, rx1 = region.x + region.width - 1;
     const int ry0 = region.y, ry1 = region.y + region.height - 1;
@@ -328,13 +344,13 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
           }
         }
         if (BeyondUpperMedian(n, below, above)) {
-          keep.at<float>(y, x) = std::numeric_limits<float>::infinity();
+          drop.emplace_back(x, y);
           out.score.at<float>(y, x) = 0;
           ++out.outliers_dropped;
           --out.matched;
         }
       }
-    out.disparity = keep;
+    for (const cv::Point& p : drop) out.disparity.at<float>(p) = std::numeric_limits<float>::infinity();
   }
   out.zncc_evaluations = matcher.evaluations;
   out.ms = timer.ms();

@@ -200,4 +200,47 @@ inline float ZnccWithStats(const cv::Mat& left, const cv::Mat& right, const Wind
   return static_cast<float>((total - n * sl.Mean(x, y) * sr.Mean(xr, y)) * il * ir);
 }
 
+// ZnccWithStats at four consecutive disparities at once: out[k] for the right window at
+// xr0 - k, k = 0..3, bit for bit ZnccWithStats's (per lane the same float products, the
+// same per-row sums in double, in the same order). All four windows must lie inside the
+// images, the statistics cover all five pixels, and none of the four is flat.
+inline void ZnccWithStats4(const cv::Mat& left, const cv::Mat& right, const WindowStats& sl, const WindowStats& sr,
+                           int x, int xr0, int y, float* out) {
+  const int r = sl.radius;
+#if defined(__SSE2__)
+  // Lanes: the right samples at xr0 - 3 + dx .. xr0 + dx, i.e. k = 3, 2, 1, 0.
+  __m128d t32 = _mm_setzero_pd(), t10 = _mm_setzero_pd();
+  for (int dy = -r; dy <= r; ++dy) {
+    const float* l = left.ptr<float>(y + dy) + x;
+    const float* rr = right.ptr<float>(y + dy) + xr0 - 3;
+    __m128d r32 = _mm_setzero_pd(), r10 = _mm_setzero_pd();
+    for (int dx = -r; dx <= r; ++dx) {
+      const __m128 p = _mm_mul_ps(_mm_set1_ps(l[dx]), _mm_loadu_ps(rr + dx));
+      r32 = _mm_add_pd(r32, _mm_cvtps_pd(p));
+      r10 = _mm_add_pd(r10, _mm_cvtps_pd(_mm_movehl_ps(p, p)));
+    }
+    t32 = _mm_add_pd(t32, r32);
+    t10 = _mm_add_pd(t10, r10);
+  }
+  double lanes[4];  // k = 3, 2, 1, 0
+  _mm_storeu_pd(lanes, t32);
+  _mm_storeu_pd(lanes + 2, t10);
+  const double total[4] = {lanes[3], lanes[2], lanes[1], lanes[0]};
+#else
+  double total[4] = {0, 0, 0, 0};
+  for (int k = 0; k < 4; ++k)
+    for (int dy = -r; dy <= r; ++dy) {
+      const float* l = left.ptr<float>(y + dy) + x;
+      const float* rr = right.ptr<float>(y + dy) + xr0 - k;
+      double row = 0;
+      for (int dx = -r; dx <= r; ++dx) row += l[dx] * rr[dx];
+      total[k] += row;
+    }
+#endif
+  const double n = (2 * r + 1) * (2 * r + 1);
+  const float ml = sl.Mean(x, y), il = sl.Inv(x, y);
+  for (int k = 0; k < 4; ++k)
+    out[k] = static_cast<float>((total[k] - n * ml * sr.Mean(xr0 - k, y)) * il * sr.Inv(xr0 - k, y));
+}
+
 }  // namespace stepover::pipeline

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -100,6 +101,24 @@ TEST(Zncc, ManyInterpolatedPositionsGiveEachPositionsOwnValue) {
   double z = 0;
   ZnccInterpolatedMany(a, flat, 25, &x0, &t, 1, 11, 4, -2.0, &z);
   EXPECT_EQ(z, -2.0);
+}
+
+TEST(Zncc, FourDisparitiesAtOnceGiveEachOwnValue) {
+  // Bit for bit ZnccWithStats at each of the four disparities, on integer and float images.
+  cv::Mat a = Noise(60, 30, 15), b = Noise(60, 30, 16), ai, bi;
+  a.convertTo(ai, CV_8U), b.convertTo(bi, CV_8U);
+  ai.convertTo(ai, CV_32F), bi.convertTo(bi, CV_32F);
+  for (const auto& [l, r] : {std::pair<cv::Mat, cv::Mat>(a, b), std::pair<cv::Mat, cv::Mat>(ai, bi)})
+    for (const int radius : {2, 4, 5}) {
+      const WindowStats sl = ComputeWindowStats(l, radius), sr = ComputeWindowStats(r, radius);
+      for (int x = 30; x < 50; x += 3)
+        for (int xr0 = 10; xr0 < 30; xr0 += 7) {
+          float four[4];
+          ZnccWithStats4(l, r, sl, sr, x, xr0, 15, four);
+          for (int k = 0; k < 4; ++k)
+            ASSERT_EQ(four[k], ZnccWithStats(l, r, sl, sr, x, xr0 - k, 15, -2.0f)) << radius << " " << x << " " << k;
+        }
+    }
 }
 
 TEST(Zncc, WindowStatisticsOverARectAreTheWholeImages) {
