@@ -69,7 +69,8 @@ class TrackedQuantile {
       : n_(n), k_(std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5))), upper_(upper), margin_(margin) {}
   double Next(const std::vector<double>& values) {
     if (have_) {
-      // Every value is written, and the count advanced over those beyond t (no branch).
+      // The candidates are written to the front of c_ (every value is written, the count
+      // advanced over those beyond t: no branch), and selected among there.
       c_.resize(values.size());
       const double t = upper_ ? last_ - margin_ : last_ + margin_;
       size_t m = 0;
@@ -78,19 +79,23 @@ class TrackedQuantile {
       } else {
         for (const double x : values) c_[m] = x, m += x <= t;
       }
-      c_.resize(m);
       // Lower end: the rank-k value is the rank-k of the candidates when they are more
-      // than k. Upper end: it is rank k - (n - |c|) among them when that is not negative.
-      if (!upper_ && c_.size() > k_) return Keep(NthSmallestInPlace(&c_, k_));
-      if (upper_ && c_.size() + k_ >= n_) return Keep(NthSmallestInPlace(&c_, k_ + c_.size() - n_));
+      // than k. Upper end: it is rank k - (n - m) among them when that is not negative.
+      if (!upper_ && m > k_) return Keep(NthOf(m, k_));
+      if (upper_ && m + k_ >= n_) return Keep(NthOf(m, k_ + m - n_));
     }
     c_.assign(values.begin(), values.end());
     have_ = true;
-    return Keep(NthSmallestInPlace(&c_, k_));
+    return Keep(NthOf(c_.size(), k_));
   }
 
  private:
   double Keep(double x) { return last_ = x; }
+  // The k-th smallest of c_'s first m values (which are partially reordered).
+  double NthOf(size_t m, size_t k) {
+    std::nth_element(c_.begin(), c_.begin() + k, c_.begin() + m);
+    return c_[k];
+  }
   size_t n_, k_;
   bool upper_;
   double margin_;

@@ -163,23 +163,70 @@ cv::Mat BgrToHsi(const cv::Mat& bgr) {
   return hsi;
 }
 
-cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y) {
-  // cv::convertTo(CV_32FC3, 1 / 255)'s value of each level, from convertTo itself.
+namespace {
+// cv::convertTo(CV_32FC3, 1 / 255)'s value of each level, from convertTo itself.
+const std::vector<float>& Levels() {
   static const std::vector<float> level = [] {
     cv::Mat ramp(1, 256, CV_8U), f;
     for (int v = 0; v < 256; ++v) ramp.at<uchar>(0, v) = static_cast<uchar>(v);
     ramp.convertTo(f, CV_32F, 1.0 / 255.0);
     return std::vector<float>(f.begin<float>(), f.end<float>());
   }();
-  auto reflect = [](int p, int n) {  // cv::BORDER_REFLECT: fedcba|abcdefgh|hgfedcb
-    while (p < 0 || p >= n) p = p < 0 ? -p - 1 : 2 * n - p - 1;
-    return p;
-  };
+  return level;
+}
+
+int Reflect(int p, int n) {  // cv::BORDER_REFLECT: fedcba|abcdefgh|hgfedcb
+  while (p < 0 || p >= n) p = p < 0 ? -p - 1 : 2 * n - p - 1;
+  return p;
+}
+
+// BoxMeanColour along rows: pixels next to each other share all but one column of their
+// windows, so the columns' sums are kept and the window slides. Every sum is of levels
+// that are multiples of 2^-31 below 16: exact in double, so the same in any order.
+class MeanColourCursor {
+ public:
+  MeanColourCursor(const cv::Mat& bgr, int k) : bgr_(bgr), k_(k), cols_(static_cast<size_t>(k)) {}
+  cv::Vec3f At(int x, int y) {
+    if (y != y_ || x < x_ || x - x_ >= k_) {
+      for (int j = 0; j < k_; ++j) cols_[j] = Column(x - k_ / 2 + j, y);
+      head_ = 0, x_ = x, y_ = y;
+    }
+    for (; x_ < x; ++x_) {  // the window's first column goes, the next one comes
+      cols_[head_] = Column(x_ + 1 - k_ / 2 + k_ - 1, y);
+      head_ = (head_ + 1) % k_;
+    }
+    double sum[3] = {0, 0, 0};
+    for (const cv::Vec3d& c : cols_)
+      for (int ch = 0; ch < 3; ++ch) sum[ch] += c[ch];
+    const double scale = 1.0 / (k_ * k_);
+    return cv::Vec3f(static_cast<float>(sum[0] * scale), static_cast<float>(sum[1] * scale),
+                     static_cast<float>(sum[2] * scale));
+  }
+
+ private:
+  cv::Vec3d Column(int xc, int y) const {
+    const std::vector<float>& level = Levels();
+    const int xr = Reflect(xc, bgr_.cols);
+    cv::Vec3d s(0, 0, 0);
+    for (int dy = 0; dy < k_; ++dy) {
+      const cv::Vec3b c = bgr_.ptr<cv::Vec3b>(Reflect(y - k_ / 2 + dy, bgr_.rows))[xr];
+      for (int ch = 0; ch < 3; ++ch) s[ch] += level[c[ch]];
+    }
+    return s;
+  }
+  const cv::Mat& bgr_;
+  int k_, head_ = 0, x_ = 0, y_ = -1;
+  std::vector<cv::Vec3d> cols_;
+};
+}  // namespace
+
+cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y) {
+  const std::vector<float>& level = Levels();
   double sum[3] = {0, 0, 0};
   for (int dy = 0; dy < k; ++dy) {
-    const cv::Vec3b* row = bgr.ptr<cv::Vec3b>(reflect(y - k / 2 + dy, bgr.rows));
+    const cv::Vec3b* row = bgr.ptr<cv::Vec3b>(Reflect(y - k / 2 + dy, bgr.rows));
     for (int dx = 0; dx < k; ++dx) {
-      const cv::Vec3b c = row[reflect(x - k / 2 + dx, bgr.cols)];
+      const cv::Vec3b c = row[Reflect(x - k / 2 + dx, bgr.cols)];
       for (int ch = 0; ch < 3; ++ch) sum[ch] += level[c[ch]];
     }
   }
@@ -199,8 +246,6 @@ struct Means {
   cv::Mat sat, i;
   cv::Mat image;  // the BGR image, for the mean colour of the few pixels that need it
   int k = 1;
-  // Mean colour in [0, 1] (BoxMeanColour: cv::blur's of the image in [0, 1]).
-  cv::Vec3f Bgr(int x, int y) const { return BoxMeanColour(image, k, x, y); }
 };
 
 // The mean hue of a pixel (circular_hue), in degrees [0, 360), as a float.
@@ -254,6 +299,7 @@ FloorReference MeasureFloor(const HsiPlanes& hsi, const Means& m, const cv::Rect
   FloorReference f;
   f.patch = patch;
   double c = 0, s = 0, hsum = 0, ssum = 0, isum = 0, rsum = 0, gsum = 0;
+  MeanColourCursor colour(m.image, m.k);
   const double n = static_cast<double>(patch.area());
   for (int y = patch.y; y < patch.y + patch.height; ++y)
     for (int x = patch.x; x < patch.x + patch.width; ++x) {
@@ -263,7 +309,7 @@ FloorReference MeasureFloor(const HsiPlanes& hsi, const Means& m, const cv::Rect
       hsum += v[0];
       ssum += v[1];
       isum += v[2];
-      const cv::Vec2f rg = Chroma(m.Bgr(x, y));
+      const cv::Vec2f rg = Chroma(colour.At(x, y));
       rsum += rg[0];
       gsum += rg[1];
     }
@@ -312,6 +358,9 @@ class HueTest {
 };
 
 // Eq. 4 with the open points: the per-pixel obstacle decision.
+// The smallest float s with pred(s) true, for pred false at `below` and monotone (false
+// then true) upwards; or the largest with pred true, for `down` (true then false).
+// Eq. 4 with the open points: the per-pixel obstacle decision.
 cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& o, int* shadow_pixels,
                  int* hue_undefined_pixels) {
   cv::Mat obst(m.sat.size(), CV_8U, cv::Scalar(0));
@@ -319,6 +368,7 @@ cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationO
   *hue_undefined_pixels = 0;
   const double ia = std::max(f.intensity_mean, 1e-6);
   const HueTest hue(f, o);
+  MeanColourCursor colour(m.image, m.k);
   for (int y = 0; y < obst.rows; ++y) {
     const float* sp = m.sat.ptr<float>(y);
     const float* ip = m.i.ptr<float>(y);
@@ -338,7 +388,7 @@ cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationO
       if (is_obst && o.shadow_handling) {
         const double ratio = i / ia;
         if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio) {
-          const cv::Vec2f rg = Chroma(m.Bgr(x, y));
+          const cv::Vec2f rg = Chroma(colour.At(x, y));
           const double dr = rg[0] - f.chroma[0], dg = rg[1] - f.chroma[1];
           if (std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
             is_obst = false;
@@ -546,7 +596,7 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
   out.bbox = out.found ? cv::boundingRect(out.mask) : cv::Rect();
   // The paper sets the obstacle-free background to black.
   out.segmented = cv::Mat::zeros(bgr.size(), bgr.type());
-  bgr.copyTo(out.segmented, out.mask);
+  if (!out.bbox.empty()) bgr(out.bbox).copyTo(out.segmented(out.bbox), out.mask(out.bbox));
   out.ms = timer.ms();
   return out;
 }
@@ -659,7 +709,7 @@ HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSe
   r.mask_area = cv::countNonZero(r.mask);
   r.bbox = r.found ? cv::boundingRect(r.mask) : cv::Rect();
   r.segmented = cv::Mat::zeros(right_bgr.size(), right_bgr.type());
-  right_bgr.copyTo(r.segmented, r.mask);
+  if (!r.bbox.empty()) right_bgr(r.bbox).copyTo(r.segmented(r.bbox), r.mask(r.bbox));
   r.ms = timer.ms();
   return r;
 }

@@ -54,8 +54,9 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
     long n = 0;
-    for (int y = 0; y < left.rows; ++y)
-      for (int x = 0; x < left.cols; ++x) {
+    const cv::Rect mb = cv::boundingRect(mask);  // the mask's pixels, in the same order
+    for (int y = mb.y; y < mb.br().y; ++y)
+      for (int x = mb.x; x < mb.br().x; ++x) {
         if (!mask.at<uchar>(y, x)) continue;
         const cv::Vec3b p = left.at<cv::Vec3b>(y, x);
         const Eigen::Vector3d v(p[0], p[1], p[2]);

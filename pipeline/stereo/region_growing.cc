@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <queue>
 #include <vector>
 
@@ -91,6 +92,14 @@ class Matcher {
     return ZnccWithStats(L_, R_, sl_, sr_, x, x - d, y, -2.0f);
   }
   long long evaluations = 0;
+  // Zncc(x, y, d) is a correlation (not -2) at d, and its statistics are at hand.
+  bool Defined(int x, int y, int d) const {
+    return Inside(x, y, d) && sr_.Covers(x - d, y) && sl_.Inv(x, y) != 0.0f && sr_.Inv(x - d, y) != 0.0f;
+  }
+  // Zncc(x, y, d) for d = d0 .. d0 + 3, all Defined; the caller counts the evaluations
+  // it uses (Count).
+  void Zncc4(int x, int y, int d0, float* out) const { ZnccWithStats4(L_, R_, sl_, sr_, x, x - d0, y, out); }
+  void Count(int n) { evaluations += n; }
   // Zncc(x, y, d) for d = d0 .. d1, into out[d - d0]: four disparities at a time where all
   // four are defined (ZnccWithStats4, the same values).
   void ZnccRange(int x, int y, int d0, int d1, float* out) {
@@ -153,6 +162,46 @@ class ZnccCache {
     Slot& s = slots_[(static_cast<size_t>(y - region_.y) * region_.width + (x - region_.x)) * 4 + (d & 3)];
     if (s.d != d) s = Slot{d, m_->Zncc(x, y, d)};
     return s.z;
+  }
+  // Zncc(x, y, d0 + k) into out[k] for each k < n with want[k] (the same values, and the
+  // same evaluations counted): where two or more are not remembered, n <= 4, and four
+  // consecutive disparities around them are all defined, those four in one pass (the
+  // extra ones neither kept nor counted).
+  void Many(int x, int y, int d0, int n, const bool* want, float* out) {
+    if (n > 4 || !region_.contains(cv::Point(x, y))) {
+      for (int k = 0; k < n; ++k)
+        if (want[k]) out[k] = Zncc(x, y, d0 + k);
+      return;
+    }
+    Slot* base = &slots_[(static_cast<size_t>(y - region_.y) * region_.width + (x - region_.x)) * 4];
+    int missing[4], nm = 0;
+    for (int k = 0; k < n; ++k) {
+      if (!want[k]) continue;
+      const int d = d0 + k;
+      if (base[d & 3].d == d) out[k] = base[d & 3].z;
+      else missing[nm++] = k;
+    }
+    if (nm >= 2) {
+      const int first = d0 + missing[0], last = d0 + missing[nm - 1];
+      for (int b = first; b >= last - 3; --b) {
+        if (!(m_->Defined(x, y, b) && m_->Defined(x, y, b + 1) && m_->Defined(x, y, b + 2) && m_->Defined(x, y, b + 3)))
+          continue;
+        float z4[4];
+        m_->Zncc4(x, y, b, z4);
+        m_->Count(nm);
+        for (int j = 0; j < nm; ++j) {
+          const int d = d0 + missing[j];
+          base[d & 3] = Slot{d, z4[d - b]};
+          out[missing[j]] = z4[d - b];
+        }
+        return;
+      }
+    }
+    for (int j = 0; j < nm; ++j) {
+      const int d = d0 + missing[j];
+      base[d & 3] = Slot{d, m_->Zncc(x, y, d)};
+      out[missing[j]] = base[d & 3].z;
+    }
   }
 
  private:
@@ -254,6 +303,9 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
   const int nn = o.eight_connected ? 8 : 4;
   const int (*nbr)[2] = o.eight_connected ? kN8 : kN4;
 
+  const int n_step = 2 * o.max_disparity_step + 1;
+  const std::unique_ptr<bool[]> want(new bool[n_step]);
+  std::vector<float> z_step(n_step);
   // Best-first propagation: the most reliable match is always accepted first.
   while (!queue.empty()) {
     const Candidate c = queue.top();
@@ -268,12 +320,15 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
       if (x < 0 || y < 0 || x >= W || y >= H || !in_mask(x, y)) continue;
       if (disp_int(x, y) != std::numeric_limits<int>::min()) continue;
       Candidate best{-2.0f, x, y, 0};
-      for (int d = c.d - o.max_disparity_step; d <= c.d + o.max_disparity_step; ++d) {
-        if (!d_ok(d) || !matcher.Inside(x, y, d) || !matcher.Textured(x, y, d)) continue;
-        if (o.uniqueness && right_taken.at<uchar>(y, x - d)) continue;
-        const float z = m.Zncc(x, y, d);
-        if (z > best.score) best = Candidate{z, x, y, d};
+      const int d0 = c.d - o.max_disparity_step;
+      for (int k = 0; k < n_step; ++k) {
+        const int d = d0 + k;
+        want[k] = d_ok(d) && matcher.Inside(x, y, d) && matcher.Textured(x, y, d) &&
+                  !(o.uniqueness && right_taken.at<uchar>(y, x - d));
       }
+      m.Many(x, y, d0, n_step, want.get(), z_step.data());
+      for (int k = 0; k < n_step; ++k)
+        if (want[k] && z_step[k] > best.score) best = Candidate{z_step[k], x, y, d0 + k};
       if (best.score >= o.min_zncc) queue.push(best);
     }
   }

@@ -80,21 +80,23 @@ TEST(Zncc, WindowStatisticsAgreeWithTheSums) {
 
 TEST(Zncc, ManyInterpolatedPositionsGiveEachPositionsOwnValue) {
   // Bit for bit ZnccInterpolatedAt per position, for every count of positions (blocks of
-  // four and the rest), at positions spread over three columns.
+  // eight on an AVX2 machine, of four, and the rest), at positions within one pixel (two
+  // columns: the AVX2 block's case) and spread over three columns.
   const cv::Mat a = Noise(48, 24, 11), b = Noise(48, 24, 12);
-  for (int n = 1; n <= 13; ++n) {
-    std::vector<int> x0(n);
-    std::vector<float> t(n);
-    std::vector<double> got(n);
-    for (int k = 0; k < n; ++k) {
-      const double xr = 20.3 - 1.1 + 2.2 * k / n;
-      x0[k] = static_cast<int>(std::floor(xr));
-      t[k] = static_cast<float>(xr - x0[k]);
+  for (const double spread : {0.99, 2.2})
+    for (int n = 1; n <= 19; ++n) {
+      std::vector<int> x0(n);
+      std::vector<float> t(n);
+      std::vector<double> got(n);
+      for (int k = 0; k < n; ++k) {
+        const double xr = 20.3 - spread / 2 + spread * k / n;
+        x0[k] = static_cast<int>(std::floor(xr));
+        t[k] = static_cast<float>(xr - x0[k]);
+      }
+      ZnccInterpolatedMany(a, b, 25, x0.data(), t.data(), n, 11, 4, -2.0, got.data());
+      for (int k = 0; k < n; ++k)
+        ASSERT_EQ(got[k], ZnccInterpolatedAt(a, b, 25, x0[k], t[k], 11, 4, -2.0)) << spread << " " << n << " " << k;
     }
-    ZnccInterpolatedMany(a, b, 25, x0.data(), t.data(), n, 11, 4, -2.0, got.data());
-    for (int k = 0; k < n; ++k)
-      ASSERT_EQ(got[k], ZnccInterpolatedAt(a, b, 25, x0[k], t[k], 11, 4, -2.0)) << n << " " << k;
-  }
   const cv::Mat flat(24, 48, CV_32F, cv::Scalar(3));
   int x0 = 20;
   float t = 0.25f;
