@@ -68,21 +68,30 @@ class TrackedQuantile {
   TrackedQuantile(size_t n, double q, bool upper, double margin)
       : n_(n), k_(std::min(n - 1, static_cast<size_t>(q * (n - 1) + 0.5))), upper_(upper), margin_(margin) {}
   double Next(const std::vector<double>& values) {
+    Start();
+    for (const double x : values) Offer(x);
+    return Result(values);
+  }
+  // The same in three steps, so that a caller can offer the values as it computes them
+  // (several trackers in one pass): Start, Offer every value of the array in order, then
+  // Result with the whole array (which it reads only where the candidates are too few).
+  void Start() {
+    c_.resize(n_);
+    m_ = 0;
+    t_ = upper_ ? last_ - margin_ : last_ + margin_;
+  }
+  // The candidates are written to the front of c_ (every value is written, the count
+  // advanced over those beyond t: no branch).
+  void Offer(double x) {
+    c_[m_] = x;
+    m_ += upper_ ? x >= t_ : x <= t_;
+  }
+  double Result(const std::vector<double>& values) {
     if (have_) {
-      // The candidates are written to the front of c_ (every value is written, the count
-      // advanced over those beyond t: no branch), and selected among there.
-      c_.resize(values.size());
-      const double t = upper_ ? last_ - margin_ : last_ + margin_;
-      size_t m = 0;
-      if (upper_) {
-        for (const double x : values) c_[m] = x, m += x >= t;
-      } else {
-        for (const double x : values) c_[m] = x, m += x <= t;
-      }
       // Lower end: the rank-k value is the rank-k of the candidates when they are more
       // than k. Upper end: it is rank k - (n - m) among them when that is not negative.
-      if (!upper_ && m > k_) return Keep(NthOf(m, k_));
-      if (upper_ && m + k_ >= n_) return Keep(NthOf(m, k_ + m - n_));
+      if (!upper_ && m_ > k_) return Keep(NthOf(m_, k_));
+      if (upper_ && m_ + k_ >= n_) return Keep(NthOf(m_, k_ + m_ - n_));
     }
     c_.assign(values.begin(), values.end());
     have_ = true;
@@ -100,7 +109,8 @@ class TrackedQuantile {
   bool upper_;
   double margin_;
   bool have_ = false;
-  double last_ = 0;
+  double last_ = 0, t_ = 0;
+  size_t m_ = 0;
   std::vector<double> c_;
 };
 

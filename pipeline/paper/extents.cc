@@ -115,11 +115,14 @@ ExtentsResult MeasureExtents(const std::vector<Eigen::Vector3d>& points, double 
     TrackedQuantile vlo(n, 0.01, false, margin), vhi(n, 0.99, true, margin);
     for (int k = 0; k < 180; ++k) {
       const double th = Deg2Rad(0.5 * k), ct = std::cos(th), st = std::sin(th);
+      // The four trackers take their candidates in the same pass.
+      ulo.Start(), uhi.Start(), vlo.Start(), vhi.Start();
       for (size_t i = 0; i < n; ++i) {
-        u[i] = ct * px[i] + st * py[i];
-        v[i] = -st * px[i] + ct * py[i];
+        const double ui = ct * px[i] + st * py[i], vi = -st * px[i] + ct * py[i];
+        u[i] = ui, v[i] = vi;
+        ulo.Offer(ui), uhi.Offer(ui), vlo.Offer(vi), vhi.Offer(vi);
       }
-      const double area = (uhi.Next(u) - ulo.Next(u)) * (vhi.Next(v) - vlo.Next(v));
+      const double area = (uhi.Result(u) - ulo.Result(u)) * (vhi.Result(v) - vlo.Result(v));
       if (area < best_area) best_area = area, theta = th;
     }
   }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -82,7 +83,8 @@ class KeyCache {
   static constexpr int kBits = 16;
   static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
   std::vector<uint32_t> keys_ = std::vector<uint32_t>(size_t{1} << kBits, kEmpty);
-  std::vector<Value> values_ = std::vector<Value>(size_t{1} << kBits);
+  // A value is read only after its slot's key was set with it: left uninitialised.
+  std::unique_ptr<Value[]> values_{new Value[size_t{1} << kBits]};
 };
 
 // A colour's HSI (eq. 1) and the unit vector of its hue, as floats.

@@ -84,9 +84,17 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
   const int reach = std::max({o.sparse.refine_radius + 2, o.grid_seeds.window_radius, o.growing.window_radius}) +
                     o.sparse.refine_search + 4;
   const int dmax = static_cast<int>(std::ceil(max_disp));
-  const cv::Rect left_area(mb.x - reach, mb.y - reach, mb.width + 2 * reach, mb.height + 2 * reach);
-  const cv::Rect right_area(mb.x - dmax - reach, mb.y - reach, mb.width + dmax + 2 * reach, mb.height + 2 * reach);
-  const MatchingImages mi = MakeMatchingImages(in.left, in.right, D.seg_left.mask, o.matching_image, left_area, right_area);
+  MatchingAreas areas;
+  areas.left = cv::Rect(mb.x - reach, mb.y - reach, mb.width + 2 * reach, mb.height + 2 * reach);
+  areas.right = cv::Rect(mb.x - dmax - reach, mb.y - reach, mb.width + dmax + 2 * reach, mb.height + 2 * reach);
+  // SIFT's crops (MatchSparse: each mask's bounding box widened by crop_margin).
+  if (o.sparse.crop_to_mask) {
+    const int c = o.sparse.crop_margin;
+    const cv::Rect rb = cv::boundingRect(mask_right);
+    areas.left_8u = cv::Rect(mb.x - c, mb.y - c, mb.width + 2 * c, mb.height + 2 * c);
+    areas.right_8u = cv::Rect(rb.x - c, rb.y - c, rb.width + 2 * c, rb.height + 2 * c);
+  }
+  const MatchingImages mi = MakeMatchingImages(in.left, in.right, D.seg_left.mask, o.matching_image, areas);
   D.sparse = MatchSparse(mi.left_8u, mi.right_8u, D.seg_left.mask, mask_right, so, mi.left, mi.right);
   {
     StageReport r{"sparse_matching", D.sparse.ms, D.sparse.Figures()};

@@ -16,14 +16,22 @@ void MatchingImageOptions::Check() const {
 }
 
 namespace {
-cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w) {
-  cv::Mat f(bgr.size(), CV_32F);
-  for (int y = 0; y < bgr.rows; ++y) {
+// The projection over `area` (the whole image where it is empty), 0 elsewhere.
+cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w, cv::Rect area) {
+  const cv::Rect image(0, 0, bgr.cols, bgr.rows);
+  area = area.empty() ? image : area & image;
+  cv::Mat f = area == image ? cv::Mat(bgr.size(), CV_32F) : cv::Mat::zeros(bgr.size(), CV_32F);
+  for (int y = area.y; y < area.br().y; ++y) {
     const cv::Vec3b* p = bgr.ptr<cv::Vec3b>(y);
     float* o = f.ptr<float>(y);
-    for (int x = 0; x < bgr.cols; ++x) o[x] = static_cast<float>(w[0] * p[x][0] + w[1] * p[x][1] + w[2] * p[x][2]);
+    for (int x = area.x; x < area.br().x; ++x)
+      o[x] = static_cast<float>(w[0] * p[x][0] + w[1] * p[x][1] + w[2] * p[x][2]);
   }
   return f;
+}
+
+cv::Rect Whole(const cv::Rect& r, const cv::Mat& img) {
+  return r.width < 0 ? cv::Rect(0, 0, img.cols, img.rows) : r & cv::Rect(0, 0, img.cols, img.rows);
 }
 
 cv::Mat To8u(const cv::Mat& f, double sigma, double floor_sd) {
@@ -45,8 +53,7 @@ cv::Mat To8u(const cv::Mat& f, double sigma, double floor_sd) {
 }  // namespace
 
 MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, const cv::Mat& mask,
-                                  const MatchingImageOptions& o, const cv::Rect& left_area,
-                                  const cv::Rect& right_area) {
+                                  const MatchingImageOptions& o, const MatchingAreas& areas) {
   o.Check();
   STEPOVER_CHECK(left.type() == CV_8UC3 && right.type() == CV_8UC3);
   MatchingImages m;
@@ -73,8 +80,17 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
     const double s = a.cwiseAbs().sum();
     if (s > 1e-9 && a.allFinite()) m.axis = cv::Vec3d(a[0] / s, a[1] / s, a[2] / s);
   }
-  m.left = Project(left, m.axis);
-  m.right = Project(right, m.axis);
+  // Projected where the images are read: the correlation areas, widened by the
+  // smoothing's reach (so that it sees the projection around them), and SIFT's areas; all
+  // of it where SIFT's input is normalised (a blur over the whole image).
+  const int blur_reach = o.smooth_sigma > 0 ? static_cast<int>(std::ceil(4 * o.smooth_sigma)) + 2 : 0;
+  auto wide = [&](const cv::Rect& r, const cv::Mat& img) {
+    const cv::Rect a = Whole(r, img);
+    return cv::Rect(a.x - blur_reach, a.y - blur_reach, a.width + 2 * blur_reach, a.height + 2 * blur_reach);
+  };
+  const bool everywhere = o.normalise_sigma > 0;
+  m.left = Project(left, m.axis, everywhere ? cv::Rect() : wide(areas.left, left) | Whole(areas.left_8u, left));
+  m.right = Project(right, m.axis, everywhere ? cv::Rect() : wide(areas.right, right) | Whole(areas.right_8u, right));
   m.left_8u = To8u(m.left, o.normalise_sigma, o.normalise_floor);
   m.right_8u = To8u(m.right, o.normalise_sigma, o.normalise_floor);
   if (o.smooth_sigma > 0) {
@@ -87,8 +103,8 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
       cv::GaussianBlur(img(a), s, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);
       s.copyTo(img(a));
     };
-    smooth(m.left, left_area);
-    smooth(m.right, right_area);
+    smooth(m.left, areas.left);
+    smooth(m.right, areas.right);
   }
   return m;
 }

@@ -32,11 +32,18 @@ struct MatchingImages {
   cv::Vec3d axis{0.114, 0.587, 0.299};  // BGR weights used
 };
 
-// `left_area`, `right_area` (default: the whole images): where the correlation images
-// `left`, `right` are read. With smooth_sigma they are smoothed there only (each pixel as
-// in the whole smoothed image); outside they hold the projection unsmoothed.
+// Where the matchers read the images (default: all of them).
+struct MatchingAreas {
+  cv::Rect left{0, 0, -1, -1}, right{0, 0, -1, -1};        // the correlation images
+  cv::Rect left_8u{0, 0, -1, -1}, right_8u{0, 0, -1, -1};  // SIFT's inputs
+};
+
+// With areas, the images are computed there only: the correlation images `left`, `right`
+// are smoothed (smooth_sigma) within theirs, each pixel as in the whole smoothed image, and
+// hold the unsmoothed projection around them; SIFT's 8-bit images are exact within theirs.
+// Elsewhere (beyond the smoothing's reach) the projection is 0. Without normalise_sigma
+// only: with it, SIFT's input is computed over the whole image.
 MatchingImages MakeMatchingImages(const cv::Mat& left_bgr, const cv::Mat& right_bgr, const cv::Mat& mask_left,
-                                  const MatchingImageOptions& options, const cv::Rect& left_area = cv::Rect(0, 0, -1, -1),
-                                  const cv::Rect& right_area = cv::Rect(0, 0, -1, -1));
+                                  const MatchingImageOptions& options, const MatchingAreas& areas = MatchingAreas{});
 
 }  // namespace stepover::pipeline

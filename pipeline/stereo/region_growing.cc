@@ -8,6 +8,9 @@
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "core/error.h"
 #include "core/stage_timer.h"
@@ -215,6 +218,42 @@ class ZnccCache {
   std::vector<Slot> slots_;
 };
 
+// The median filter's counts over columns x0..x1 and rows y0..y1 of `disp` around a
+// disparity d: finite values n, those with d - v > t (below) and v - d > t (above), with
+// t_up the first float above t; four columns to the SSE2 lanes. False (nothing counted)
+// where the lanes would read past the row, or without SSE2.
+bool CountAround(const cv::Mat& disp, float d, float t_up, int x0, int x1, int y0, int y1, int* n, int* below,
+                 int* above) {
+#if defined(__SSE2__)
+  const int len = x1 - x0 + 1, chunks = (len + 3) / 4;
+  if (len <= 0 || x0 + 4 * chunks > disp.cols) return false;
+  static const int kBits[16] = {0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4};
+  const __m128 dv = _mm_set1_ps(d), tv = _mm_set1_ps(t_up), inf = _mm_set1_ps(std::numeric_limits<float>::infinity());
+  const __m128 abs_mask = _mm_castsi128_ps(_mm_set1_epi32(0x7fffffff));
+  const __m128 sign = _mm_castsi128_ps(_mm_set1_epi32(static_cast<int>(0x80000000u)));
+  const int rem = len - 4 * (chunks - 1);  // lanes of the last chunk, 1..4
+  const __m128 last = _mm_castsi128_ps(_mm_setr_epi32(-1, rem > 1 ? -1 : 0, rem > 2 ? -1 : 0, rem > 3 ? -1 : 0));
+  int cn = 0, cb = 0, ca = 0;
+  for (int yy = y0; yy <= y1; ++yy) {
+    const float* row = disp.ptr<float>(yy) + x0;
+    for (int c = 0; c < chunks; ++c) {
+      const __m128 v = _mm_loadu_ps(row + 4 * c);
+      __m128 fin = _mm_cmplt_ps(_mm_and_ps(v, abs_mask), inf);
+      if (c == chunks - 1) fin = _mm_and_ps(fin, last);
+      const __m128 e = _mm_sub_ps(dv, v);
+      cn += kBits[_mm_movemask_ps(fin)];
+      cb += kBits[_mm_movemask_ps(_mm_and_ps(fin, _mm_cmpge_ps(e, tv)))];
+      ca += kBits[_mm_movemask_ps(_mm_and_ps(fin, _mm_cmpge_ps(_mm_xor_ps(e, sign), tv)))];
+    }
+  }
+  *n += cn, *below += cb, *above += ca;
+  return true;
+#else
+  (void)disp, (void)d, (void)t_up, (void)x0, (void)x1, (void)y0, (void)y1, (void)n, (void)below, (void)above;
+  return false;
+#endif
+}
+
 }  // namespace
 
 void GridSeedOptions::Check() const {
@@ -378,6 +417,11 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
     const int r = o.outlier_radius;
     const double t = o.outlier_threshold;
     std::vector<cv::Point> drop;  // applied after the pass, which reads the disparities before it
+    // e > t for a float e is e >= t_up, the first float above t.
+    float t_up = static_cast<float>(t);
+    while (double{t_up} <= t) t_up = std::nextafter(t_up, std::numeric_limits<float>::infinity());
+    while (double{std::nextafter(t_up, -std::numeric_limits<float>::infinity())} > t)
+      t_up = std::nextafter(t_up, -std::numeric_limits<float>::infinity());
     // Disparities exist in `region` only: the loops (and the neighbourhoods) stay in it.
     const int rx0 = region.x, rx1 = region.x + region.width - 1;
     const int ry0 = region.y, ry1 = region.y + region.height - 1;
@@ -387,15 +431,18 @@ RegionGrowingResult GrowRegions(const cv::Mat& left, const cv::Mat& right, const
         if (!std::isfinite(d)) continue;
         int n = 0, below = 0, above = 0;
         const int x0 = std::max(rx0, x - r), x1 = std::min(rx1, x + r);
-        for (int yy = std::max(ry0, y - r); yy <= std::min(ry1, y + r); ++yy) {
-          const float* row = out.disparity.ptr<float>(yy);
-          for (int xx = x0; xx <= x1; ++xx) {
-            const float v = row[xx];
-            const bool finite = std::abs(v) < std::numeric_limits<float>::infinity();
-            const float e = d - v;
-            n += finite;
-            below += finite & (e > t);
-            above += finite & (-e > t);
+        const int y0 = std::max(ry0, y - r), y1 = std::min(ry1, y + r);
+        if (!CountAround(out.disparity, d, t_up, x0, x1, y0, y1, &n, &below, &above)) {
+          for (int yy = y0; yy <= y1; ++yy) {
+            const float* row = out.disparity.ptr<float>(yy);
+            for (int xx = x0; xx <= x1; ++xx) {
+              const float v = row[xx];
+              const bool finite = std::abs(v) < std::numeric_limits<float>::infinity();
+              const float e = d - v;
+              n += finite;
+              below += finite & (e > t);
+              above += finite & (-e > t);
+            }
           }
         }
         if (BeyondUpperMedian(n, below, above)) {
