@@ -362,7 +362,49 @@ class HueTest {
 // Eq. 4 with the open points: the per-pixel obstacle decision.
 // The smallest float s with pred(s) true, for pred false at `below` and monotone (false
 // then true) upwards; or the largest with pred true, for `down` (true then false).
+// The smallest float v with pred(v) true, for pred monotone (false, then true) upwards
+// from `start`'s side; with `down`, the largest with pred true for pred true, then false.
+template <typename Pred>
+float FloatEdge(Pred pred, float start, bool down) {
+  const float away = down ? std::numeric_limits<float>::infinity() : -std::numeric_limits<float>::infinity();
+  float v = start;
+  while (pred(v)) v = std::nextafter(v, away);      // out of the true side
+  while (!pred(v)) v = std::nextafter(v, -away);    // and back in: the first true
+  return v;
+}
+
+// The float pass of Classify over one row (branch-free, without a root, so that the
+// compiler takes it to SIMD lanes): 0 floor, 1 obstacle before the shadow rule, 2 for the
+// rule itself. See Classify.
+struct FastClassify {
+  float s_hi = 0, s_lo = 0, s_min = 0, cm = 0, sm = 0, lo2 = 0, hi2 = 0;
+  int all_hue = 0, defined = 0, lo_pos = 0, hi_pos = 0;
+  void Row(const float* __restrict sp, const float* __restrict cp, const float* __restrict snp,
+           uchar* __restrict code, int n) const {
+    for (int x = 0; x < n; ++x) {
+      const float s = sp[x], c = cp[x], sn = snp[x];
+      const int sat_obst = (s >= s_hi) | (s <= s_lo);
+      const int hue_ok = all_hue | (defined & (s >= s_min));
+      const float n2 = c * c + sn * sn;
+      const float d = c * cm + sn * sm, d2 = d * d;
+      const int neg = d < 0.0f;
+      // cos = d / sqrt(n2) < near_lo (far), <= near_hi (near), as squares.
+      const int far = (lo_pos & (neg | (d2 < lo2 * n2))) | ((1 - lo_pos) & neg & (d2 > lo2 * n2));
+      const int near = (hi_pos & (neg | (d2 <= hi2 * n2))) | ((1 - hi_pos) & neg & (d2 >= hi2 * n2));
+      const int clear = n2 > 1e-10f;
+      const int by_hue = clear * (far + 2 * (near & (1 - far))) + 2 * (1 - clear);
+      code[x] = static_cast<uchar>(2 * (1 - hue_ok) + hue_ok * (sat_obst + (1 - sat_obst) * by_hue));
+    }
+  }
+};
+
 // Eq. 4 with the open points: the per-pixel obstacle decision.
+// With circular_hue a float pass (FastClassify) decides most pixels first, each as the
+// rule would: the saturation tests against the float bounds that are exactly the double
+// comparisons', and the hue test where the cosine, in float (error < 1e-6, also as the
+// squares compared), lies clear of HueTest's margins (1e-5, widened by 2e-6). The others
+// (hue undefined, a flat mean hue, a cosine near a margin) go through the rule itself, and
+// every obstacle pixel through the shadow rule.
 cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& o, int* shadow_pixels,
                  int* hue_undefined_pixels) {
   cv::Mat obst(m.sat.size(), CV_8U, cv::Scalar(0));
@@ -371,32 +413,61 @@ cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationO
   const double ia = std::max(f.intensity_mean, 1e-6);
   const HueTest hue(f, o);
   MeanColourCursor colour(m.image, m.k);
+  // The rule, before the shadow test; `undefined`: the hue was not used.
+  auto rule = [&](int x, int y, double s, double i, bool* undefined) {
+    const double G = std::abs(s - f.saturation_mean);
+    const bool hue_ok = o.min_saturation_for_hue <= 0 || (f.hue_defined && s >= o.min_saturation_for_hue);
+    bool is_obst = G >= o.saturation_threshold;
+    if (!is_obst && hue_ok)
+      is_obst = o.circular_hue ? hue.Far(m.c.at<float>(y, x), m.s.at<float>(y, x))
+                               : hue.Exact(m.h.at<float>(y, x), false);
+    *undefined = !hue_ok;
+    if (!hue_ok && o.intensity_fallback && std::abs(i - ia) / ia >= o.intensity_threshold) is_obst = true;
+    return is_obst;
+  };
+  auto shadow = [&](int x, int y, double i) {
+    if (!o.shadow_handling) return false;
+    const double ratio = i / ia;
+    if (ratio < o.shadow_min_ratio || ratio > o.shadow_max_ratio) return false;
+    const cv::Vec2f rg = Chroma(colour.At(x, y));
+    const double dr = rg[0] - f.chroma[0], dg = rg[1] - f.chroma[1];
+    return std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol;
+  };
+  FastClassify fast;
+  if (o.circular_hue) {
+    const double sa = f.saturation_mean, st = o.saturation_threshold;
+    fast.s_hi = FloatEdge([&](float v) { return v >= sa && double{v} - sa >= st; }, static_cast<float>(sa + st), false);
+    fast.s_lo = FloatEdge([&](float v) { return v <= sa && sa - double{v} >= st; }, static_cast<float>(sa - st), true);
+    fast.all_hue = o.min_saturation_for_hue <= 0;
+    fast.s_min = fast.all_hue ? 0.0f
+                              : FloatEdge([&](float v) { return double{v} >= o.min_saturation_for_hue; },
+                                          static_cast<float>(o.min_saturation_for_hue), false);
+    fast.defined = f.hue_defined;
+    const double cos_t = std::cos(Deg2Rad(o.hue_threshold));
+    const float near_hi = static_cast<float>(cos_t + 1e-5 + 2e-6), near_lo = static_cast<float>(cos_t - 1e-5 - 2e-6);
+    fast.lo2 = near_lo * near_lo, fast.hi2 = near_hi * near_hi;
+    fast.lo_pos = near_lo >= 0, fast.hi_pos = near_hi >= 0;
+    fast.cm = static_cast<float>(std::cos(Deg2Rad(f.hue_mean)));
+    fast.sm = static_cast<float>(std::sin(Deg2Rad(f.hue_mean)));
+  }
+  std::vector<uchar> code(obst.cols, uchar{2});
   for (int y = 0; y < obst.rows; ++y) {
     const float* sp = m.sat.ptr<float>(y);
     const float* ip = m.i.ptr<float>(y);
     uchar* out = obst.ptr<uchar>(y);
+    if (o.circular_hue) fast.Row(sp, m.c.ptr<float>(y), m.s.ptr<float>(y), code.data(), obst.cols);
     for (int x = 0; x < obst.cols; ++x) {
-      const double s = sp[x], i = ip[x];
-      const double G = std::abs(s - f.saturation_mean);
-      const bool hue_ok = o.min_saturation_for_hue <= 0 || (f.hue_defined && s >= o.min_saturation_for_hue);
-      bool is_obst = G >= o.saturation_threshold;
-      if (!is_obst && hue_ok)
-        is_obst = o.circular_hue ? hue.Far(m.c.at<float>(y, x), m.s.at<float>(y, x))
-                                 : hue.Exact(m.h.at<float>(y, x), false);
-      if (!hue_ok) {
-        ++*hue_undefined_pixels;
-        if (o.intensity_fallback && std::abs(i - ia) / ia >= o.intensity_threshold) is_obst = true;
+      if (code[x] == 0) continue;
+      const double i = ip[x];
+      bool is_obst = code[x] == 1;
+      if (code[x] == 2) {
+        bool undefined = false;
+        is_obst = rule(x, y, sp[x], i, &undefined);
+        *hue_undefined_pixels += undefined;
       }
-      if (is_obst && o.shadow_handling) {
-        const double ratio = i / ia;
-        if (ratio >= o.shadow_min_ratio && ratio <= o.shadow_max_ratio) {
-          const cv::Vec2f rg = Chroma(colour.At(x, y));
-          const double dr = rg[0] - f.chroma[0], dg = rg[1] - f.chroma[1];
-          if (std::sqrt(dr * dr + dg * dg) <= o.shadow_chroma_tol) {
-            is_obst = false;
-            ++*shadow_pixels;
-          }
-        }
+      if (is_obst && shadow(x, y, i)) {
+        is_obst = false;
+        ++*shadow_pixels;
       }
       if (is_obst) out[x] = 255;
     }

@@ -135,7 +135,8 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
   if (!D.height.ok) return finish(D.height.reason);
 
   // 5. Triangulation (eqs. 9-12) of every dense match.
-  D.cloud = TriangulateDisparity(D.dense.disparity, in.calib.P1, in.calib.P2, o.triangulation);
+  // Region growing matches in the left mask only.
+  D.cloud = TriangulateDisparity(D.dense.disparity, in.calib.P1, in.calib.P2, o.triangulation, mb);
   m.stages.push_back({"triangulation", D.cloud.ms, D.cloud.Figures()});
 
   // 6. Extents, ratio, scale by PH.

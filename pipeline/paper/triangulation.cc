@@ -49,15 +49,19 @@ Eigen::Vector3d TriangulateLinear(const cv::Matx34d& M1, const cv::Matx34d& M2, 
 }
 
 TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
-                                         const TriangulationOptions& o) {
+                                         const TriangulationOptions& o, const cv::Rect& area) {
   o.Check();
   STEPOVER_CHECK(disparity.empty() || disparity.type() == CV_32F);
   StageTimer timer;
   TriangulationResult out;
   double res = 0;
-  for (int y = 0; y < disparity.rows; y += o.stride) {
+  const cv::Rect whole(0, 0, disparity.cols, disparity.rows);
+  const cv::Rect a = area.width < 0 ? whole : area & whole;
+  // The stride's grid is the whole map's: its first row and column in the area.
+  auto first = [&](int from) { return (from + o.stride - 1) / o.stride * o.stride; };
+  for (int y = first(a.y); y < a.br().y; y += o.stride) {
     const float* d = disparity.ptr<float>(y);
-    for (int x = 0; x < disparity.cols; x += o.stride) {
+    for (int x = first(a.x); x < a.br().x; x += o.stride) {
       if (!std::isfinite(d[x]) || d[x] < o.min_disparity) continue;
       const cv::Point2d x1(x, y), x2(x - d[x], y);
       const Eigen::Vector3d X = TriangulateLinear(P1, P2, x1, x2);

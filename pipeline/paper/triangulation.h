@@ -31,8 +31,11 @@ struct TriangulationResult {
 Eigen::Vector3d TriangulateLinear(const cv::Matx34d& M1, const cv::Matx34d& M2, const cv::Point2d& x1,
                                   const cv::Point2d& x2);
 
-// Every finite disparity of `disparity` (CV_32F): (u, v) <-> (u - d, v).
+// Every finite disparity of `disparity` (CV_32F): (u, v) <-> (u - d, v). `area` (default:
+// the whole map) holds every finite disparity there is (the caller knows); the points come
+// in the same order either way.
 TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
-                                         const TriangulationOptions& options);
+                                         const TriangulationOptions& options,
+                                         const cv::Rect& area = cv::Rect(0, 0, -1, -1));
 
 }  // namespace stepover::pipeline

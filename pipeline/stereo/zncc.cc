@@ -50,18 +50,25 @@ WindowStats ComputeWindowStats(const cv::Mat& f, int r, cv::Rect rect) {
 namespace zncc_detail {
 #if defined(__x86_64__) && defined(__GNUC__)
 namespace {
+// Eight positions in the lanes and, with `extra`, a ninth in scalar registers in the same
+// pass (its chain of additions runs while the lanes work).
 __attribute__((target("avx2"))) void Block8(const cv::Mat& left, const cv::Mat& right, int x, int X,
-                                            const int* x0, const float* t, int y, int r, double* rs, double* rr,
-                                            double* lr) {
+                                            const int* x0, const float* t, int y, int r, bool extra, double* rs,
+                                            double* rr, double* lr) {
   float w0a[8], w1a[8], sel[8];
   for (int k = 0; k < 8; ++k) w0a[k] = 1.0f - t[k], w1a[k] = t[k], sel[k] = x0[k] == X ? 0.0f : -1.0f;
   const __m256 w0 = _mm256_loadu_ps(w0a), w1 = _mm256_loadu_ps(w1a);
   const __m256 m = _mm256_loadu_ps(sel);  // sign bit set: the lane's x0 is X + 1
   __m256d s_lo = _mm256_setzero_pd(), s_hi = _mm256_setzero_pd(), ss_lo = _mm256_setzero_pd();
   __m256d ss_hi = _mm256_setzero_pd(), sl_lo = _mm256_setzero_pd(), sl_hi = _mm256_setzero_pd();
+  // The ninth position (its own column, any).
+  const float e0 = extra ? 1.0f - t[8] : 0.0f, e1 = extra ? t[8] : 0.0f;
+  const int ex = extra ? x0[8] : X;
+  double es = 0, ess = 0, esl = 0;
   for (int dy = -r; dy <= r; ++dy) {
     const float* a = left.ptr<float>(y + dy) + x;
     const float* b = right.ptr<float>(y + dy) + X;
+    const float* eb = right.ptr<float>(y + dy) + ex;
     for (int dx = -r; dx <= r; ++dx) {
       const __m256 b0 = _mm256_broadcast_ss(b + dx), b1 = _mm256_broadcast_ss(b + dx + 1);
       const __m256 b2 = _mm256_broadcast_ss(b + dx + 2);
@@ -72,16 +79,22 @@ __attribute__((target("avx2"))) void Block8(const cv::Mat& left, const cv::Mat& 
       s_lo = _mm256_add_pd(s_lo, lo), s_hi = _mm256_add_pd(s_hi, hi);
       ss_lo = _mm256_add_pd(ss_lo, _mm256_mul_pd(lo, lo)), ss_hi = _mm256_add_pd(ss_hi, _mm256_mul_pd(hi, hi));
       sl_lo = _mm256_add_pd(sl_lo, _mm256_mul_pd(u, lo)), sl_hi = _mm256_add_pd(sl_hi, _mm256_mul_pd(u, hi));
+      if (extra) {
+        const double ue = a[dx];
+        const double ve = e0 * eb[dx] + e1 * eb[dx + 1];
+        es += ve, ess += ve * ve, esl += ue * ve;
+      }
     }
   }
   _mm256_storeu_pd(rs, s_lo), _mm256_storeu_pd(rs + 4, s_hi);
   _mm256_storeu_pd(rr, ss_lo), _mm256_storeu_pd(rr + 4, ss_hi);
   _mm256_storeu_pd(lr, sl_lo), _mm256_storeu_pd(lr + 4, sl_hi);
+  if (extra) rs[8] = es, rr[8] = ess, lr[8] = esl;
 }
 }  // namespace
 
 bool InterpolatedBlock8Avx2(const cv::Mat& left, const cv::Mat& right, int x, const int* x0, const float* t, int y,
-                            int r, double* rs, double* rr, double* lr) {
+                            int r, bool extra, double* rs, double* rr, double* lr) {
   static const bool avx2 = __builtin_cpu_supports("avx2");
   if (!avx2) return false;
   const int X = *std::min_element(x0, x0 + 8);
@@ -90,12 +103,12 @@ bool InterpolatedBlock8Avx2(const cv::Mat& left, const cv::Mat& right, int x, co
   // Columns X - r .. X + r + 2 are read; positions at X alone still read X + r + 1 only
   // (the blend's third column is then unused but must exist).
   if (X + r + 2 >= right.cols) return false;
-  Block8(left, right, x, X, x0, t, y, r, rs, rr, lr);
+  Block8(left, right, x, X, x0, t, y, r, extra, rs, rr, lr);
   return true;
 }
 #else
-bool InterpolatedBlock8Avx2(const cv::Mat&, const cv::Mat&, int, const int*, const float*, int, int, double*, double*,
-                            double*) {
+bool InterpolatedBlock8Avx2(const cv::Mat&, const cv::Mat&, int, const int*, const float*, int, int, bool, double*,
+                            double*, double*) {
   return false;
 }
 #endif

@@ -115,12 +115,13 @@ inline void InterpolatedBlock(const cv::Mat& left, const cv::Mat& right, int x, 
   }
   for (int k = 0; k < B; ++k) rs[k] = s[k], rr[k] = ss[k], lr[k] = sl[k];
 }
-// The right-hand sums of eight positions whose x0 are X or X + 1 (X = x0[0] or x0[0] - 1),
-// in AVX2 lanes (the same operations per position as InterpolatedBlock: AVX2 without FMA,
-// so nothing is contracted); false, and nothing computed, where the machine has no AVX2 or
-// the positions take other columns (zncc.cc).
+// The right-hand sums of eight positions whose x0 are X or X + 1 (X their least), in AVX2
+// lanes, and with `extra` of a ninth (x0[8], t[8], any column) in the same pass: the same
+// operations per position as InterpolatedBlock (AVX2 without FMA, so nothing is
+// contracted). False, and nothing computed, where the machine has no AVX2 or the eight
+// take other columns (zncc.cc). rs, rr, lr hold 8 (9 with extra) values.
 bool InterpolatedBlock8Avx2(const cv::Mat& left, const cv::Mat& right, int x, const int* x0, const float* t, int y,
-                            int r, double* rs, double* rr, double* lr);
+                            int r, bool extra, double* rs, double* rr, double* lr);
 }  // namespace zncc_detail
 
 // The same for n sub-pixel positions of the right window, t[k] in [0, 1) at x0[k] (each
@@ -141,14 +142,17 @@ inline void ZnccInterpolatedMany(const cv::Mat& left, const cv::Mat& right, int 
   const int w = 2 * r + 1;
   int k = 0;
   // Eight positions at once on an AVX2 machine, where they take two neighbouring columns.
-  for (; k + 8 <= n; k += 8) {
-    double rs[8], rr[8], lr[8];
-    if (!zncc_detail::InterpolatedBlock8Avx2(left, right, x, x0 + k, t + k, y, r, rs, rr, lr)) break;
-    for (int j = 0; j < 8; ++j) {
+  while (k + 8 <= n) {
+    double rs[9], rr[9], lr[9];
+    const bool extra = n - k == 9;  // a ninth left over: in the same pass
+    if (!zncc_detail::InterpolatedBlock8Avx2(left, right, x, x0 + k, t + k, y, r, extra, rs, rr, lr)) break;
+    const int m = extra ? 9 : 8;
+    for (int j = 0; j < m; ++j) {
       ZnccSums s;
       s.l = l, s.ll = ll, s.r = rs[j], s.rr = rr[j], s.lr = lr[j];
       out[k + j] = Zncc(s, w * w, failure);
     }
+    k += m;
   }
   for (; k < n; k += 4) {
     double rs[4], rr[4], lr[4];
