@@ -263,18 +263,77 @@ cv::Vec2f Chroma(const cv::Vec3f& v) {
   return cv::Vec2f(v[2] / sum, v[1] / sum);
 }
 
+// BoxMeanPlane's rows: the k rows' sums per column, then k of those per pixel, in double.
+inline __attribute__((always_inline)) void BoxRowsBody(const float* const* rows, int k, int w, double scale, double* v,
+                                                       float* out) {
+  const int a = k / 2;
+  double* c = v + a;  // c[x] for x in [-a, w + k - 1 - a)
+  if (k == 4) {  // the default neighbourhood, in loops the compiler takes to SIMD lanes
+    const float *r0 = rows[0], *r1 = rows[1], *r2 = rows[2], *r3 = rows[3];
+    for (int x = 0; x < w; ++x) c[x] = ((double{r0[x]} + r1[x]) + r2[x]) + r3[x];
+  } else {
+    for (int x = 0; x < w; ++x) {
+      double t = 0;
+      for (int j = 0; j < k; ++j) t += rows[j][x];
+      c[x] = t;
+    }
+  }
+  for (int p = 0; p < a; ++p) v[p] = c[Reflect(p - a, w)];
+  for (int p = a + w; p < w + k - 1; ++p) v[p] = c[Reflect(p - a, w)];
+  if (k == 4) {
+    for (int x = 0; x < w; ++x) out[x] = static_cast<float>((((v[x] + v[x + 1]) + v[x + 2]) + v[x + 3]) * scale);
+  } else {
+    for (int x = 0; x < w; ++x) {
+      double t = 0;
+      for (int j = 0; j < k; ++j) t += v[x + j];
+      out[x] = static_cast<float>(t * scale);
+    }
+  }
+}
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target("avx2"))) void BoxRowsAvx2(const float* const* rows, int k, int w, double scale, double* v,
+                                                 float* out) {
+  BoxRowsBody(rows, k, w, scale, v, out);
+}
+#endif
+void BoxRows(const float* const* rows, int k, int w, double scale, double* v, float* out) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return BoxRowsAvx2(rows, k, w, scale, v, out);
+#endif
+  BoxRowsBody(rows, k, w, scale, v, out);
+}
+
+}  // namespace
+
+cv::Mat BoxMeanPlane(const cv::Mat& plane, int k) {
+  STEPOVER_CHECK(plane.type() == CV_32F && k >= 1);
+  cv::Mat out(plane.size(), CV_32F);
+  std::vector<double> v(static_cast<size_t>(plane.cols + k - 1));
+  std::vector<const float*> rows(static_cast<size_t>(k));
+  const double scale = 1.0 / (k * k);  // cv::boxFilter's normalisation
+  for (int y = 0; y < plane.rows; ++y) {
+    for (int j = 0; j < k; ++j) rows[j] = plane.ptr<float>(Reflect(y - k / 2 + j, plane.rows));
+    BoxRows(rows.data(), k, plane.cols, scale, v.data(), out.ptr<float>(y));
+  }
+  return out;
+}
+
+namespace {
+
 // The means over `bgr` and its planes (views or whole images: the border is reflected at
-// their own edges).
+// their own edges). S, I and the hue's unit vector by BoxMeanPlane (their windows' sums
+// are exact in double, see there), the linear hue by cv::blur.
 Means NeighbourhoodMeans(const cv::Mat& bgr, const HsiPlanes& hsi, const HsiSegmentationOptions& o) {
   const cv::Size k(o.neighbourhood, o.neighbourhood);
   const int border = cv::BORDER_REFLECT | cv::BORDER_ISOLATED;
   Means m;
-  cv::blur(hsi.s, m.sat, k, cv::Point(-1, -1), border);
-  cv::blur(hsi.i, m.i, k, cv::Point(-1, -1), border);
+  m.sat = BoxMeanPlane(hsi.s, o.neighbourhood);
+  m.i = BoxMeanPlane(hsi.i, o.neighbourhood);
   if (o.circular_hue) {
     STEPOVER_CHECK(!hsi.c.empty());
-    cv::blur(hsi.c, m.c, k, cv::Point(-1, -1), border);
-    cv::blur(hsi.sn, m.s, k, cv::Point(-1, -1), border);
+    m.c = BoxMeanPlane(hsi.c, o.neighbourhood);
+    m.s = BoxMeanPlane(hsi.sn, o.neighbourhood);
   } else {
     cv::blur(hsi.h, m.h, k, cv::Point(-1, -1), border);
   }

@@ -97,6 +97,14 @@ cv::Mat BgrToHsi(const cv::Mat& bgr);
 // which needs it at few pixels.
 cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y);
 
+// The k x k mean of a CV_32F plane (a view or a whole image: the border reflected at its
+// own edges): cv::blur's (ksize k, anchor at the centre, BORDER_REFLECT | BORDER_ISOLATED)
+// bit for bit wherever the windows' sums are exact in double, which they are for the HSI
+// planes: S and I are 0 or above 1/766, and the hue's cosine and sine 0 or above 1.19e-8
+// in magnitude (all 2^24 colours), multiples of 2^-50 whose sums over 16 stay exact
+// unless they pass 8 in magnitude; cv::blur keeps running sums, this one sums each window.
+cv::Mat BoxMeanPlane(const cv::Mat& plane, int k);
+
 // Eqs. 1-4 + clean-up + choice of the obstacle. `calib` (optional) gives the floor plane
 // for the walking path; `reference` (optional) reuses another image's floor reference.
 HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,

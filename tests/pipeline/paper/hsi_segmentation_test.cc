@@ -187,6 +187,34 @@ TEST(HsiSegmentation, BoxMeanColourIsTheBlurs) {
   }
 }
 
+// The neighbourhood means of the HSI planes, each window summed, are cv::blur's (running
+// sums) bit for bit: on a rendered image's S, I and hue unit vector, whole and a view, for
+// k = 1, 3, 4, 5.
+TEST(HsiSegmentation, BoxMeanPlaneIsTheBlurs) {
+  const render::StereoPair& clean = CleanPaperBoxPair();
+  render::Scene noisy = CleanPaperBox();
+  noisy.sensor.read_sigma = 4.0;
+  noisy.render.spp = 4;
+  const render::StereoPair np = Render(noisy);
+  for (const cv::Mat* img : {&clean.left, &np.left}) {
+    std::vector<cv::Mat> ch;
+    cv::split(BgrToHsi(*img), ch);
+    cv::Mat c(ch[0].size(), CV_32F), sn(ch[0].size(), CV_32F);
+    for (int y = 0; y < c.rows; ++y)
+      for (int x = 0; x < c.cols; ++x) {
+        const float a = static_cast<float>(ch[0].at<float>(y, x) * 3.14159265358979323846 / 180.0);
+        c.at<float>(y, x) = std::cos(a), sn.at<float>(y, x) = std::sin(a);
+      }
+    for (const cv::Mat& plane : {ch[1], ch[2], c, sn})
+      for (const cv::Mat& p : {plane, plane(cv::Rect(101, 37, 203, 150))})
+        for (const int k : {1, 3, 4, 5}) {
+          cv::Mat want;
+          cv::blur(p, want, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
+          ASSERT_EQ(cv::countNonZero(BoxMeanPlane(p, k) != want), 0) << k << " " << p.size();
+        }
+  }
+}
+
 TEST(HsiSegmentation, SweepMaskLeft) {
   cv::Mat m = cv::Mat::zeros(5, 20, CV_8U);
   m.at<uchar>(2, 15) = 255;
