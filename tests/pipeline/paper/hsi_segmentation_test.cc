@@ -132,15 +132,23 @@ TEST(HsiSegmentation, ShadowRuleMatters) {
   EXPECT_GT(ia, ib + 0.05);
 }
 
+// paper_box with read noise 4 DN at the scene's own spp, rendered once.
+const render::StereoPair& NoisyPaperBoxPair() {
+  static const render::StereoPair pair = [] {
+    render::Scene noisy = CleanPaperBox();
+    noisy.sensor.read_sigma = 4.0;
+    noisy.render.spp = 4;
+    return Render(noisy);
+  }();
+  return pair;
+}
+
 // The right image is segmented around the left mask's band first: the mask is the one a
 // segmentation of the whole image gives, on rendered pairs and where a component in the
 // band goes on far past that area (the whole image decides).
 TEST(HsiSegmentation, RightMaskAsFromTheWholeImage) {
   const render::StereoPair& clean = CleanPaperBoxPair();
-  render::Scene noisy = CleanPaperBox();
-  noisy.sensor.read_sigma = 4.0;
-  noisy.render.spp = 4;
-  const render::StereoPair np = Render(noisy);
+  const render::StereoPair& np = NoisyPaperBoxPair();
   for (const render::StereoPair* p : {&clean, &np}) {
     const HsiSegmentationResult l = SegmentObstacle(p->left, HsiSegmentationOptions{}, &p->calib);
     ASSERT_TRUE(l.found);
@@ -192,10 +200,7 @@ TEST(HsiSegmentation, BoxMeanColourIsTheBlurs) {
 // k = 1, 3, 4, 5.
 TEST(HsiSegmentation, BoxMeanPlaneIsTheBlurs) {
   const render::StereoPair& clean = CleanPaperBoxPair();
-  render::Scene noisy = CleanPaperBox();
-  noisy.sensor.read_sigma = 4.0;
-  noisy.render.spp = 4;
-  const render::StereoPair np = Render(noisy);
+  const render::StereoPair& np = NoisyPaperBoxPair();
   for (const cv::Mat* img : {&clean.left, &np.left}) {
     std::vector<cv::Mat> ch;
     cv::split(BgrToHsi(*img), ch);
