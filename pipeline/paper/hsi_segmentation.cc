@@ -177,64 +177,50 @@ const std::vector<float>& Levels() {
   return level;
 }
 
+// `r` within `image`, its top-left corner moved to even coordinates (where connected
+// components' 2 x 2 labelling blocks fall as over the whole image).
+cv::Rect EvenCorner(const cv::Rect& r, const cv::Rect& image) {
+  const int x = std::max(image.x, r.x), y = std::max(image.y, r.y);
+  return cv::Rect(cv::Point(x & ~1, y & ~1), r.br()) & image;
+}
+
 int Reflect(int p, int n) {  // cv::BORDER_REFLECT: fedcba|abcdefgh|hgfedcb
   while (p < 0 || p >= n) p = p < 0 ? -p - 1 : 2 * n - p - 1;
   return p;
 }
 
-// BoxMeanColour along rows: pixels next to each other share all but one column of their
-// windows, so the columns' sums are kept and the window slides. Every sum is of levels
-// that are multiples of 2^-31 below 16: exact in double, so the same in any order.
-class MeanColourCursor {
- public:
-  MeanColourCursor(const cv::Mat& bgr, int k) : bgr_(bgr), k_(k), cols_(static_cast<size_t>(k)) {}
-  cv::Vec3f At(int x, int y) {
-    if (y != y_ || x < x_ || x - x_ >= k_) {
-      for (int j = 0; j < k_; ++j) cols_[j] = Column(x - k_ / 2 + j, y);
-      head_ = 0, x_ = x, y_ = y;
-    }
-    for (; x_ < x; ++x_) {  // the window's first column goes, the next one comes
-      cols_[head_] = Column(x_ + 1 - k_ / 2 + k_ - 1, y);
-      head_ = (head_ + 1) % k_;
-    }
-    double sum[3] = {0, 0, 0};
-    for (const cv::Vec3d& c : cols_)
-      for (int ch = 0; ch < 3; ++ch) sum[ch] += c[ch];
-    const double scale = 1.0 / (k_ * k_);
-    return cv::Vec3f(static_cast<float>(sum[0] * scale), static_cast<float>(sum[1] * scale),
-                     static_cast<float>(sum[2] * scale));
-  }
-
- private:
-  cv::Vec3d Column(int xc, int y) const {
-    const std::vector<float>& level = Levels();
-    const int xr = Reflect(xc, bgr_.cols);
-    cv::Vec3d s(0, 0, 0);
-    for (int dy = 0; dy < k_; ++dy) {
-      const cv::Vec3b c = bgr_.ptr<cv::Vec3b>(Reflect(y - k_ / 2 + dy, bgr_.rows))[xr];
-      for (int ch = 0; ch < 3; ++ch) s[ch] += level[c[ch]];
-    }
-    return s;
-  }
-  const cv::Mat& bgr_;
-  int k_, head_ = 0, x_ = 0, y_ = -1;
-  std::vector<cv::Vec3d> cols_;
-};
 }  // namespace
 
-cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y) {
-  const std::vector<float>& level = Levels();
-  double sum[3] = {0, 0, 0};
-  for (int dy = 0; dy < k; ++dy) {
-    const cv::Vec3b* row = bgr.ptr<cv::Vec3b>(Reflect(y - k / 2 + dy, bgr.rows));
-    for (int dx = 0; dx < k; ++dx) {
-      const cv::Vec3b c = row[Reflect(x - k / 2 + dx, bgr.cols)];
-      for (int ch = 0; ch < 3; ++ch) sum[ch] += level[c[ch]];
-    }
+MeanColourCursor::MeanColourCursor(const cv::Mat& bgr, int k) : bgr_(bgr), k_(k), cols_(static_cast<size_t>(k)) {
+  STEPOVER_CHECK(bgr.type() == CV_8UC3 && k >= 1);
+}
+
+cv::Vec3f MeanColourCursor::At(int x, int y) {
+  if (y != y_ || x < x_ || x - x_ >= k_) {
+    for (int j = 0; j < k_; ++j) cols_[j] = Column(x - k_ / 2 + j, y);
+    head_ = 0, x_ = x, y_ = y;
   }
-  const double scale = 1.0 / (k * k);
+  for (; x_ < x; ++x_) {  // the window's first column goes, the next one comes
+    cols_[head_] = Column(x_ + 1 - k_ / 2 + k_ - 1, y);
+    head_ = (head_ + 1) % k_;
+  }
+  double sum[3] = {0, 0, 0};
+  for (const cv::Vec3d& c : cols_)
+    for (int ch = 0; ch < 3; ++ch) sum[ch] += c[ch];
+  const double scale = 1.0 / (k_ * k_);  // cv::boxFilter's normalisation
   return cv::Vec3f(static_cast<float>(sum[0] * scale), static_cast<float>(sum[1] * scale),
                    static_cast<float>(sum[2] * scale));
+}
+
+cv::Vec3d MeanColourCursor::Column(int xc, int y) const {
+  const std::vector<float>& level = Levels();
+  const int xr = Reflect(xc, bgr_.cols);
+  cv::Vec3d s(0, 0, 0);
+  for (int dy = 0; dy < k_; ++dy) {
+    const cv::Vec3b c = bgr_.ptr<cv::Vec3b>(Reflect(y - k_ / 2 + dy, bgr_.rows))[xr];
+    for (int ch = 0; ch < 3; ++ch) s[ch] += level[c[ch]];
+  }
+  return s;
 }
 
 namespace {
@@ -325,8 +311,6 @@ namespace {
 // their own edges). S, I and the hue's unit vector by BoxMeanPlane (their windows' sums
 // are exact in double, see there), the linear hue by cv::blur.
 Means NeighbourhoodMeans(const cv::Mat& bgr, const HsiPlanes& hsi, const HsiSegmentationOptions& o) {
-  const cv::Size k(o.neighbourhood, o.neighbourhood);
-  const int border = cv::BORDER_REFLECT | cv::BORDER_ISOLATED;
   Means m;
   m.sat = BoxMeanPlane(hsi.s, o.neighbourhood);
   m.i = BoxMeanPlane(hsi.i, o.neighbourhood);
@@ -335,7 +319,8 @@ Means NeighbourhoodMeans(const cv::Mat& bgr, const HsiPlanes& hsi, const HsiSegm
     m.c = BoxMeanPlane(hsi.c, o.neighbourhood);
     m.s = BoxMeanPlane(hsi.sn, o.neighbourhood);
   } else {
-    cv::blur(hsi.h, m.h, k, cv::Point(-1, -1), border);
+    cv::blur(hsi.h, m.h, cv::Size(o.neighbourhood, o.neighbourhood), cv::Point(-1, -1),
+             cv::BORDER_REFLECT | cv::BORDER_ISOLATED);
   }
   m.image = bgr;
   m.k = o.neighbourhood;
@@ -418,9 +403,6 @@ class HueTest {
   double hue_mean_, threshold_, cos_threshold_, cm_, sm_;
 };
 
-// Eq. 4 with the open points: the per-pixel obstacle decision.
-// The smallest float s with pred(s) true, for pred false at `below` and monotone (false
-// then true) upwards; or the largest with pred true, for `down` (true then false).
 // The smallest float v with pred(v) true, for pred monotone (false, then true) upwards
 // from `start`'s side; with `down`, the largest with pred true for pred true, then false.
 template <typename Pred>
@@ -582,9 +564,7 @@ void RefineBoundary(const cv::Mat& bgr, const HsiPlanes& hsi, const FloorReferen
   const cv::Rect mb = cv::boundingRect(*full_mask);
   if (mb.empty()) return;
   const int e = o.boundary_refine + 2;
-  const int ax = std::max(0, mb.x - e), ay = std::max(0, mb.y - e);
-  const cv::Rect area =
-      cv::Rect(cv::Point(ax - (ax & 1), ay - (ay & 1)), cv::Point(mb.br().x + e, mb.br().y + e)) & image;
+  const cv::Rect area = EvenCorner(cv::Rect(mb.x - e, mb.y - e, mb.width + 2 * e, mb.height + 2 * e), image);
   cv::Mat mask = (*full_mask)(area).clone();
   cv::Mat inner;
   cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)), cv::Point(-1, -1),
@@ -635,7 +615,7 @@ std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const HsiPlanes& hs
   // the labels are the whole image's too).
   const cv::Rect image(0, 0, obst.cols, obst.rows);
   const cv::Rect nz = cv::boundingRect(obst);
-  const cv::Rect area = nz.empty() ? cv::Rect() : cv::Rect(cv::Point(nz.x & ~1, nz.y & ~1), nz.br()) & image;
+  const cv::Rect area = nz.empty() ? cv::Rect() : EvenCorner(nz, image);
   cv::Mat& labels = *labels_out;
   labels = cv::Mat::zeros(obst.size(), CV_32S);
   cv::Mat stats, centroids, area_labels;
@@ -755,7 +735,7 @@ namespace {
 // candidates under the left's floor reference, and the one with the most pixels in the
 // band (the left mask swept left by [0, max_disparity]), which lies in `area`. With
 // `strict`, false where that choice could differ from the whole image's:
-// - a component with pixels in the band reaches within kZone px of an edge of `area`
+// - a component with pixels in the band reaches within `zone` px of an edge of `area`
 //   that is not the image's. Farther in, a pixel's class, after the neighbourhood means
 //   and the morphology (at most neighbourhood + open + close kernels' reach), is the whole
 //   image's, so such components are the whole image's too; one that reaches the zone may
@@ -831,9 +811,9 @@ HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSe
     // First over the band's bounding box widened by a margin (its corner on even
     // coordinates), the whole image where that choice could differ from the whole image's.
     constexpr int kMargin = 40;
-    const int bx = lb.x - max_d - kMargin, by = lb.y - kMargin;
-    const int ax = std::max(0, bx - (bx & 1)), ay = std::max(0, by - (by & 1));
-    const cv::Rect area = cv::Rect(cv::Point(ax, ay), cv::Point(lb.br().x + kMargin, lb.br().y + kMargin)) & image;
+    const cv::Rect area = EvenCorner(
+        cv::Rect(cv::Point(lb.x - max_d - kMargin, lb.y - kMargin), cv::Point(lb.br().x + kMargin, lb.br().y + kMargin)),
+        image);
     if (whole_image || area == image || !ChooseRight(right_bgr, left, o, max_d, area, true, &r))
       ChooseRight(right_bgr, left, o, max_d, image, false, &r);
   }

@@ -4,8 +4,10 @@
 // at low saturation, cast shadows, clean-up, choice of the obstacle component).
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
+
 #include <opencv2/core.hpp>
 
 #include "core/calib.h"
@@ -90,12 +92,24 @@ struct HsiSegmentationResult {
 // Raw per-pixel HSI of eq. 1 (CV_32FC3: H degrees [0,360), S [0,1], I [0,1]) of a BGR image.
 cv::Mat BgrToHsi(const cv::Mat& bgr);
 
-// The mean colour in [0, 1] of the k x k neighbourhood of (x, y) in a BGR image, the
+// The mean colour in [0, 1] of the k x k neighbourhood of pixels of a BGR image, the
 // border reflected at the image's edges: bit for bit cv::blur's (ksize k, anchor at the
-// centre, BORDER_REFLECT) of the image converted to CV_32FC3 in [0, 1], at that pixel
-// (the window's sum of the converted levels is exact in double). For the shadow rule,
-// which needs it at few pixels.
-cv::Vec3f BoxMeanColour(const cv::Mat& bgr, int k, int x, int y);
+// centre, BORDER_REFLECT) of the image converted to CV_32FC3 in [0, 1], at that pixel (the
+// window's sum of the converted levels is exact in double: multiples of 2^-31 below 16).
+// For the shadow rule, which needs it at few pixels. Pixels asked for along a row slide
+// the window (its columns' sums are kept); any other order works too. Holds a reference
+// to `bgr`.
+class MeanColourCursor {
+ public:
+  MeanColourCursor(const cv::Mat& bgr, int k);
+  cv::Vec3f At(int x, int y);
+
+ private:
+  cv::Vec3d Column(int xc, int y) const;
+  const cv::Mat& bgr_;
+  int k_, head_ = 0, x_ = 0, y_ = -1;
+  std::vector<cv::Vec3d> cols_;
+};
 
 // The k x k mean of a CV_32F plane (a view or a whole image: the border reflected at its
 // own edges): cv::blur's (ksize k, anchor at the centre, BORDER_REFLECT | BORDER_ISOLATED)

@@ -30,6 +30,7 @@ cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w, cv::Rect area) {
   return f;
 }
 
+// An area of MatchingAreas within the image (a negative width: all of it).
 cv::Rect Whole(const cv::Rect& r, const cv::Mat& img) {
   return r.width < 0 ? cv::Rect(0, 0, img.cols, img.rows) : r & cv::Rect(0, 0, img.cols, img.rows);
 }
@@ -97,7 +98,7 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
     // Within each area only; the filter reads the pixels around it (the image's own, its
     // edge replicated), so there each pixel is the whole image's smoothed value.
     auto smooth = [&](cv::Mat& img, const cv::Rect& area) {
-      const cv::Rect a = area.width < 0 ? cv::Rect(0, 0, img.cols, img.rows) : area & cv::Rect(0, 0, img.cols, img.rows);
+      const cv::Rect a = Whole(area, img);
       if (a.empty()) return;
       cv::Mat s;
       cv::GaussianBlur(img(a), s, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);

@@ -106,9 +106,8 @@ class Matcher {
   // Zncc(x, y, d) for d = d0 .. d1, into out[d - d0]: four disparities at a time where all
   // four are defined (ZnccWithStats4, the same values).
   void ZnccRange(int x, int y, int d0, int d1, float* out) {
-    auto defined = [&](int d) { return Inside(x, y, d) && sl_.Inv(x, y) != 0.0f && sr_.Inv(x - d, y) != 0.0f; };
     for (int d = d0; d <= d1;) {
-      if (d + 3 <= d1 && defined(d) && defined(d + 1) && defined(d + 2) && defined(d + 3)) {
+      if (d + 3 <= d1 && Defined(x, y, d) && Defined(x, y, d + 1) && Defined(x, y, d + 2) && Defined(x, y, d + 3)) {
         ZnccWithStats4(L_, R_, sl_, sr_, x, x - d, y, out + (d - d0));
         evaluations += 4;
         d += 4;

@@ -128,7 +128,8 @@ bool InterpolatedBlock8Avx2(const cv::Mat& left, const cv::Mat& right, int x, co
 // as ZnccInterpolatedAt takes it): out[k] is ZnccInterpolatedAt(left, right, x, x0[k],
 // t[k], y, r, failure), bit for bit (each position's sums are taken in the same order;
 // the left window's own, the same for all, once). The positions' sums are independent:
-// four at a time run side by side.
+// eight at a time run side by side in AVX2 lanes where they take two neighbouring columns,
+// else four in SSE2 lanes.
 inline void ZnccInterpolatedMany(const cv::Mat& left, const cv::Mat& right, int x, const int* x0, const float* t,
                                  int n, int y, int r, double failure, double* out) {
   double l = 0, ll = 0;
@@ -174,9 +175,11 @@ inline void ZnccInterpolatedMany(const cv::Mat& left, const cv::Mat& right, int 
 // (box filters, replicated border): mean, standard deviation, and 1 / (sqrt(n) sigma)
 // (0 where sigma <= 1e-6, a flat window), all CV_32F, over the pixels of `rect` only
 // (the whole image by default): the matrices are rect's size, pixel (x, y) of the image at
-// (x - origin.x, y - origin.y). A pixel's values are those of the whole image's statistics
-// (its window's sums, which the box filter takes exactly: a window's samples are the
-// image's own, the border replicated only at the image's edge).
+// (x - origin.x, y - origin.y). A pixel's values are those of the whole image's statistics:
+// its window's samples are the image's own (the border replicated only at the image's
+// edge), and the box filter's running sums give the window's sums exactly wherever those
+// are exact in double (always for 8-bit grey levels; the kernels test checks a smoothed
+// float image too).
 struct WindowStats {
   int radius = 0;
   cv::Point origin;
@@ -207,8 +210,8 @@ inline float ZnccWithStats(const cv::Mat& left, const cv::Mat& right, const Wind
   const int r = sl.radius;
   // A sum per row, then theirs (independent additions instead of one chain): a float
   // product has 24 significant bits, and a window's sum of them fits double's 53 exactly
-  // unless a product lies below about 2^-7 of the largest, so the order rarely changes a
-  // bit.
+  // unless a product lies more than about 2^-25 below the largest, so the order rarely
+  // changes a bit.
   double total = 0;
   for (int dy = -r; dy <= r; ++dy) {
     const float* l = left.ptr<float>(y + dy) + x;

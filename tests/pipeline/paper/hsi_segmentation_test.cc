@@ -177,21 +177,27 @@ TEST(HsiSegmentation, RightMaskAsFromTheWholeImage) {
   EXPECT_EQ(a.mask.at<uchar>(120, 90), 0);    // the floor
 }
 
-// The shadow rule's mean colour, taken at the pixels that need it, is cv::blur's of the
-// image in [0, 1], bit for bit, at every pixel (the borders too) and neighbourhood size.
-TEST(HsiSegmentation, BoxMeanColourIsTheBlurs) {
+// The shadow rule's mean colours are cv::blur's of the image in [0, 1], bit for bit, at
+// every pixel (the borders too) and neighbourhood size: asked for along each row (the
+// window slides), and in a scattered order (it is rebuilt).
+TEST(HsiSegmentation, MeanColourCursorIsTheBlurs) {
   const render::StereoPair& clean = CleanPaperBoxPair();
   const cv::Mat img = clean.left(cv::Rect(200, 150, 61, 47));
   cv::Mat f;
   img.convertTo(f, CV_32FC3, 1.0 / 255.0);
+  auto same = [](const cv::Vec3f& a, const cv::Vec3f& b) { return a[0] == b[0] && a[1] == b[1] && a[2] == b[2]; };
   for (const int k : {1, 3, 4, 5}) {
     cv::Mat blurred;
     cv::blur(f, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+    MeanColourCursor rows(img, k), scattered(img, k);
     for (int y = 0; y < img.rows; ++y)
-      for (int x = 0; x < img.cols; ++x) {
-        const cv::Vec3f a = BoxMeanColour(img, k, x, y), b = blurred.at<cv::Vec3f>(y, x);
-        ASSERT_TRUE(a[0] == b[0] && a[1] == b[1] && a[2] == b[2]) << k << " " << x << "," << y;
+      for (int x = 0; x < img.cols; x += 1 + (x % 3)) {  // steps of 1 to 3: slides and jumps
+        ASSERT_TRUE(same(rows.At(x, y), blurred.at<cv::Vec3f>(y, x))) << k << " " << x << "," << y;
       }
+    for (int i = 0; i < 500; ++i) {
+      const int x = (i * 37) % img.cols, y = (i * 11) % img.rows;
+      ASSERT_TRUE(same(scattered.At(x, y), blurred.at<cv::Vec3f>(y, x))) << k << " " << x << "," << y;
+    }
   }
 }
 
