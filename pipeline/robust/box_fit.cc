@@ -41,6 +41,10 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK_GE(restart_silhouette_px, 0);
   STEPOVER_CHECK_GT(restart_gain, 0);
   STEPOVER_CHECK_LE(restart_gain, 1);
+  STEPOVER_CHECK_GE(diagonal_start_deg, 0);
+  STEPOVER_CHECK_LT(diagonal_start_deg, 90);
+  STEPOVER_CHECK_GT(diagonal_gain, 0);
+  STEPOVER_CHECK_LE(diagonal_gain, 1);
   STEPOVER_CHECK_GE(max_seen_floor_points, 0);
   STEPOVER_CHECK_GE(seen_floor_weight, 0);
 }
@@ -53,7 +57,7 @@ nlohmann::json BoxFitResult::Figures() const {
   nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
                       {"silhouette_rms_px", silhouette_rms_px}, {"silhouette_scale_px", silhouette_scale_px},
                       {"visible_faces", visible_faces},
-                      {"restarts", restarts}, {"restarted", restarted}, {"restarts_on_floor", restarts_on_floor},
+                      {"restarts", restarts}, {"restarted", restarted}, {"diagonal", diagonal}, {"restarts_on_floor", restarts_on_floor},
                       {"floor_refit", floor_refit}, {"floor_refit_under", floor_refit_under},
                       {"floor_refit_shift", floor_refit_shift},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
@@ -661,6 +665,21 @@ double EdgeSigma(const std::vector<EdgeTarget>& edges, const std::array<BoxView,
   return d.empty() ? 0.5 : std::max(0.1, 1.4826 * Median(d));
 }
 
+// A box start turned by `turn` (rad) about the initial box's centre: the points' extents
+// in that frame, their mid-range its centre; the initial height.
+void DiagonalStart(const std::vector<Eigen::Vector3d>& pts, const double* init, double turn, double* p) {
+  const double yaw = init[2] + turn, c = std::cos(yaw), s = std::sin(yaw);
+  double lo[2] = {HUGE_VAL, HUGE_VAL}, hi[2] = {-HUGE_VAL, -HUGE_VAL};
+  for (const auto& q : pts) {
+    const double dx = q.x() - init[0], dy = q.y() - init[1];
+    const double uv[2] = {c * dx + s * dy, -s * dx + c * dy};
+    for (int k = 0; k < 2; ++k) lo[k] = std::min(lo[k], uv[k]), hi[k] = std::max(hi[k], uv[k]);
+  }
+  const double mu = 0.5 * (lo[0] + hi[0]), mv = 0.5 * (lo[1] + hi[1]);
+  p[0] = init[0] + c * mu - s * mv, p[1] = init[1] + s * mu + c * mv, p[2] = yaw;
+  p[3] = std::max(1e-3, hi[0] - lo[0]), p[4] = std::max(1e-3, hi[1] - lo[1]), p[5] = init[5];
+}
+
 // A second initial box from the silhouette alone, for when the cluster covers only part
 // of the obstacle (an edge, a lit face): centred where the ray through the outline's
 // centroid meets the plane at half the initial height, as wide as the outline.
@@ -732,6 +751,18 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
 
   const double px_to_m = res.mean_depth / ctx.focal;
   Solve(&first, pts, floor, ctx, options, px_to_m);
+  if (options.diagonal_start_deg > 0) {
+    Attempt turned;
+    DiagonalStart(pts, init, Deg2Rad(options.diagonal_start_deg), turned.p);
+    double start[6];
+    std::copy(turned.p, turned.p + 6, start);
+    Solve(&turned, pts, floor, ctx, options, px_to_m);
+    if (turned.finite && (!first.finite || turned.final_cost < options.diagonal_gain * first.final_cost)) {
+      std::swap(first, turned);
+      std::copy(start, start + 6, init);  // the floor refit starts from the start that won
+      res.diagonal = true;
+    }
+  }
   Attempt* best = &first;
 
   // Restarts when the fit does not explain the silhouette (a local minimum: the cluster

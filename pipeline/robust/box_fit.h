@@ -108,6 +108,15 @@ struct BoxFitOptions {
   // 572 mm), L / W p95 40 / 73 -> 36 / 49 mm; test half: 1 (r060 L 467 -> 245 mm); default
   // sweep: 2 (W 38 -> 0.3 mm).
   bool restart_floor_veto = true;
+  // The points' minimum-area rectangle can take a box's yaw from its outline's diagonal
+  // (a plain box whose points are its edges, a cluster that holds part of it) and the fit
+  // stays in that basin. A second start turned this far from it (deg; the extents the
+  // points' own in that frame) is solved too, and kept when its cost is under
+  // diagonal_gain times the first fit's. 0 = none. Chosen on the broad tune half (see
+  // results/accuracy.md): of 234 fits, 24 took a yaw over 5 deg off; with the 45 deg
+  // start 13, none made worse.
+  double diagonal_start_deg = 45.0;
+  double diagonal_gain = 0.9;
   // Image edges (when the context has edge images): rounds of "find the image edges near
   // the box's projected visible edges (box_edges.h), then solve", each searching this far
   // (px); from then on every residual is whitened by its own robust scale (points in m,
@@ -169,6 +178,7 @@ struct BoxFitResult {
   double silhouette_rms_px = 0;  // RMS distance of the mask outline to the fitted box's (px)
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
+  bool diagonal = false;         // the start turned diagonal_start_deg gave the first fit
   bool restarted = false;        // a restart gave the kept fit (false when the floor refit replaced it)
   bool floor_refit = false;      // the refit that keeps the seen floor out of its footprint was kept (seen_floor_refit)
   std::array<int, 2> floor_refit_under = {0, 0};  // seen floor under the fit before and after it (-1: diverged)

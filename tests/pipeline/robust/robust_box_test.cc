@@ -76,22 +76,34 @@ TEST(RobustBox, NoisyJpegPaperBoxWithin4mm) {
   ExpectBox(m, TruthOf(pair), 0.004, false);
 }
 
-// dim_light with read noise 4 DN and JPEG 80: SGBM keeps only part of the dark box, the
-// first fit is a local minimum 46 px RMS off the silhouette (width 1 mm, was -46.5 mm).
-// The restart from the silhouette's own box must recover it; without restarts it must not
-// (so the test shows the restart is what does it).
+// dim_light with read noise 4 DN and JPEG 80: SGBM keeps only part of the dark box, and
+// the fit from the points' minimum-area rectangle is a local minimum 46 px RMS off the
+// silhouette (width 1 mm, was -46.5 mm). The start turned 45 deg from that rectangle
+// (diagonal_start_deg) finds the box. Without it, the restart from the silhouette's own
+// box must recover it; without restarts too it must not (so the test shows the restart
+// is what does it).
 TEST(RobustBox, SilhouetteRestartRecoversPartialCluster) {
   render::Scene s = LoadRepoScene("dim_light", 4);
   s.sensor.read_sigma = 4.0;
   s.sensor.jpeg_quality = 80;
   const render::StereoPair pair = Render(s);
+  {
+    RobustDetails d;
+    const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{}, &d);
+    EXPECT_TRUE(d.box.diagonal);
+    EXPECT_LT(d.box.silhouette_rms_px, 4.0);
+    ExpectBox(m, TruthOf(pair), 0.005, false);
+  }
+  RobustOptions restart_only;
+  restart_only.box.diagonal_start_deg = 0;
   RobustDetails d;
-  const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{}, &d);
+  const Measurement m = MeasureRobust(InputFromPair(pair), restart_only, &d);
+  EXPECT_FALSE(d.box.diagonal);
   EXPECT_TRUE(d.box.restarted);
   EXPECT_LT(d.box.silhouette_rms_px, 4.0);
   ExpectBox(m, TruthOf(pair), 0.005, false);
 
-  RobustOptions no_restart;
+  RobustOptions no_restart = restart_only;
   no_restart.box.restart_silhouette_px = 0;
   RobustDetails d0;
   const Measurement m0 = MeasureRobust(InputFromPair(pair), no_restart, &d0);
