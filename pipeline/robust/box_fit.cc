@@ -45,6 +45,8 @@ void BoxFitOptions::Check() const {
   STEPOVER_CHECK_LT(diagonal_start_deg, 90);
   STEPOVER_CHECK_GT(diagonal_gain, 0);
   STEPOVER_CHECK_LE(diagonal_gain, 1);
+  STEPOVER_CHECK_GE(diagonal_abandon_after, 0);
+  STEPOVER_CHECK_GE(diagonal_abandon_ratio, 1);
   STEPOVER_CHECK_GE(max_seen_floor_points, 0);
   STEPOVER_CHECK_GE(seen_floor_weight, 0);
 }
@@ -57,7 +59,7 @@ nlohmann::json BoxFitResult::Figures() const {
   nlohmann::json j = {{"ok", ok}, {"points", points}, {"rays", rays}, {"silhouette_points", silhouette_points},
                       {"silhouette_rms_px", silhouette_rms_px}, {"silhouette_scale_px", silhouette_scale_px},
                       {"visible_faces", visible_faces},
-                      {"restarts", restarts}, {"restarted", restarted}, {"diagonal", diagonal}, {"restarts_on_floor", restarts_on_floor},
+                      {"restarts", restarts}, {"restarted", restarted}, {"diagonal", diagonal}, {"diagonal_abandoned", diagonal_abandoned}, {"restarts_on_floor", restarts_on_floor},
                       {"floor_refit", floor_refit}, {"floor_refit_under", floor_refit_under},
                       {"floor_refit_shift", floor_refit_shift},
                       {"iterations", iterations}, {"initial_cost", initial_cost}, {"final_cost", final_cost},
@@ -527,10 +529,28 @@ struct Attempt {
   double initial_cost = 0, final_cost = 0, silhouette_rms_px = 0, silhouette_scale_px = 0;
   bool finite = false;
   bool seen_floor = false;  // with BoxFitContext::seen_floor kept out of the footprint (SeenFloorCost)
+  bool abandoned = false;   // stopped early: it could not be kept (Solve's abandon_above)
 };
 
+// Stops a solve that, `after` iterations in, still costs over `limit`: a second start
+// that cannot come to be kept (Attempt::abandoned).
+class AbandonAbove : public ceres::IterationCallback {
+ public:
+  AbandonAbove(int after, double limit) : after_(after), limit_(limit) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    return s.iteration >= after_ && s.cost > limit_ ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  int after_;
+  double limit_;
+};
+
+// `abandon_above` > 0: give up (Attempt::abandoned) when the cost is still above it after
+// BoxFitOptions::diagonal_abandon_after iterations.
 void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>& floor,
-           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m, const Whitening* w = nullptr) {
+           const BoxFitContext& ctx, const BoxFitOptions& options, double px_to_m, const Whitening* w = nullptr,
+           double abandon_above = 0) {
   double* p = a->p;
   a->faces = VisibleFaces(p, ctx);
   a->problem = std::make_unique<ceres::Problem>();
@@ -618,8 +638,11 @@ void Solve(Attempt* a, const std::vector<Eigen::Vector3d>& pts, const std::vecto
   so.max_num_iterations = options.max_iterations;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
+  AbandonAbove abandon(options.diagonal_abandon_after, abandon_above);
+  if (abandon_above > 0) so.callbacks.push_back(&abandon);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
+  a->abandoned = summary.termination_type == ceres::USER_FAILURE;
   a->iterations = static_cast<int>(summary.iterations.size());
   a->initial_cost = summary.initial_cost;
   a->final_cost = summary.final_cost;
@@ -756,8 +779,11 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     DiagonalStart(pts, init, Deg2Rad(options.diagonal_start_deg), turned.p);
     double start[6];
     std::copy(turned.p, turned.p + 6, start);
-    Solve(&turned, pts, floor, ctx, options, px_to_m);
-    if (turned.finite && (!first.finite || turned.final_cost < options.diagonal_gain * first.final_cost)) {
+    const double abandon_above = first.finite ? options.diagonal_abandon_ratio * first.final_cost : 0.0;
+    Solve(&turned, pts, floor, ctx, options, px_to_m, nullptr, abandon_above);
+    res.diagonal_abandoned = turned.abandoned;
+    if (!turned.abandoned && turned.finite &&
+        (!first.finite || turned.final_cost < options.diagonal_gain * first.final_cost)) {
       std::swap(first, turned);
       std::copy(start, start + 6, init);  // the floor refit starts from the start that won
       res.diagonal = true;

@@ -117,6 +117,12 @@ struct BoxFitOptions {
   // start 13, none made worse.
   double diagonal_start_deg = 45.0;
   double diagonal_gain = 0.9;
+  // The turned start's solve gives up when, diagonal_abandon_after iterations in, its cost
+  // is still over diagonal_abandon_ratio times the first fit's. On the tune half no kept
+  // turned fit was over 2 times the first's cost at iteration 10; the rule drops 39 % of
+  // the turned solves' iterations (a solve takes 60 at the median) and changes no result.
+  int diagonal_abandon_after = 10;
+  double diagonal_abandon_ratio = 2.0;
   // Image edges (when the context has edge images): rounds of "find the image edges near
   // the box's projected visible edges (box_edges.h), then solve", each searching this far
   // (px); from then on every residual is whitened by its own robust scale (points in m,
@@ -179,6 +185,7 @@ struct BoxFitResult {
   double silhouette_scale_px = 0;  // its robust scale: median distance / 0.6745 (px)
   int restarts = 0;              // solves from the silhouette's box (restart_silhouette_px)
   bool diagonal = false;         // the start turned diagonal_start_deg gave the first fit
+  bool diagonal_abandoned = false;  // its solve gave up early (diagonal_abandon_after)
   bool restarted = false;        // a restart gave the kept fit (false when the floor refit replaced it)
   bool floor_refit = false;      // the refit that keeps the seen floor out of its footprint was kept (seen_floor_refit)
   std::array<int, 2> floor_refit_under = {0, 0};  // seen floor under the fit before and after it (-1: diverged)

@@ -76,6 +76,30 @@ TEST(RobustBox, NoisyJpegPaperBoxWithin4mm) {
   ExpectBox(m, TruthOf(pair), 0.004, false);
 }
 
+// paper_box: the start turned 45 deg from the points' rectangle is abandoned early (its
+// cost stays over twice the first fit's), and that changes nothing: the same box, to the
+// bit, as when it runs to the end.
+TEST(RobustBox, AnAbandonedDiagonalStartChangesNothing) {
+  const render::StereoPair pair = Render(LoadRepoScene("paper_box", 4));
+  RobustDetails d;
+  const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{}, &d);
+  ASSERT_EQ(m.obstacles.size(), 1u) << m.reason;
+  EXPECT_TRUE(d.box.diagonal_abandoned);
+  EXPECT_FALSE(d.box.diagonal);
+  RobustOptions to_the_end;
+  to_the_end.box.diagonal_abandon_after = 0;
+  to_the_end.box.diagonal_abandon_ratio = 1e300;
+  RobustDetails d1;
+  const Measurement m1 = MeasureRobust(InputFromPair(pair), to_the_end, &d1);
+  ASSERT_EQ(m1.obstacles.size(), 1u) << m1.reason;
+  EXPECT_FALSE(d1.box.diagonal_abandoned);
+  EXPECT_FALSE(d1.box.diagonal);
+  EXPECT_EQ(m1.obstacles[0].length, m.obstacles[0].length);
+  EXPECT_EQ(m1.obstacles[0].width, m.obstacles[0].width);
+  EXPECT_EQ(m1.obstacles[0].height, m.obstacles[0].height);
+  EXPECT_EQ(*m1.obstacles[0].sigma_width, *m.obstacles[0].sigma_width);
+}
+
 // dim_light with read noise 4 DN and JPEG 80: SGBM keeps only part of the dark box, and
 // the fit from the points' minimum-area rectangle is a local minimum 46 px RMS off the
 // silhouette (width 1 mm, was -46.5 mm). The start turned 45 deg from that rectangle
