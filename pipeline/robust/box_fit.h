@@ -120,7 +120,8 @@ struct BoxFitOptions {
   // The turned start's solve gives up when, diagonal_abandon_after iterations in, its cost
   // is still over diagonal_abandon_ratio times the first fit's. On the tune half no kept
   // turned fit was over 2 times the first's cost at iteration 10; the rule drops 39 % of
-  // the turned solves' iterations (a solve takes 60 at the median) and changes no result.
+  // the turned solves' iterations (a solve takes 60 at the median). It changes no result on
+  // the tune or test half, and two runs of the default sweep (default_123's height by 3 mm).
   int diagonal_abandon_after = 10;
   double diagonal_abandon_ratio = 2.0;
   // Image edges (when the context has edge images): rounds of "find the image edges near
