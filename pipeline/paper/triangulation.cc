@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 
 #include "core/error.h"
+#include "core/image_area.h"
 #include "core/stage_timer.h"
 
 namespace stepover::pipeline {
@@ -55,8 +56,7 @@ TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Mat
   StageTimer timer;
   TriangulationResult out;
   double res = 0;
-  const cv::Rect whole(0, 0, disparity.cols, disparity.rows);
-  const cv::Rect a = area.width < 0 ? whole : area & whole;
+  const cv::Rect a = AreaIn(area, disparity.size());
   // The stride's grid is the whole map's: its first row and column in the area.
   auto first = [&](int from) { return (from + o.stride - 1) / o.stride * o.stride; };
   for (int y = first(a.y); y < a.br().y; y += o.stride) {

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "core/image_area.h"
+
 namespace stepover::pipeline {
 
 struct TriangulationOptions {
@@ -36,6 +38,6 @@ Eigen::Vector3d TriangulateLinear(const cv::Matx34d& M1, const cv::Matx34d& M2, 
 // in the same order either way.
 TriangulationResult TriangulateDisparity(const cv::Mat& disparity, const cv::Matx34d& P1, const cv::Matx34d& P2,
                                          const TriangulationOptions& options,
-                                         const cv::Rect& area = cv::Rect(0, 0, -1, -1));
+                                         const cv::Rect& area = kWholeImage);
 
 }  // namespace stepover::pipeline

@@ -30,11 +30,6 @@ cv::Mat Project(const cv::Mat& bgr, const cv::Vec3d& w, cv::Rect area) {
   return f;
 }
 
-// An area of MatchingAreas within the image (a negative width: all of it).
-cv::Rect Whole(const cv::Rect& r, const cv::Mat& img) {
-  return r.width < 0 ? cv::Rect(0, 0, img.cols, img.rows) : r & cv::Rect(0, 0, img.cols, img.rows);
-}
-
 cv::Mat To8u(const cv::Mat& f, double sigma, double floor_sd) {
   cv::Mat out;
   if (sigma <= 0) {
@@ -86,19 +81,21 @@ MatchingImages MakeMatchingImages(const cv::Mat& left, const cv::Mat& right, con
   // of it where SIFT's input is normalised (a blur over the whole image).
   const int blur_reach = o.smooth_sigma > 0 ? static_cast<int>(std::ceil(4 * o.smooth_sigma)) + 2 : 0;
   auto wide = [&](const cv::Rect& r, const cv::Mat& img) {
-    const cv::Rect a = Whole(r, img);
+    const cv::Rect a = AreaIn(r, img.size());
     return cv::Rect(a.x - blur_reach, a.y - blur_reach, a.width + 2 * blur_reach, a.height + 2 * blur_reach);
   };
   const bool everywhere = o.normalise_sigma > 0;
-  m.left = Project(left, m.axis, everywhere ? cv::Rect() : wide(areas.left, left) | Whole(areas.left_8u, left));
-  m.right = Project(right, m.axis, everywhere ? cv::Rect() : wide(areas.right, right) | Whole(areas.right_8u, right));
+  m.left = Project(left, m.axis,
+                   everywhere ? cv::Rect() : wide(areas.left, left) | AreaIn(areas.left_8u, left.size()));
+  m.right = Project(right, m.axis,
+                    everywhere ? cv::Rect() : wide(areas.right, right) | AreaIn(areas.right_8u, right.size()));
   m.left_8u = To8u(m.left, o.normalise_sigma, o.normalise_floor);
   m.right_8u = To8u(m.right, o.normalise_sigma, o.normalise_floor);
   if (o.smooth_sigma > 0) {
     // Within each area only; the filter reads the pixels around it (the image's own, its
     // edge replicated), so there each pixel is the whole image's smoothed value.
     auto smooth = [&](cv::Mat& img, const cv::Rect& area) {
-      const cv::Rect a = Whole(area, img);
+      const cv::Rect a = AreaIn(area, img.size());
       if (a.empty()) return;
       cv::Mat s;
       cv::GaussianBlur(img(a), s, cv::Size(), o.smooth_sigma, o.smooth_sigma, cv::BORDER_REPLICATE);

@@ -6,6 +6,8 @@
 // SIFT's input can be locally contrast-normalised.
 #include <opencv2/core.hpp>
 
+#include "core/image_area.h"
+
 namespace stepover::pipeline {
 
 struct MatchingImageOptions {
@@ -34,8 +36,8 @@ struct MatchingImages {
 
 // Where the matchers read the images (default: all of them).
 struct MatchingAreas {
-  cv::Rect left{0, 0, -1, -1}, right{0, 0, -1, -1};        // the correlation images
-  cv::Rect left_8u{0, 0, -1, -1}, right_8u{0, 0, -1, -1};  // SIFT's inputs
+  cv::Rect left = kWholeImage, right = kWholeImage;        // the correlation images
+  cv::Rect left_8u = kWholeImage, right_8u = kWholeImage;  // SIFT's inputs
 };
 
 // With areas, the images are computed there only: the correlation images `left`, `right`

@@ -11,7 +11,7 @@ namespace stepover::pipeline {
 
 WindowStats ComputeWindowStats(const cv::Mat& f, int r, cv::Rect rect) {
   const cv::Rect image(0, 0, f.cols, f.rows);
-  rect = rect.width < 0 ? image : rect & image;
+  rect = AreaIn(rect, f.size());
   const cv::Size k(2 * r + 1, 2 * r + 1);
   const double n = static_cast<double>(k.area());
   WindowStats s;

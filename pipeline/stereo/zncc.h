@@ -19,6 +19,8 @@
 #include <emmintrin.h>
 #endif
 
+#include "core/image_area.h"
+
 namespace stepover::pipeline {
 
 // Sums of the samples (u left, v right) of a window pair, in double.
@@ -197,7 +199,7 @@ struct WindowStats {
     return m.at<float>(y - origin.y, x - origin.x);
   }
 };
-WindowStats ComputeWindowStats(const cv::Mat& image, int r, cv::Rect rect = cv::Rect(0, 0, -1, -1));
+WindowStats ComputeWindowStats(const cv::Mat& image, int r, cv::Rect rect = kWholeImage);
 
 // ZNCC from the statistics: (sum_k l_k r_k - n mu_l mu_r) inv_l inv_r, the products in
 // float, their sum in double; `failure` where either window is flat (inv = 0). The
