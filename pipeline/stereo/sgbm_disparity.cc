@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 #include <limits>
 
@@ -105,15 +106,10 @@ struct WindowSums {
   double SumSq(int x, int y) const { return Box(sq, x, y, r); }
 };
 
-// Sub-pixel matching along a row, on the grey images (8-bit for the integer sums, float
-// for the interpolated Lucas-Kanade samples).
+// Sub-pixel matching along a row, on the 8-bit grey images (every window sum an integer).
 class RefineMatcher {
  public:
-  RefineMatcher(const cv::Mat& L8, const cv::Mat& R8, const cv::Mat& L, const cv::Mat& R, int r)
-      : L8_(L8), R8_(R8), L_(L), R_(R), r_(r), wl_(L8, r), wr_(R8, r) {
-    const int n = (2 * r + 1) * (2 * r + 1);
-    l_.resize(n), rv_.resize(n), g_.resize(n);
-  }
+  RefineMatcher(const cv::Mat& L8, const cv::Mat& R8, int r) : L8_(L8), R8_(R8), r_(r), wl_(L8, r), wr_(R8, r) {}
 
   // The standard deviation of the left window's grey levels.
   double StdLeft(int x, int y) const {
@@ -189,49 +185,45 @@ class RefineMatcher {
   // (linear interpolation along the row), both normalised to zero mean, unit contrast.
   // With J = -g / s_r the step is sum(J e) / sum(J^2) = (sum g (r - m_r) - s_r sum g l~)
   // / sum g^2: no division per sample. Every sample of an iteration shares one
-  // interpolation weight (the shift is the same along the window).
+  // interpolation weight t (the shift is the same along the window), so with a the right
+  // level at the sample's integer position and g = b - a its forward difference
+  // (r = a + t g), every sum an iteration needs is a polynomial in t of the window sums
+  // of a, a^2, g, g^2, a g and g L over the integer shift: integers, summed exactly once
+  // per shift (iterations rarely leave it), in O(1) per iteration after that.
   bool LucasKanade(int x, int y, double* d, int iterations) const {
-    const int r = r_, n = (2 * r + 1) * (2 * r + 1);
-    double* l = l_.data();
-    double* rv = rv_.data();
-    double* g = g_.data();
-    // Samples in row-major order, k = (dy + r) (2 r + 1) + dx + r.
-    double ml = 0;
-    for (int dy = -r, k = 0; dy <= r; ++dy) {
-      const float* lp = L_.ptr<float>(y + dy) + x;
-      for (int dx = -r; dx <= r; ++dx, ++k) {
-        l[k] = lp[dx];
-        ml += l[k];
-      }
-    }
-    ml /= n;
-    double sl = 0;
-    for (int k = 0; k < n; ++k) l[k] -= ml, sl += l[k] * l[k];
-    sl = std::sqrt(sl / n);
-    if (sl <= 1e-9) return false;
-    const double inv_sl = 1.0 / sl;
-    for (int k = 0; k < n; ++k) l[k] *= inv_sl;
+    const int r = r_;
+    const double n = (2 * r + 1) * (2 * r + 1);
+    // The left window's mean and contrast, from the exact integral sums.
+    const double ml = wl_.Sum(x, y) / n;
+    const double var_l = wl_.SumSq(x, y) / n - ml * ml;
+    if (!(var_l > 1e-18)) return false;
+    const double sl = std::sqrt(var_l);
+    int cached = std::numeric_limits<int>::min();
+    int64_t A = 0, AA = 0, G = 0, GG = 0, AG = 0, GL = 0;
     for (int it = 0; it < iterations; ++it) {
       const double shift = std::floor(-*d);
       const double t = -*d - shift;
       const int ib = static_cast<int>(shift);
-      if (x - r + ib < 0 || x + r + ib + 1 >= R_.cols) return false;
-      double mr = 0;
-      for (int dy = -r, k = 0; dy <= r; ++dy) {
-        const float* rp = R_.ptr<float>(y + dy) + x + ib;
-        for (int dx = -r; dx <= r; ++dx, ++k) {
-          rv[k] = (1 - t) * rp[dx] + t * rp[dx + 1];
-          g[k] = rp[dx + 1] - rp[dx];  // dR/dx at the sample
-          mr += rv[k];
+      if (x - r + ib < 0 || x + r + ib + 1 >= R8_.cols) return false;
+      if (ib != cached) {
+        int sa = 0, saa = 0, sg = 0, sgg = 0, sag = 0, sgl = 0;  // at most 81 * 255^2 < 2^23
+        for (int dy = -r; dy <= r; ++dy) {
+          const uchar* rp = R8_.ptr<uchar>(y + dy) + x + ib - r;
+          const uchar* lp = L8_.ptr<uchar>(y + dy) + x - r;
+          for (int k = 0; k <= 2 * r; ++k) {
+            const int av = rp[k], gv = rp[k + 1] - rp[k], lv = lp[k];
+            sa += av, saa += av * av, sg += gv, sgg += gv * gv, sag += av * gv, sgl += gv * lv;
+          }
         }
+        A = sa, AA = saa, G = sg, GG = sgg, AG = sag, GL = sgl;
+        cached = ib;
       }
-      mr /= n;
-      double sr = 0, gg = 0, grv = 0, gl = 0;
-      for (int k = 0; k < n; ++k) {
-        const double c = rv[k] - mr;
-        sr += c * c, gg += g[k] * g[k], grv += g[k] * c, gl += g[k] * l[k];
-      }
-      sr = std::sqrt(sr / n);
+      const double mr = (A + t * G) / n;
+      const double srr = (AA + 2 * t * AG + t * t * GG) / n - mr * mr;  // the window's variance
+      const double sr = std::sqrt(std::max(0.0, srr));
+      const double gg = static_cast<double>(GG);
+      const double grv = AG + t * GG - mr * G;      // sum g (r - m_r)
+      const double gl = (GL - ml * G) / sl;         // sum g l~
       if (sr <= 1e-9 || gg <= 1e-12 * sr * sr) return false;
       const double step = (grv - sr * gl) / gg;
       *d += std::clamp(step, -0.5, 0.5);
@@ -241,10 +233,9 @@ class RefineMatcher {
   }
 
  private:
-  const cv::Mat &L8_, &R8_, &L_, &R_;
+  const cv::Mat &L8_, &R8_;
   int r_;
   WindowSums wl_, wr_;
-  mutable std::vector<double> l_, rv_, g_;  // Lucas-Kanade's window buffers
 };
 
 // The left view's disparity (1/16 px) over `inner` of the padded pair, and the right
@@ -465,10 +456,7 @@ SgbmResult ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const
   // Sub-pixel refinement on the grey images (see SgbmOptions::refine_radius).
   if (options.refine_radius > 0) {
     StageTimer step;
-    cv::Mat fl, fr;
-    cl.convertTo(fl, CV_32F);
-    cr.convertTo(fr, CV_32F);
-    const RefineMatcher mt(cl, cr, fl, fr, options.refine_radius);
+    const RefineMatcher mt(cl, cr, options.refine_radius);
     const int r = options.refine_radius, s = options.refine_search;
     double shift_sum = 0;
     for (int y = 0; y < strip.height; ++y) {
