@@ -86,6 +86,30 @@ TEST(ComputeSgbmDisparity, HalfPixelShiftIsRefined) {
   EXPECT_NEAR(UpperMedian(Finite(u.disparity)), 12.5, 0.2);
 }
 
+// Lucas-Kanade, not the ZNCC parabola alone, places a shift between the pixels: at 12.3
+// px the parabola's "pixel locking" leaves its estimates spread towards the integers
+// (RMS 0.044 px here; Lucas-Kanade 0.027 px, the same before and after its rewrite on
+// integer window sums).
+TEST(ComputeSgbmDisparity, LucasKanadePlacesAFractionalShift) {
+  cv::Mat left, right;
+  ShiftedPair(12.3, &left, &right);
+  auto rms = [](const std::vector<double>& d) {
+    double s = 0;
+    for (double v : d) s += (v - 12.3) * (v - 12.3);
+    return std::sqrt(s / d.size());
+  };
+  const SgbmResult r = ComputeSgbmDisparity(left, right, cv::Mat(), SmallRange());
+  const std::vector<double> d = Finite(r.disparity);
+  ASSERT_GT(d.size(), 5000u);
+  EXPECT_NEAR(UpperMedian(d), 12.3, 0.02);
+  SgbmOptions parabola = SmallRange();
+  parabola.refine_lk_iterations = 0;
+  const std::vector<double> p = Finite(ComputeSgbmDisparity(left, right, cv::Mat(), parabola).disparity);
+  ASSERT_GT(p.size(), 5000u);
+  EXPECT_LT(rms(d), 0.7 * rms(p)) << rms(d) << " vs " << rms(p);
+  EXPECT_LT(rms(d), 0.035) << rms(d);
+}
+
 TEST(ComputeSgbmDisparity, OnlyInsideTheRoi) {
   cv::Mat left, right;
   ShiftedPair(12, &left, &right);
