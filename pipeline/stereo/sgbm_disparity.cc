@@ -206,16 +206,19 @@ class RefineMatcher {
       const int ib = static_cast<int>(shift);
       if (x - r + ib < 0 || x + r + ib + 1 >= R8_.cols) return false;
       if (ib != cached) {
-        int sa = 0, saa = 0, sg = 0, sgg = 0, sag = 0, sgl = 0;  // at most 81 * 255^2 < 2^23
+        // Per window row in int (at most (2r + 1) 255^2 each), over the rows in int64_t:
+        // exact for any radius.
+        A = AA = G = GG = AG = GL = 0;
         for (int dy = -r; dy <= r; ++dy) {
           const uchar* rp = R8_.ptr<uchar>(y + dy) + x + ib - r;
           const uchar* lp = L8_.ptr<uchar>(y + dy) + x - r;
+          int sa = 0, saa = 0, sg = 0, sgg = 0, sag = 0, sgl = 0;
           for (int k = 0; k <= 2 * r; ++k) {
             const int av = rp[k], gv = rp[k + 1] - rp[k], lv = lp[k];
             sa += av, saa += av * av, sg += gv, sgg += gv * gv, sag += av * gv, sgl += gv * lv;
           }
+          A += sa, AA += saa, G += sg, GG += sgg, AG += sag, GL += sgl;
         }
-        A = sa, AA = saa, G = sg, GG = sgg, AG = sag, GL = sgl;
         cached = ib;
       }
       const double mr = (A + t * G) / n;
