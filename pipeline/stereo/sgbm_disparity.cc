@@ -113,9 +113,8 @@ class RefineMatcher {
 
   // The standard deviation of the left window's grey levels.
   double StdLeft(int x, int y) const {
-    const int n = (2 * r_ + 1) * (2 * r_ + 1);
-    const double s = wl_.Sum(x, y), ss = wl_.SumSq(x, y);
-    return std::sqrt(std::max(0.0, ss / n - (s / n) * (s / n)));
+    double mean;
+    return std::sqrt(std::max(0.0, LeftVariance(x, y, &mean)));
   }
 
   // ZNCC between the left window at (x, y) and the right windows at x - d, y for the
@@ -193,9 +192,8 @@ class RefineMatcher {
   bool LucasKanade(int x, int y, double* d, int iterations) const {
     const int r = r_;
     const double n = (2 * r + 1) * (2 * r + 1);
-    // The left window's mean and contrast, from the exact integral sums.
-    const double ml = wl_.Sum(x, y) / n;
-    const double var_l = wl_.SumSq(x, y) / n - ml * ml;
+    double ml;
+    const double var_l = LeftVariance(x, y, &ml);
     if (!(var_l > 1e-18)) return false;
     const double sl = std::sqrt(var_l);
     int cached = std::numeric_limits<int>::min();
@@ -236,6 +234,13 @@ class RefineMatcher {
   }
 
  private:
+  // The left window's variance and (in *mean) mean, from the exact integral sums.
+  double LeftVariance(int x, int y, double* mean) const {
+    const double n = (2 * r_ + 1) * (2 * r_ + 1);
+    *mean = wl_.Sum(x, y) / n;
+    return wl_.SumSq(x, y) / n - *mean * *mean;
+  }
+
   const cv::Mat &L8_, &R8_;
   int r_;
   WindowSums wl_, wr_;
