@@ -157,24 +157,241 @@ void CheckPossible(const std::string& path, const StereoCalib& c) {
 }
 
 // OpenCV 4.6's YAML reader never returns on some malformed input (found by fuzz/calib_yml:
-// "%YAML:1.0\n---%YAML:1.0\n...", "%YAML:1.\1\0a ...", "---%:1\n--*-\n"). Rejecting
-// each such input as the fuzzer finds it does not end; instead calib.yml is held to the part
-// of YAML a calibration needs, and only that reaches OpenCV:
-// - printable ASCII text (tabs and line ends allowed; anything in a comment);
+// "%YAML:1.0\n---%YAML:1.0\n...", "%YAML:1.\1\0a ...", "---%:1\n--*-\n", "   dt: d\n  .0\n-",
+// "---\n!, =:]\nP19-\nl"). Rejecting each such input as the fuzzer finds it does not end;
+// instead calib.yml is held to the YAML that OpenCV's FileStorage writes and a calibration
+// needs, checked line by line, and only that reaches OpenCV:
+// - printable ASCII text (line ends allowed; anything in a comment); spaces, not tabs,
+//   outside quotes;
 // - an optional directive "%YAML:1.N" (or "%YAML 1.N") alone on the first line;
 // - "---" alone on its line, once, before any key; "..." alone, after the last;
-// - keys, numbers, strings, [ ] { } flow collections, "- " items and !!tags: no '%', anchor
-//   or alias ('&', '*'), block scalar ('|', '>'), or reserved ('@', '`', '?') characters.
+// - at the top a map of lines "key: value" or "key:" (a block follows, indented deeper);
+//   nested blocks are maps of such lines or sequences of "- value" lines, and a line lines
+//   up with the block it belongs to;
+// - keys: a letter or '_', then letters, digits, '_', '-', '.';
+// - values: an optional "!!tag" (as !!opencv-matrix, alone on its line when a block
+//   follows), then a plain word or words (no [ ] { } , : # ! or quotes inside), a
+//   quoted string closed on its line, or a [ ] / { } flow collection of such values
+//   (keys in { }), which may go on over lines indented deeper than its key;
+// - no '%', anchor or alias ('&', '*'), block scalar ('|', '>'), or reserved ('@', '`',
+//   '?') characters.
 // Returns the text with its comments removed.
+class CalibYmlShape {
+ public:
+  explicit CalibYmlShape(const std::string& path) : path_(path) {}
+
+  // One content line: its comment and trailing blanks removed, not blank, not ---/...;
+  // `lead` is the index of its first non-blank character.
+  void Line(const std::string& line, size_t lead, const std::string& where) {
+    if (!flow_.empty()) {
+      if (lead <= flow_indent_)
+        Fail(where, "a [ ] or { } going on over lines indented deeper than its key, got " + std::to_string(lead) +
+                        " spaces");
+      Flow(line, lead, where);
+      return;
+    }
+    if (pending_) {
+      if (!blocks_.empty() && lead <= blocks_.back().indent)
+        Fail(pending_where_, "a value, or a block indented deeper on the next line, after the ':' or tag");
+      blocks_.push_back({lead, Kind::kUnknown});
+      pending_ = false;
+    } else if (blocks_.empty()) {
+      blocks_.push_back({lead, Kind::kUnknown});
+    } else {
+      if (lead > blocks_.back().indent)
+        Fail(where, "a line lined up with the one before (a value goes on its key's line, or a block after \"key:\"),"
+                    " got " + std::to_string(lead) + " spaces");
+      while (!blocks_.empty() && blocks_.back().indent > lead) blocks_.pop_back();
+      if (blocks_.empty() || blocks_.back().indent != lead)
+        Fail(where, "an indentation that lines up with an enclosing block (YAML), got " + std::to_string(lead) +
+                        " spaces");
+    }
+    Block& b = blocks_.back();
+    const size_t n = line.size();
+    if (line[lead] == '-' && (lead + 1 == n || line[lead + 1] == ' ')) {
+      if (blocks_.size() == 1) Fail(where, "a map of keys at the top (image_width: ..., K1: ...), not a \"- \" item");
+      if (b.kind == Kind::kMap) Fail(where, "keys or \"- \" items in one block, not both");
+      b.kind = Kind::kSeq;
+      const size_t v = Skip(line, lead + 1);
+      if (v == n) Fail(where, "a value after \"- \" (blocks inside an item are not read)");
+      Value(line, v, where, true);
+      return;
+    }
+    if (b.kind == Kind::kSeq) Fail(where, "keys or \"- \" items in one block, not both");
+    b.kind = Kind::kMap;
+    size_t k = lead;
+    if (!(std::isalpha(static_cast<unsigned char>(line[k])) || line[k] == '_'))
+      Fail(where, "a key (a letter or '_', then letters, digits, '_', '-' or '.') and ':', got \"" +
+                      line.substr(lead) + "\"");
+    while (k < n && IsKeyChar(line[k])) ++k;
+    if (k == n || line[k] != ':')
+      Fail(where, "':' right after the key \"" + line.substr(lead, k - lead) + "\", got \"" + line.substr(lead) + "\"");
+    if (++k == n) {
+      Open(where);
+      return;
+    }
+    if (line[k] != ' ') Fail(where, "a space after the key's ':'");
+    Value(line, Skip(line, k), where, false);
+  }
+
+  void End() {
+    if (!flow_.empty()) throw InputError(path_, "", "every [ and { closed (the file ends inside one)");
+    if (pending_) Fail(pending_where_, "a value, or a block indented deeper on the next line, after the ':' or tag");
+  }
+
+ private:
+  enum class Kind { kUnknown, kMap, kSeq };
+  struct Block {
+    size_t indent;
+    Kind kind;
+  };
+  // What an open [ ] or { } takes next.
+  enum class Next { kFirst, kAfterComma, kComma, kColon, kValue };
+  struct Collection {
+    char close;
+    Next next;
+  };
+
+  [[noreturn]] void Fail(const std::string& where, const std::string& expected) const {
+    throw InputError(path_, where, expected);
+  }
+  static bool IsKeyChar(char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+  }
+  static size_t Skip(const std::string& s, size_t i) {
+    while (i < s.size() && s[i] == ' ') ++i;
+    return i;
+  }
+  // A block follows, indented deeper.
+  void Open(const std::string& where) {
+    pending_ = true;
+    pending_where_ = where;
+  }
+  // The index just past the quoted string that starts at s[i].
+  size_t QuotedEnd(const std::string& s, size_t i, const std::string& where) const {
+    const char q = s[i];
+    for (size_t j = i + 1; j < s.size(); ++j) {
+      if (s[j] == q) return j + 1;
+      if (q == '"' && s[j] == '\\') {
+        if (j + 1 == s.size() || !std::strchr("\\\"nrt", s[j + 1]))
+          Fail(where, "in a \"string\" only the escapes \\\\ \\\" \\n \\r \\t");
+        ++j;
+      }
+    }
+    Fail(where, std::string("the string's closing ") + q + " on its line");
+  }
+  // A block value: the line from s[i] on (i < s.size(), s[i] not blank).
+  void Value(const std::string& s, size_t i, const std::string& where, bool item) {
+    const size_t n = s.size();
+    if (s.compare(i, 2, "!!") == 0) {
+      size_t j = i + 2;
+      while (j < n && IsKeyChar(s[j])) ++j;
+      if (j == i + 2) Fail(where, "a tag's name after \"!!\" (as !!opencv-matrix)");
+      if (j == n) {
+        if (item) Fail(where, "a value after the tag (blocks inside an item are not read)");
+        Open(where);
+        return;
+      }
+      if (s[j] != ' ') Fail(where, "a space or the line's end after the tag \"" + s.substr(i, j - i) + "\"");
+      i = Skip(s, j);
+    }
+    const char c = s[i];
+    if (c == '[' || c == '{') {
+      flow_indent_ = blocks_.back().indent;
+      Flow(s, i, where);
+      return;
+    }
+    if (c == '"' || c == '\'') {
+      if (QuotedEnd(s, i, where) != n) Fail(where, "nothing after the string's closing quote");
+      return;
+    }
+    if (c == '!') Fail(where, "a tag only as \"!!name\" (as !!opencv-matrix)");
+    if (c == '-' && (i + 1 == n || s[i + 1] == ' ')) Fail(where, "a value, not a \"- \" item, on this line");
+    for (size_t j = i; j < n; ++j)
+      if (std::strchr("[]{},:#!\"'", s[j]))
+        Fail(where, item && s[j] == ':' ? "a value as the item (\"- key: value\" maps inside a sequence are not read)"
+                                        : std::string("a plain value without '") + s[j] +
+                                              "' inside (quote it), got \"" + s.substr(i) + "\"");
+  }
+  // A value's place in the innermost open collection.
+  void Item(const std::string& where) {
+    if (flow_.empty()) return;
+    Collection& o = flow_.back();
+    if (o.close == ']' ? (o.next == Next::kFirst || o.next == Next::kAfterComma) : o.next == Next::kValue) {
+      o.next = Next::kComma;
+      return;
+    }
+    if (o.next == Next::kComma) Fail(where, "a ',' between the values of a [ ] or { }");
+    Fail(where, "a plain key (a letter or '_', then letters, digits, '_', '-', '.') and ':' in { }");
+  }
+  // A flow collection's text from s[i] on; it may end on a later line.
+  void Flow(const std::string& s, size_t i, const std::string& where) {
+    const size_t n = s.size();
+    while (i < n) {
+      const char c = s[i];
+      if (c == ' ') {
+        ++i;
+        continue;
+      }
+      if (flow_.empty() && c != '[' && c != '{') Fail(where, "nothing after the closing ] or }");
+      if (c == '[' || c == '{') {
+        Item(where);
+        flow_.push_back({c == '[' ? ']' : '}', Next::kFirst});
+        ++i;
+      } else if (c == ']' || c == '}') {
+        const Collection o = flow_.back();
+        if (c != o.close) Fail(where, std::string("'") + o.close + "' to close the collection, got '" + c + "'");
+        if (o.next == Next::kAfterComma) Fail(where, std::string("a value after ',' (none before '") + c + "')");
+        if (o.next == Next::kColon || o.next == Next::kValue) Fail(where, "\"key: value\" pairs in { }");
+        flow_.pop_back();
+        ++i;
+      } else if (c == ',') {
+        if (flow_.back().next != Next::kComma) Fail(where, "a value before each ',' in a [ ] or { }");
+        flow_.back().next = Next::kAfterComma;
+        ++i;
+      } else if (c == ':') {
+        if (flow_.back().next != Next::kColon) Fail(where, "':' only after a key in { }");
+        if (i + 1 < n && s[i + 1] != ' ') Fail(where, "a space after the ':' of a key in { }");
+        flow_.back().next = Next::kValue;
+        ++i;
+      } else if (c == '"' || c == '\'') {
+        Item(where);
+        i = QuotedEnd(s, i, where);
+      } else {
+        size_t j = i;
+        while (j < n && !std::strchr(" ,[]{}:", s[j])) {
+          if (!IsKeyChar(s[j]) && s[j] != '+')
+            Fail(where, std::string("numbers or plain words in a [ ] or { } (quote anything else), got '") + s[j] +
+                            "'");
+          ++j;
+        }
+        Collection& o = flow_.back();
+        if (o.close == '}' && (o.next == Next::kFirst || o.next == Next::kAfterComma)) {
+          if (!(std::isalpha(static_cast<unsigned char>(c)) || c == '_'))
+            Fail(where, "a key in { } that starts with a letter or '_'");
+          o.next = Next::kColon;
+        } else {
+          Item(where);
+        }
+        i = j;
+      }
+    }
+  }
+
+  const std::string& path_;
+  std::vector<Block> blocks_;  // the enclosing blocks, innermost last
+  bool pending_ = false;       // the last line ended in "key:" or a tag: a deeper block follows
+  std::string pending_where_;
+  std::vector<Collection> flow_;  // the [ ] and { } open, innermost last
+  size_t flow_indent_ = 0;        // the indent of the line whose value they are
+};
+
 std::string CheckedCalibYmlText(const std::string& path, const std::string& text) {
   std::string out;
   out.reserve(text.size());
   bool seen_content = false, seen_start = false, seen_end = false;
   size_t line_no = 0;
-  // The block indentation: the enclosing blocks' indents, innermost last; the depth of
-  // [ ] and { } collections open at the end of the previous line.
-  std::vector<size_t> indents;
-  int flow_depth = 0;
+  CalibYmlShape shape(path);
   for (size_t pos = 0; pos < text.size();) {
     const size_t eol = std::min(text.find('\n', pos), text.size());
     std::string line = text.substr(pos, eol - pos);
@@ -198,6 +415,16 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
     }
     line.resize(cut);
     while (!line.empty() && (line.back() == ' ' || line.back() == '\t')) line.pop_back();
+    quote = 0;
+    for (const char ch : line) {
+      if (quote) {
+        if (ch == quote) quote = 0;
+      } else if (ch == '"' || ch == '\'') {
+        quote = ch;
+      } else if (ch == '\t') {
+        throw InputError(path, where, "spaces, not tabs, outside quoted strings");
+      }
+    }
     if (line_no == 1 && line.rfind("%YAML", 0) == 0) {
       bool ok = line.size() > 8 && (line[5] == ':' || line[5] == ' ') && line.compare(6, 2, "1.") == 0;
       for (size_t k = 8; ok && k < line.size(); ++k) ok = std::isdigit(static_cast<unsigned char>(line[k]));
@@ -217,7 +444,7 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
         throw InputError(path, where, std::string("keys, numbers and !!opencv-matrix values, without YAML's '") + ch +
                                           "' (anchors, aliases, block scalars are not read)");
     }
-    const size_t lead = line.find_first_not_of(" \t");
+    const size_t lead = line.find_first_not_of(' ');
     if (lead == std::string::npos) {
       out += "\n";
       continue;
@@ -233,49 +460,11 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
     } else {
       if (seen_end) throw InputError(path, where, "nothing after the document's end \"...\"");
       seen_content = true;
-      // Indentation, as YAML requires it: a line indented less than the one before lines
-      // up with a block it closes; a [ ] or { } that goes on over lines does so deeper
-      // than its key; the file does not end inside one. OpenCV 4.6's reader loops forever
-      // on some lines that break the first rule ("   dt: d\n  .0\n-", found by
-      // fuzz/calib_yml, and "   dtD2[: d\n  .0\n-", where the '[' is part of a key).
-      if (flow_depth > 0) {
-        // A collection going on over lines: deeper than the block that holds it (YAML).
-        if (!indents.empty() && lead <= indents.back())
-          throw InputError(path, where, "a [ ] or { } going on over lines indented deeper than its key, got " +
-                                            std::to_string(lead) + " spaces");
-      } else {
-        if (indents.empty() || lead > indents.back()) {
-          indents.push_back(lead);  // the first block, a nested one, or a plain value going on
-        } else {
-          while (!indents.empty() && indents.back() > lead) indents.pop_back();
-          if (indents.empty() || indents.back() != lead)
-            throw InputError(path, where, "an indentation that lines up with an enclosing block (YAML), got " +
-                                              std::to_string(lead) + " spaces");
-        }
-      }
-      // The [ ] and { } depth at the line's end (outside quotes). Outside a collection, a
-      // bracket opens one only where a value starts (the line's content, after "- " or
-      // after a key's ": "): in "a[: 1" it is part of the key, as YAML reads it.
-      char q = 0, before = 0;  // the last non-blank character outside quotes
-      for (size_t i = lead; i < line.size(); ++i) {
-        const char ch = line[i];
-        if (q) {
-          if (ch == q) q = 0;
-        } else if (ch == '"' || ch == '\'') {
-          q = ch;
-        } else if (ch == '[' || ch == '{') {
-          if (flow_depth > 0 || i == lead || (before == ':' && line[i - 1] == ' ') ||
-              (before == '-' && i >= 2 && line[i - 1] == ' ' && line.find_first_not_of(" \t-", lead) == i))
-            ++flow_depth;
-        } else if ((ch == ']' || ch == '}') && flow_depth > 0) {
-          --flow_depth;
-        }
-        if (!q && ch != ' ' && ch != '\t') before = ch;
-      }
+      shape.Line(line, lead, where);
     }
     out += line + "\n";
   }
-  if (flow_depth > 0) throw InputError(path, "", "every [ and { closed (the file ends inside one)");
+  shape.End();
   return out;
 }
 }  // namespace

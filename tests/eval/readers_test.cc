@@ -92,9 +92,27 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // 4.6's reader never returned on this one (fuzz/calib_yml timeout).
   EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dt: d\n  .0\n-"), "line 5");
   EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   rows: 3\n  cols: 3\n"), "line 3");
-  // A '[' inside a key opens no collection; one in a value must close, on lines deeper
-  // than its key.
-  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dtD2[: d\n  .0\n-"), "line 5");
+  // A key is a name and ':' (OpenCV's keys); a '[' in one is refused where it stands. A
+  // collection in a value must close, on lines deeper than its key.
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n\n   dtD2[: d\n  .0\n-"), "line 4");
+  // Each line is a "key: value", a "key:" with a deeper block after it, or a "- value" in a
+  // sequence: OpenCV 4.6's reader never returned on this file, whose lines are none of
+  // those (fuzz/calib_yml timeout in CI).
+  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n!, =:]\nP19-\nl"), "line 3");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nP19-\n"), "line 2");
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\n   image_height: 12\n"), "line 2");  // deeper, no "key:"
+  EXPECT_EQ(CalibYmlErrorKey(p, "image_width:\nimage_height: 12\n"), "line 1");        // "key:", no block
+  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a:\n   - 1\n   b: 2\n"), "line 3");  // items and keys in one block
+  EXPECT_EQ(CalibYmlErrorKey(p, "- 1\n"), "line 1");                    // the top is a map
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: ! x\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: b: c\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1, , 2 ]\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1, 2 ] x\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1 }\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: { b 1 }\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a: \"b\n"), "line 1");
+  EXPECT_EQ(CalibYmlErrorKey(p, "a:\t1\n"), "line 1");
   EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n   2 ]\n"), "line 3");
   WriteFileAtomic(p, "K1: !!opencv-matrix\n   data: [ 1,\n      2,\n");
   try {
@@ -107,7 +125,8 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // is refused): nested blocks closed to an outer one, a sequence under its key, a flow
   // collection going on over lines at any deeper indentation.
   EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\na:\n   b:\n      c: 1\n   d: 2\ne:\n   - 1\n   - 2\n"
-                                "f: [ 1,\n        2,\n  3 ]\ng: 4\n"),
+                                "f: [ 1,\n        2,\n  3 ]\ng: 4\nh: \"x: \\\"y\\\"\"\ni: { j: [ 1, -2.5e+03 ], k: 'l' }\n"
+                                "m: !!opencv-matrix\n   rows: 1\nn: plain words\n"),
             "image_width");
   // A real calibration with comments (any text there, '%' and UTF-8 too) and CRLF line
   // ends reads as the same calibration.
