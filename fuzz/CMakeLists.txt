@@ -25,6 +25,9 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/render/scene.cc TARGET_DIRECTORY
   PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 
 add_custom_target(fuzz)
+# The image readers load OpenCV's codecs from the module stepover-opencv.so (core/module.h):
+# `--target fuzz` alone on a fresh tree built no module, and fuzz_gt_image aborted.
+add_dependencies(fuzz stepover-opencv)
 # One target per reader of user input (issue 14).
 stepover_add_fuzzer(scene scene_parser_fuzz.cc stepover_render)
 stepover_add_fuzzer(sweep sweep_fuzz.cc stepover_eval)
