@@ -38,6 +38,7 @@ void SparseMatchingOptions::Check() const {
   STEPOVER_CHECK_GT(ransac_confidence, 0);
   STEPOVER_CHECK_LT(ransac_confidence, 1);
   STEPOVER_CHECK_GT(ransac_max_iters, 0);
+  STEPOVER_CHECK_GE(ransac_min_matches, 0);
 }
 
 nlohmann::json SparseMatchingResult::Figures() const {
@@ -194,7 +195,7 @@ SparseMatchingResult MatchSparse(const cv::Mat& left, const cv::Mat& right, cons
   out.match_ms = t_match.ms();
 
   StageTimer t_ransac;
-  if (o.ransac && out.row_consistent.size() >= 8) {
+  if (o.ransac && out.row_consistent.size() >= static_cast<size_t>(std::max(8, o.ransac_min_matches))) {
     std::vector<cv::Point2f> pl, pr;
     for (const auto& s : out.row_consistent) pl.push_back(s.left), pr.push_back(s.right);
     cv::setRNGSeed(static_cast<int>(o.seed & 0x7fffffff));

@@ -56,6 +56,34 @@ TEST(SparseMatching, FullFrameKnownShift) {
   for (const auto& s : m.inliers) EXPECT_NEAR(s.disparity, 7.0, 0.2);
 }
 
+// Below 15 matches OpenCV's FM_RANSAC is LMedS, 6 ms of 7-point fits that can only drop
+// matches a rectified pair's row constraint already accepted; there no fundamental
+// matrix is fitted and every row-consistent match of a small patch (8-14) is kept.
+TEST(SparseMatching, FewMatchesAreAllKept) {
+  cv::RNG rng(3);
+  cv::Mat big(240, 400, CV_8U);
+  rng.fill(big, cv::RNG::UNIFORM, 0, 255);
+  cv::GaussianBlur(big, big, cv::Size(0, 0), 1.2);
+  cv::Mat left = big(cv::Rect(40, 0, 320, 240)).clone(), right = big(cv::Rect(47, 0, 320, 240)).clone();
+  cv::Mat mask_left = cv::Mat::zeros(left.size(), CV_8U), mask_right = mask_left.clone();
+  mask_left(cv::Rect(150, 100, 16, 16)).setTo(255);
+  mask_right(cv::Rect(143, 100, 16, 16)).setTo(255);
+  const SparseMatchingResult m = MatchSparse(left, right, mask_left, mask_right, SparseMatchingOptions{});
+  std::printf("row-consistent %zu, after RANSAC %zu, final %zu\n", m.row_consistent.size(), m.ransac_inliers.size(),
+              m.inliers.size());
+  ASSERT_GE(m.row_consistent.size(), 8u);
+  ASSERT_LT(m.row_consistent.size(), 15u);
+  EXPECT_TRUE(m.fundamental.empty());
+  EXPECT_EQ(m.ransac_inliers.size(), m.row_consistent.size());
+  for (const auto& s : m.row_consistent) EXPECT_NEAR(s.disparity, 7.0, 1.0);
+  // For the record: OpenCV's LMedS on the same matches (the rule before).
+  SparseMatchingOptions lmeds;
+  lmeds.ransac_min_matches = 8;
+  const SparseMatchingResult l = MatchSparse(left, right, mask_left, mask_right, lmeds);
+  std::printf("with LMedS from 8 matches: %zu of %zu kept\n", l.ransac_inliers.size(), l.row_consistent.size());
+  EXPECT_FALSE(l.fundamental.empty());
+}
+
 }  // namespace sparse_matching_test
 }  // namespace
 }  // namespace stepover::pipeline
