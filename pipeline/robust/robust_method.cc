@@ -58,6 +58,7 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(horizon_margin_px, 0);
   STEPOVER_CHECK_GE(seg_max_rms_px, 0.0);
   STEPOVER_CHECK_GE(seg_min_cover, 0.0);
+  STEPOVER_CHECK_GE(seg_max_patch_fraction, 0.0);
   STEPOVER_CHECK_GE(prior_sigmas, 0.0);
   if (prior_floor_update) prior_floor.Check();
   STEPOVER_CHECK_GT(max_box_size, 0.0);
@@ -94,6 +95,34 @@ std::vector<Eigen::Vector2d> Outline(const cv::Mat& mask) {
   return out;
 }
 
+// Stage 1a: the HSI segmentation. Its floor reference patch (bottom centre) is floor by
+// definition; an obstacle mask holding more than seg_max_patch_fraction of it says the
+// patch was not the floor's colour (the box's shadow lay on it, and the lit floor all
+// differed from it). Then the patch moves to the bottom left, then right, corner; the
+// first segmentation whose mask leaves its own patch is taken (ClusterStage returns to the
+// first when it leads to no obstacle); with none, the first stands.
+void SegmentationStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D) {
+  auto holds_patch = [&](const HsiSegmentationResult& r) {
+    return r.found && !r.floor.patch.empty() &&
+           cv::countNonZero(r.mask(r.floor.patch)) > o.seg_max_patch_fraction * r.floor.patch.area();
+  };
+  D->segmentation = SegmentObstacle(in.left, o.segmentation, &in.calib);
+  D->segmentation_repatched = false;
+  if (!holds_patch(D->segmentation)) return;
+  const cv::Rect p = D->segmentation.floor.patch;
+  for (const int x : {0, in.left.cols - p.width}) {
+    HsiSegmentationOptions so = o.segmentation;
+    so.patch_x = x, so.patch_y = p.y, so.patch_width = p.width, so.patch_height = p.height;
+    HsiSegmentationResult alt = SegmentObstacle(in.left, so, &in.calib);
+    if (alt.found && !holds_patch(alt)) {
+      D->segmentation_first = std::move(D->segmentation);
+      D->segmentation = std::move(alt);
+      D->segmentation_repatched = true;
+      return;
+    }
+  }
+}
+
 // Stage 1: the segmented obstacle's bounding box widened by the margins, down to the
 // bottom row and to the least width; the whole image without a segmentation.
 void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, Measurement* m) {
@@ -102,8 +131,10 @@ void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, M
   cv::Rect roi(0, 0, size.width, size.height);
   nlohmann::json fig;
   if (o.use_segmentation) {
-    D->segmentation = SegmentObstacle(in.left, o.segmentation, &in.calib);
-    fig["segmentation"] = D->segmentation.Figures();
+    SegmentationStage(in, o, D);
+    const HsiSegmentationResult& seg = D->segmentation;
+    fig["segmentation"] = seg.Figures();
+    if (D->segmentation_repatched) fig["segmentation"]["patch_moved"] = true;
     if (D->segmentation.found && D->segmentation.bbox.area() > 0) {
       const cv::Rect b = D->segmentation.bbox;
       const int mx = std::max(o.roi_margin_px, static_cast<int>(o.roi_margin_frac * b.width));
@@ -397,6 +428,13 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
     D->region_source = "geometry";
     GatedCluster(calib, raw, o, false, D);
   }
+  if (!D->cluster.found && D->segmentation_repatched) {
+    // The corner patch's segmentation leads to no obstacle: the first one's, as before.
+    D->segmentation = D->segmentation_first;
+    D->segmentation_repatched = false;
+    RegionStage(in, raw, o, D);
+    GatedCluster(calib, raw, o, D->obstacle_region.empty() && o.use_segmentation && !D->segmentation.found, D);
+  }
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
   fig["region"] = D->region_source.empty() ? "none" : D->region_source;
@@ -578,6 +616,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   RobustDetails local;
   RobustDetails& D = details ? *details : local;
   D.collapsed_unverified = false;
+  D.segmentation_repatched = false;
   Measurement m;
   m.method = "robust";
   auto finish = [&](const std::string& reason) {

@@ -99,6 +99,12 @@ struct RobustOptions {
   // better, 3 worse (r097 by 204 mm) and one more crossable box called not.
   double seg_max_rms_px = 15.0;
   double seg_min_cover = 0.3;
+  // A segmentation whose obstacle holds more than this fraction of its own floor
+  // reference patch is redone from a patch in a bottom corner (robust_method.cc
+  // SegmentationStage). On the broad sweep's tune half 9 of 236 pairs held their patch
+  // (a box's shadow on it, or a floor whose every pixel differed from it); 4 found a
+  // corner patch, and one run moved by > 3 mm: r359's length 14.6 -> 1.7 mm.
+  double seg_max_patch_fraction = 0.5;
   double roi_margin_frac = 0.6;
   int roi_margin_px = 48;
   // The floor fit needs floor: the ROI also reaches down to the image's bottom row (the
@@ -288,6 +294,8 @@ struct RobustOptions {
 // By-products for --debug and the tests.
 struct RobustDetails {
   HsiSegmentationResult segmentation;
+  HsiSegmentationResult segmentation_first;  // the default patch's, when one from a corner replaced it
+  bool segmentation_repatched = false;
   HsiSegmentationResult segmentation_right;
   cv::Rect roi;
   int num_disparities = 0;          // SGBM's search range (px)

@@ -67,6 +67,26 @@ TEST(RobustBox, CleanPaperBoxWithin2mm) {
   EXPECT_NEAR(o.extent_along_walk, tb.at("extent_along_walk").get<double>(), 0.004);
 }
 
+// The box's shadow lies on the segmentation's floor patch (bottom centre) on a plain floor:
+// the broad sweep's tune pair r359, as rendered there. Its obstacle mask held the patch;
+// redone from the bottom-left patch, length, width and height are within 3 mm. With the
+// redo off (a fraction no mask exceeds) the length is more than 10 mm off.
+TEST(RobustBox, ASegmentationHoldingItsFloorPatchIsRedone) {
+  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.9, 0.38, 0.04], "texture": {"contrast": 0.5, "rotation": 0.0, "scale": 0.1, "type": "none"}}, "position": [0.6892395867216703, -0.02009480259416021], "size": [0.1311276187536636, 0.21474483322267188, 0.2335430772895848], "yaw": -86.43740326573358}], "camera": {"baseline": 0.12227722240107784, "cx": 319.5, "cy": 239.5, "fx": 480.0, "fy": 480.0, "height": 480, "pitch": 25.98083057070656, "position": [0.0, 0.0, 0.6824792438358731], "roll": -1.5805343041216324, "width": 640, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.4, 0.4, 0.41], "texture": {"contrast": 0.5, "rotation": 0.0, "scale": 0.1, "type": "none"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.3511110487740922}, "sun": {"angular_diameter": 0.5, "azimuth": 358.91156585679676, "color": [1.0, 0.97, 0.92], "elevation": 59.54524922878075, "irradiance": 4.993745701262975}}, "name": "broad_0_r359", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.003, "focal_sigma_rel": 0.0, "pitch_sigma": 0.3, "roll_sigma": 0.3}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 2629686206, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 1.0, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.809952742107915}, "right_gain": 1.0}})json");
+  const render::StereoPair pair = Render(render::ParseScene(j, "(broad_0_r359)", "."));
+  RobustOptions options;
+  const Measurement m = MeasureRobust(InputFromPair(pair), options);
+  const auto* roi = m.Stage("roi");
+  ASSERT_NE(roi, nullptr);
+  EXPECT_TRUE(roi->figures.at("segmentation").value("patch_moved", false));
+  ExpectBox(m, TruthOf(pair), 0.003, true);
+  options.seg_max_patch_fraction = 1.0;
+  const Measurement before = MeasureRobust(InputFromPair(pair), options);
+  ASSERT_EQ(before.obstacles.size(), 1u) << before.reason;
+  EXPECT_FALSE(before.Stage("roi")->figures.at("segmentation").value("patch_moved", false));
+  EXPECT_GT(std::abs(before.obstacles[0].length - TruthOf(pair).length), 0.010);
+}
+
 TEST(RobustBox, NoisyJpegPaperBoxWithin4mm) {
   render::Scene s = LoadRepoScene("paper_box", 4);
   s.sensor.read_sigma = 4.0;
