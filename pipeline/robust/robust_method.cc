@@ -13,6 +13,7 @@
 #include "pipeline/robust/box_result.h"
 #include "pipeline/robust/floor_model.h"
 #include "pipeline/robust/robust_pcl.h"
+#include "pipeline/stereo/image_noise.h"
 
 namespace stepover::pipeline {
 
@@ -178,7 +179,14 @@ cv::Mat DisparityStage(const StereoInput& in, const RobustOptions& o, RobustDeta
     SgbmOptions so = o.sgbm;
     so.num_disparities = D->num_disparities;
     D->sgbm = ComputeSgbmDisparity(in.left, in.right, roi_mask, so);
-    m->stages.push_back({"sgbm", D->sgbm.ms, D->sgbm.Figures()});
+    // The left image's sensor noise (grey levels), for the record: smoothing the pair
+    // before SGBM where it is high was tried and not kept (results/accuracy.md).
+    StageTimer noise_timer;
+    const double noise = EstimateImageNoise(in.left);
+    D->sgbm.ms += noise_timer.ms();
+    nlohmann::json f = D->sgbm.Figures();
+    f["image_noise"] = noise;
+    m->stages.push_back({"sgbm", D->sgbm.ms, f});
   }
   cv::Mat disparity = D->sgbm.disparity;
   if (!o.precomputed_disparity.empty()) {
