@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -98,21 +99,24 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // Each line is a "key: value", a "key:" with a deeper block after it, or a "- value" in a
   // sequence: OpenCV 4.6's reader never returned on this file, whose lines are none of
   // those (fuzz/calib_yml timeout in CI).
-  EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\n!, =:]\nP19-\nl"), "line 3");
-  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\nP19-\n"), "line 2");
-  EXPECT_EQ(CalibYmlErrorKey(p, "image_width: 16\n   image_height: 12\n"), "line 2");  // deeper, no "key:"
-  EXPECT_EQ(CalibYmlErrorKey(p, "image_width:\nimage_height: 12\n"), "line 1");        // "key:", no block
-  EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a:\n   - 1\n   b: 2\n"), "line 3");  // items and keys in one block
-  EXPECT_EQ(CalibYmlErrorKey(p, "- 1\n"), "line 1");                    // the top is a map
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: ! x\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: b: c\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1, , 2 ]\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1, 2 ] x\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: [ 1 }\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: { b 1 }\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a: \"b\n"), "line 1");
-  EXPECT_EQ(CalibYmlErrorKey(p, "a:\t1\n"), "line 1");
+  const std::pair<const char*, const char*> refused[] = {
+      {"%YAML:1.0\n---\n!, =:]\nP19-\nl", "line 3"},
+      {"image_width: 16\nP19-\n", "line 2"},
+      {"image_width: 16\n   image_height: 12\n", "line 2"},  // deeper, no "key:" above
+      {"image_width:\nimage_height: 12\n", "line 1"},        // "key:", no block after
+      {"K1: !!opencv-matrix\n", "line 1"},
+      {"a:\n   - 1\n   b: 2\n", "line 3"},  // items and keys in one block
+      {"- 1\n", "line 1"},                    // the top is a map
+      {"a: ! x\n", "line 1"},
+      {"a: b: c\n", "line 1"},
+      {"a: [ 1, , 2 ]\n", "line 1"},
+      {"a: [ 1, 2 ] x\n", "line 1"},
+      {"a: [ 1 }\n", "line 1"},
+      {"a: { b 1 }\n", "line 1"},
+      {"a: \"b\n", "line 1"},
+      {"a:\t1\n", "line 1"},
+  };
+  for (const auto& [text, key] : refused) EXPECT_EQ(CalibYmlErrorKey(p, text), key) << text;
   EXPECT_EQ(CalibYmlErrorKey(p, "K1: !!opencv-matrix\n   data: [ 1,\n   2 ]\n"), "line 3");
   WriteFileAtomic(p, "K1: !!opencv-matrix\n   data: [ 1,\n      2,\n");
   try {

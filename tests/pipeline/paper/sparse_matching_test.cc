@@ -42,15 +42,22 @@ TEST(SparseMatching, PaperBoxInliersAgreeWithGroundTruth) {
   EXPECT_LE(worst, 0.5);
 }
 
-// Full frame (empty masks, as `stereo --method grow` uses it) on a random-texture pair
-// shifted by a known 7 px: every final match has that disparity.
-TEST(SparseMatching, FullFrameKnownShift) {
+// A 320 x 240 random-texture pair shifted by a known 7 px: a point at column X of the
+// texture is at X - 40 in the left image and X - 47 in the right.
+void ShiftedTexturePair(cv::Mat* left, cv::Mat* right) {
   cv::RNG rng(3);
   cv::Mat big(240, 400, CV_8U);
   rng.fill(big, cv::RNG::UNIFORM, 0, 255);
   cv::GaussianBlur(big, big, cv::Size(0, 0), 1.2);
-  cv::Mat left = big(cv::Rect(40, 0, 320, 240)).clone(), right = big(cv::Rect(47, 0, 320, 240)).clone();
-  // A point at big's column X is at X - 40 in the left image and X - 47 in the right: d = 7.
+  *left = big(cv::Rect(40, 0, 320, 240)).clone();
+  *right = big(cv::Rect(47, 0, 320, 240)).clone();
+}
+
+// Full frame (empty masks, as `stereo --method grow` uses it) on the shifted texture: every
+// final match has its 7 px disparity.
+TEST(SparseMatching, FullFrameKnownShift) {
+  cv::Mat left, right;
+  ShiftedTexturePair(&left, &right);
   const SparseMatchingResult m = MatchSparse(left, right, cv::Mat(), cv::Mat(), SparseMatchingOptions{});
   ASSERT_GE(m.inliers.size(), 50u);
   for (const auto& s : m.inliers) EXPECT_NEAR(s.disparity, 7.0, 0.2);
@@ -60,11 +67,8 @@ TEST(SparseMatching, FullFrameKnownShift) {
 // matches a rectified pair's row constraint already accepted; there no fundamental
 // matrix is fitted and every row-consistent match of a small patch (8-14) is kept.
 TEST(SparseMatching, FewMatchesAreAllKept) {
-  cv::RNG rng(3);
-  cv::Mat big(240, 400, CV_8U);
-  rng.fill(big, cv::RNG::UNIFORM, 0, 255);
-  cv::GaussianBlur(big, big, cv::Size(0, 0), 1.2);
-  cv::Mat left = big(cv::Rect(40, 0, 320, 240)).clone(), right = big(cv::Rect(47, 0, 320, 240)).clone();
+  cv::Mat left, right;
+  ShiftedTexturePair(&left, &right);
   cv::Mat mask_left = cv::Mat::zeros(left.size(), CV_8U), mask_right = mask_left.clone();
   mask_left(cv::Rect(150, 100, 16, 16)).setTo(255);
   mask_right(cv::Rect(143, 100, 16, 16)).setTo(255);
