@@ -426,25 +426,30 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
   const StereoCalib& calib = in.calib;
   const bool geometric = D->roi_from_prior;
   if (geometric) GeometricClusterStage(calib, o, D);
-  RegionStage(in, raw, o, D);
-  const bool gated = !D->obstacle_region.empty();
-  const bool unsegmented = !gated && o.use_segmentation && !D->segmentation.found;
-  GatedCluster(calib, raw, o, unsegmented, D);
-  if (!D->cluster.found && D->region_source == "segmentation" && !D->geometric_region.empty()) {
-    // Nothing stands above the floor inside the segmentation's mask: the geometric region.
-    D->obstacle_region = D->geometric_region;
-    D->region_source = "geometry";
-    GatedCluster(calib, raw, o, false, D);
-  }
-  if (!D->cluster.found && D->segmentation_repatched) {
+  bool gated = false, unsegmented = false;
+  auto region_and_cluster = [&] {
+    RegionStage(in, raw, o, D);
+    gated = !D->obstacle_region.empty();
+    unsegmented = !gated && o.use_segmentation && !D->segmentation.found;
+    GatedCluster(calib, raw, o, unsegmented, D);
+    if (!D->cluster.found && D->region_source == "segmentation" && !D->geometric_region.empty()) {
+      // Nothing stands above the floor inside the segmentation's mask: the geometric region.
+      D->obstacle_region = D->geometric_region;
+      D->region_source = "geometry";
+      GatedCluster(calib, raw, o, false, D);
+    }
+  };
+  region_and_cluster();
+  const bool patch_returned = !D->cluster.found && D->segmentation_repatched;
+  if (patch_returned) {
     // The corner patch's segmentation leads to no obstacle: the first one's, as before.
     D->segmentation = D->segmentation_first;
     D->segmentation_repatched = false;
-    RegionStage(in, raw, o, D);
-    GatedCluster(calib, raw, o, D->obstacle_region.empty() && o.use_segmentation && !D->segmentation.found, D);
+    region_and_cluster();
   }
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
+  if (patch_returned) fig["segmentation_patch_returned"] = true;
   fig["region"] = D->region_source.empty() ? "none" : D->region_source;
   if (geometric) {
     fig["geometric_cluster"] = D->geometric_cluster.Figures();
