@@ -350,8 +350,8 @@ class CalibYmlShape {
         flow_.back().next = Next::kAfterComma;
         ++i;
       } else if (c == ':') {
+        // (OpenCV writes its flow maps as "{ a:1, b:2 }".)
         if (flow_.back().next != Next::kColon) Fail(where, "':' only after a key in { }");
-        if (i + 1 < n && s[i + 1] != ' ') Fail(where, "a space after the ':' of a key in { }");
         flow_.back().next = Next::kValue;
         ++i;
       } else if (c == '"' || c == '\'') {

@@ -4,11 +4,14 @@
 // fuzz targets' corpora (fuzz/corpus/), replayed by ctest fuzz/ under the sanitizers.
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "core/atomic_file.h"
 #include "core/calib.h"
@@ -129,7 +132,7 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   // is refused): nested blocks closed to an outer one, a sequence under its key, a flow
   // collection going on over lines at any deeper indentation.
   EXPECT_EQ(CalibYmlErrorKey(p, "%YAML:1.0\n---\na:\n   b:\n      c: 1\n   d: 2\ne:\n   - 1\n   - 2\n"
-                                "f: [ 1,\n        2,\n  3 ]\ng: 4\nh: \"x: \\\"y\\\"\"\ni: { j: [ 1, -2.5e+03 ], k: 'l' }\n"
+                                "f: [ 1,\n        2,\n  3 ]\ng: 4\nh: \"x: \\\"y\\\"\"\ni: { j: [ 1, -2.5e+03 ], k: 'l' }\nio: { a:1, b:2 }\n"
                                 "m: !!opencv-matrix\n   rows: 1\nn: plain words\n"),
             "image_width");
   // A real calibration with comments (any text there, '%' and UTF-8 too) and CRLF line
@@ -150,6 +153,27 @@ TEST(CalibYml, OnlyTheYamlACalibrationNeedsReachesOpenCv) {
   EXPECT_DOUBLE_EQ(back.f(), 600);
   EXPECT_DOUBLE_EQ(back.baseline(), 0.06);
   EXPECT_EQ(back.image_width, 640);
+}
+
+// Every kind of value cv::FileStorage writes (numbers, infinities, strings with quotes and
+// backslashes, vectors, empty and filled matrices, nested maps, sequences, flow maps and
+// sequences, comments) passes the check: OpenCV reads the file, and the missing
+// calibration key is what is refused.
+TEST(CalibYml, WhatFileStorageWritesPassesTheCheck) {
+  const std::string p = Tmp("filestorage.yml");
+  {
+    cv::FileStorage fs(p, cv::FileStorage::WRITE);
+    fs << "n" << 3 << "x" << 1.5e-7 << "inf" << std::numeric_limits<double>::infinity() << "neg" << -2.5;
+    fs << "s" << "hello world" << "q" << "he said \"hi\": ok" << "path" << "C:\\cam\\x";
+    fs << "v" << std::vector<int>{1, 2, 3} << "e" << cv::Mat() << "m" << cv::Mat::eye(2, 3, CV_32F);
+    fs << "map" << "{" << "a" << 1 << "b" << "two" << "}";
+    fs << "seq" << "[" << 1 << 2 << "x y" << "]";
+    fs << "flow_map" << "{:" << "a" << 1 << "b" << 2 << "}";
+    fs << "flow_seq" << "[:" << 1 << 2 << "]";
+    fs.writeComment("a comment: with # and %");
+    fs << "t" << "Thu Dec 24 20:00:00 2026";
+  }
+  EXPECT_EQ(CalibYmlErrorKey(p, ReadFile(p)), "image_width") << ReadFile(p);
 }
 
 // WriteCalibTxt printed every number with six decimals: a focal length of 1e-7 px
