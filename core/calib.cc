@@ -220,7 +220,7 @@ class CalibYmlShape {
     if (b.kind == Kind::kSeq) Fail(where, "keys or \"- \" items in one block, not both");
     b.kind = Kind::kMap;
     size_t k = lead;
-    if (!(std::isalpha(static_cast<unsigned char>(line[k])) || line[k] == '_'))
+    if (!IsKeyStart(line[k]))
       Fail(where, "a key (a letter or '_', then letters, digits, '_', '-' or '.') and ':', got \"" +
                       line.substr(lead) + "\"");
     while (k < n && IsKeyChar(line[k])) ++k;
@@ -255,6 +255,7 @@ class CalibYmlShape {
   [[noreturn]] void Fail(const std::string& where, const std::string& expected) const {
     throw InputError(path_, where, expected);
   }
+  static bool IsKeyStart(char c) { return std::isalpha(static_cast<unsigned char>(c)) || c == '_'; }
   static bool IsKeyChar(char c) {
     return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
   }
@@ -367,7 +368,7 @@ class CalibYmlShape {
         }
         Collection& o = flow_.back();
         if (o.close == '}' && (o.next == Next::kFirst || o.next == Next::kAfterComma)) {
-          if (!(std::isalpha(static_cast<unsigned char>(c)) || c == '_'))
+          if (!IsKeyStart(c))
             Fail(where, "a key in { } that starts with a letter or '_'");
           o.next = Next::kColon;
         } else {
@@ -400,8 +401,10 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
     const std::string where = "line " + std::to_string(line_no);
     if (!line.empty() && line.back() == '\r') line.pop_back();
     // The comment: from a '#' outside quotes that starts the line or follows a blank.
+    // Also the first tab outside quotes (one before the comment or among the trailing
+    // blanks is allowed).
     char quote = 0;
-    size_t cut = line.size();
+    size_t cut = line.size(), tab = std::string::npos;
     for (size_t i = 0; i < line.size(); ++i) {
       const char ch = line[i];
       if (quote) {
@@ -411,20 +414,13 @@ std::string CheckedCalibYmlText(const std::string& path, const std::string& text
       } else if (ch == '#' && (i == 0 || line[i - 1] == ' ' || line[i - 1] == '\t')) {
         cut = i;
         break;
+      } else if (ch == '\t' && tab == std::string::npos) {
+        tab = i;
       }
     }
     line.resize(cut);
     while (!line.empty() && (line.back() == ' ' || line.back() == '\t')) line.pop_back();
-    quote = 0;
-    for (const char ch : line) {
-      if (quote) {
-        if (ch == quote) quote = 0;
-      } else if (ch == '"' || ch == '\'') {
-        quote = ch;
-      } else if (ch == '\t') {
-        throw InputError(path, where, "spaces, not tabs, outside quoted strings");
-      }
-    }
+    if (tab < line.size()) throw InputError(path, where, "spaces, not tabs, outside quoted strings");
     if (line_no == 1 && line.rfind("%YAML", 0) == 0) {
       bool ok = line.size() > 8 && (line[5] == ':' || line[5] == ' ') && line.compare(6, 2, "1.") == 0;
       for (size_t k = 8; ok && k < line.size(); ++k) ok = std::isdigit(static_cast<unsigned char>(line[k]));

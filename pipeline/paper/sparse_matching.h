@@ -36,8 +36,8 @@ struct SparseMatchingOptions {
   // only the row constraint applies. Below 15 points OpenCV 4.6's FM_RANSAC runs LMedS
   // instead, about 6 ms of 7-point fits whatever the matches (RANSAC on 16: 0.05 ms). On
   // a rectified pair every row-consistent true match already satisfies the epipolar
-  // constraint, so those fits can only drop matches: 3 of 10 true ones in a synthetic
-  // check (rows within 0.3 px, disparities 60-70 px). Hence 15. On broad's tune half 3
+  // constraint, so those fits can only drop matches: 3 of 10 true ones (rows within 0.3
+  // px, disparities 60-70 px; test OpenCvDropsTrueMatchesBelow15). Hence 15. On broad's tune half 3
   // of 236 paper runs changed (one width by 10 mm), on the test half 11 runs kept 1-2
   // more matches (L/W/H moved < 0.1 mm), on the default sweep one run (< 2 mm).
   bool ransac = true;

@@ -108,7 +108,6 @@ void SegmentationStage(const StereoInput& in, const RobustOptions& o, RobustDeta
            cv::countNonZero(r.mask(r.floor.patch)) > o.seg_max_patch_fraction * r.floor.patch.area();
   };
   D->segmentation = SegmentObstacle(in.left, o.segmentation, &in.calib);
-  D->segmentation_repatched = false;
   if (!holds_patch(D->segmentation)) return;
   const cv::Rect p = D->segmentation.floor.patch;
   for (const int x : {0, in.left.cols - p.width}) {
@@ -133,8 +132,7 @@ void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, M
   nlohmann::json fig;
   if (o.use_segmentation) {
     SegmentationStage(in, o, D);
-    const HsiSegmentationResult& seg = D->segmentation;
-    fig["segmentation"] = seg.Figures();
+    fig["segmentation"] = D->segmentation.Figures();
     if (D->segmentation_repatched) fig["segmentation"]["patch_moved"] = true;
     if (D->segmentation.found && D->segmentation.bbox.area() > 0) {
       const cv::Rect b = D->segmentation.bbox;

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/paper/hsi_segmentation.h"
@@ -86,6 +88,25 @@ TEST(SparseMatching, FewMatchesAreAllKept) {
   const SparseMatchingResult l = MatchSparse(left, right, mask_left, mask_right, lmeds);
   std::printf("with LMedS from 8 matches: %zu of %zu kept\n", l.ransac_inliers.size(), l.row_consistent.size());
   EXPECT_FALSE(l.fundamental.empty());
+}
+
+// Why: OpenCV's FM_RANSAC on fewer than 15 matches (LMedS inside) drops true ones. Ten
+// exact matches of a rectified rig (rows within 0.3 px, disparities 60-70 px): the
+// fundamental matrix it fits keeps only some (sparse_matching.h, ransac_min_matches).
+TEST(SparseMatching, OpenCvDropsTrueMatchesBelow15) {
+  cv::RNG rng(1);
+  std::vector<cv::Point2f> left, right;
+  for (int i = 0; i < 10; ++i) {
+    const float x = rng.uniform(200.f, 400.f), y = rng.uniform(200.f, 300.f), d = rng.uniform(60.f, 70.f);
+    left.push_back({x, y});
+    right.push_back({x - d, y + rng.uniform(-0.3f, 0.3f)});
+  }
+  cv::setRNGSeed(1);
+  std::vector<uchar> inliers;
+  const cv::Mat F = cv::findFundamentalMat(left, right, cv::FM_RANSAC, 1.0, 0.999, 2000, inliers);
+  ASSERT_FALSE(F.empty());
+  std::printf("FM_RANSAC on 10 true matches kept %d\n", cv::countNonZero(inliers));
+  EXPECT_LT(cv::countNonZero(inliers), 10);
 }
 
 }  // namespace sparse_matching_test
