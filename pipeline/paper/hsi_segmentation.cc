@@ -654,7 +654,8 @@ std::vector<Component> SegmentCandidates(const cv::Mat& bgr, const HsiPlanes& hs
 }  // namespace
 
 HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& o, const StereoCalib* calib,
-                                      const FloorReference* reference) {
+                                      const FloorReference* reference, const cv::Mat* overlapping) {
+  if (overlapping) STEPOVER_CHECK(overlapping->type() == CV_8U && overlapping->size() == bgr.size());
   o.Check();
   StageTimer timer;
   HsiSegmentationResult out;
@@ -665,11 +666,22 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
   // The obstacle: the component in the walking path nearest the robot. With a floor
   // plane, "nearest" is the forward distance of the component's lowest pixels on the
   // floor; without one, the lowest component in the image within the central columns.
+  // With `overlapping`, the most pixels there first, then the nearest.
   int best = -1;
   double best_key = std::numeric_limits<double>::infinity();
+  int best_overlap = 0;
   const bool floor_known = calib && calib->floor_plane;
   for (size_t ci = 0; ci < comps.size(); ++ci) {
     const Component& c = comps[ci];
+    int overlap = 0;
+    if (overlapping) {
+      for (int y = c.bbox.y; y < c.bbox.y + c.bbox.height; ++y) {
+        const int* l = labels.ptr<int>(y);
+        const uchar* r = overlapping->ptr<uchar>(y);
+        for (int x = c.bbox.x; x < c.bbox.x + c.bbox.width; ++x) overlap += l[x] == c.label && r[x];
+      }
+      if (overlap == 0 || overlap < best_overlap) continue;
+    }
     double key = std::numeric_limits<double>::infinity();
     for (int x = c.bbox.x; x < c.bbox.x + c.bbox.width; ++x) {
       int lowest = -1;
@@ -688,14 +700,19 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
         if (std::abs(x - 0.5 * (bgr.cols - 1)) <= band) key = std::min(key, -static_cast<double>(lowest));
       }
     }
-    if (key < best_key) {
+    if (overlapping && overlap > best_overlap) {
+      best_overlap = overlap;
+      best_key = key;
+      best = static_cast<int>(ci);
+    } else if (key < best_key) {
       best_key = key;
       best = static_cast<int>(ci);
     }
   }
   out.mask = cv::Mat::zeros(bgr.size(), CV_8U);
   if (best < 0) {
-    out.reason = comps.empty() ? "segmentation: no region differs from the floor reference (eq. 4)"
+    out.reason = comps.empty()  ? "segmentation: no region differs from the floor reference (eq. 4)"
+                 : overlapping ? "segmentation: no region overlaps the one asked for"
                                : "segmentation: no obstacle region in the walking path";
   } else {
     const cv::Rect bb = comps[best].bbox;

@@ -121,8 +121,11 @@ cv::Mat BoxMeanPlane(const cv::Mat& plane, int k);
 
 // Eqs. 1-4 + clean-up + choice of the obstacle. `calib` (optional) gives the floor plane
 // for the walking path; `reference` (optional) reuses another image's floor reference.
+// `overlapping` (optional, CV_8U, the image's size): the obstacle is instead the component
+// with the most pixels where it is non-zero (the nearest of those tied; none without any).
 HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationOptions& options,
-                                      const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr);
+                                      const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr,
+                                      const cv::Mat* overlapping = nullptr);
 
 // The right image's mask: segment `right_bgr` with the left image's floor reference and
 // keep the component that overlaps most the left mask swept left by [0, max_disparity].

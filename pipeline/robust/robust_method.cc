@@ -377,6 +377,18 @@ void RegionStage(const StereoInput& in, const RawPoints& raw, const RobustOption
     if (seg && h_area > 0)
       D->seg_cover = cv::countNonZero(D->geometric_region & Dilated(D->segmentation.mask, 3)) / double(h_area);
   }
+  D->segmentation_overlapping = HsiSegmentationResult();
+  if (seg && o.seg_rechoose && !D->geometric_region.empty() && D->seg_cover < o.seg_min_cover) {
+    // The component nearest the robot is not the one standing above the floor (a speck
+    // of the floor's texture before the box): the component that overlaps the geometric
+    // region most, under the same floor reference.
+    const cv::Mat gate = Dilated(D->geometric_region, 3);
+    HsiSegmentationResult alt = SegmentObstacle(in.left, o.segmentation, &in.calib, &D->segmentation.floor, &gate);
+    const double cover = alt.found ? cv::countNonZero(D->geometric_region & Dilated(alt.mask, 3)) /
+                                         double(cv::countNonZero(D->geometric_region))
+                                   : 0.0;
+    if (cover >= o.seg_min_cover) D->segmentation_overlapping = std::move(alt);
+  }
   if (seg && (D->geometric_region.empty() || D->seg_cover >= o.seg_min_cover)) {
     D->obstacle_region = D->segmentation.mask;
     D->region_source = "segmentation";
@@ -447,6 +459,11 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
   }
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
+  if (D->segmentation_overlapping.found) {
+    const HsiSegmentationResult& s = D->segmentation_overlapping;
+    fig["segmentation_overlapping"] = {{"mask_area", s.mask_area},
+                                       {"bbox", {s.bbox.x, s.bbox.y, s.bbox.width, s.bbox.height}}};
+  }
   if (patch_returned) fig["segmentation_patch_returned"] = true;
   fig["region"] = D->region_source.empty() ? "none" : D->region_source;
   if (geometric) {
@@ -628,6 +645,8 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   RobustDetails& D = details ? *details : local;
   D.collapsed_unverified = false;
   D.segmentation_repatched = false;
+  D.segmentation_rechosen = false;
+  D.segmentation_overlapping = HsiSegmentationResult();
   Measurement m;
   m.method = "robust";
   auto finish = [&](const std::string& reason) {
@@ -681,6 +700,41 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
       D.obstacle_region = seg_region;
       D.obstacle_gate = seg_gate;
       D.region_source = "segmentation";
+    }
+  }
+  // A geometric region the box cannot explain either (the box's faces gave no disparity,
+  // its region is their outline's fragments) gives way to the segmentation's component
+  // over it (RegionStage), when the box fitted to that explains it at least twice as well.
+  if (D.box.ok && D.region_source == "geometry" && D.segmentation_overlapping.found &&
+      D.box.silhouette_rms_px > o.seg_max_rms_px) {
+    const BoxFitResult geo_box = D.box;
+    const ObstacleClusterResult geo_cluster = D.cluster;
+    const cv::Mat geo_region = D.obstacle_region, geo_gate = D.obstacle_gate;
+    HsiSegmentationResult first = std::move(D.segmentation);
+    D.segmentation = D.segmentation_overlapping;
+    D.obstacle_region = D.segmentation.mask;
+    D.region_source = "segmentation";
+    GatedCluster(in.calib, raw, o, false, &D);
+    bool keep = false;
+    if (D.cluster.found) {
+      FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
+      keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * geo_box.silhouette_rms_px;
+      m.stages.back().name = "box_fit_overlapping_segmentation";
+      m.stages.back().figures["kept"] = keep;
+    }
+    if (keep) {
+      m.stages[m.stages.size() - 2].name = "box_fit_geometry";
+      m.stages.back().name = "box_fit";
+      m.stages.back().figures["region"] = "the segmentation's component over the geometric region (the geometric fit "
+                                          "left its outline " + cv::format("%.1f", geo_box.silhouette_rms_px) + " px off)";
+      D.segmentation_rechosen = true;
+    } else {
+      D.segmentation = std::move(first);
+      D.box = geo_box;
+      D.cluster = geo_cluster;
+      D.obstacle_region = geo_region;
+      D.obstacle_gate = geo_gate;
+      D.region_source = "geometry";
     }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);

@@ -99,6 +99,10 @@ struct RobustOptions {
   // better, 3 worse (r097 by 204 mm) and one more crossable box called not.
   double seg_max_rms_px = 15.0;
   double seg_min_cover = 0.3;
+  // A segmentation covering less than seg_min_cover of the geometric region chose the
+  // wrong component (the nearest is a speck of floor texture before the box): take the
+  // component that overlaps the geometric region most instead, when that one covers it.
+  bool seg_rechoose = true;
   // A segmentation whose obstacle holds more than this fraction of its own floor
   // reference patch is redone from a patch in a bottom corner (robust_method.cc
   // SegmentationStage). On the broad sweep's tune half 9 of 236 pairs held their patch
@@ -296,6 +300,10 @@ struct RobustDetails {
   HsiSegmentationResult segmentation;
   HsiSegmentationResult segmentation_first;  // the default patch's, when one from a corner replaced it
   bool segmentation_repatched = false;
+  // The segmentation's component over the geometric region, when the one nearest the robot
+  // covered too little of it (seg_rechoose); and whether the box was fitted to it.
+  HsiSegmentationResult segmentation_overlapping;
+  bool segmentation_rechosen = false;
   HsiSegmentationResult segmentation_right;
   cv::Rect roi;
   int num_disparities = 0;          // SGBM's search range (px)

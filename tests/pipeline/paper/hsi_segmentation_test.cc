@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -130,6 +131,42 @@ TEST(HsiSegmentation, ShadowRuleMatters) {
   const double ia = IoU(a.mask, GtMask(p.mask_left)), ib = b.found ? IoU(b.mask, GtMask(p.mask_left)) : 0.0;
   std::printf("IoU with shadow rule %.4f, without %.4f\n", ia, ib);
   EXPECT_GT(ia, ib + 0.05);
+}
+
+// A speck of another colour on the floor before the box is the component nearest the
+// robot; `overlapping` chooses by the region given instead (the robust method gives the
+// region where something stands above the floor).
+TEST(HsiSegmentation, OverlappingChoosesTheComponentOverTheRegion) {
+  const render::StereoPair& p = CleanPaperBoxPair();
+  const cv::Mat truth = GtMask(p.mask_left);
+  const cv::Rect box = cv::boundingRect(truth);
+  cv::Mat left = p.left.clone();
+  // 16 x 16 px of saturated blue between the box and the floor reference patch (the
+  // bottom 8 % of the rows but 4).
+  const int patch_top = static_cast<int>(0.92 * left.rows) - 4;
+  const int cx = box.x + box.width / 2, cy = (box.br().y + patch_top) / 2;
+  const cv::Rect speck(cx - 8, cy - 8, 16, 16);
+  ASSERT_LT(box.br().y, speck.y);
+  ASSERT_LT(speck.br().y, patch_top);
+  left(speck).setTo(cv::Scalar(200, 40, 20));
+  HsiSegmentationOptions o;
+  const HsiSegmentationResult nearest = SegmentObstacle(left, o, &p.calib);
+  ASSERT_TRUE(nearest.found);
+  EXPECT_EQ(nearest.bbox & speck, nearest.bbox);  // the speck
+  cv::Mat region;
+  cv::dilate(truth, region, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+  const HsiSegmentationResult over = SegmentObstacle(left, o, &p.calib, &nearest.floor, &region);
+  ASSERT_TRUE(over.found);
+  const double iou = IoU(over.mask, truth);
+  std::printf("IoU of the component over the region %.4f\n", iou);
+  EXPECT_GT(iou, 0.9);
+  EXPECT_EQ(cv::countNonZero(over.mask(speck)), 0);
+  // A region that touches no component: none.
+  cv::Mat nowhere = cv::Mat::zeros(left.size(), CV_8U);
+  nowhere(cv::Rect(0, 0, 8, 8)).setTo(255);
+  const HsiSegmentationResult none = SegmentObstacle(left, o, &p.calib, &nearest.floor, &nowhere);
+  EXPECT_FALSE(none.found);
+  EXPECT_NE(none.reason.find("overlaps"), std::string::npos) << none.reason;
 }
 
 // paper_box with read noise 4 DN at the scene's own spp, rendered once.
