@@ -87,6 +87,26 @@ TEST(RobustBox, ASegmentationHoldingItsFloorPatchIsRedone) {
   EXPECT_GT(std::abs(before.obstacles[0].length - TruthOf(pair).length), 0.010);
 }
 
+// An orange plain box on gravel, clean: the broad sweep's tune pair r240, as rendered
+// there. The segmentation's nearest component is a dark stone before the box; the box's
+// faces give no disparity, so the geometric region is its outline's fragments and the box
+// fitted to it leaves it far off. The segmentation's component over that region (the box)
+// explains its outline over twice as well: within 3 mm per axis (88 mm off in width without).
+TEST(RobustBox, TheSegmentationsComponentOverTheGeometricRegion) {
+  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.9, 0.38, 0.04], "texture": {"contrast": 0.5, "rotation": 0.0, "scale": 0.1, "type": "none"}}, "position": [0.7602857579015578, -0.05658136576507067], "size": [0.29785299986187386, 0.2094452312456521, 0.2446704747736286], "yaw": 29.27263831558409}], "camera": {"baseline": 0.08806454156881174, "cx": 639.5, "cy": 359.5, "fx": 1300.0, "fy": 1300.0, "height": 720, "pitch": 33.4881029564842, "position": [0.0, 0.0, 0.5796403596586786], "roll": 0.3289146639230043, "width": 1280, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.55, 0.5, 0.42], "texture": {"contrast": 0.5, "path": "textures/gravel.png", "rotation": 84.0, "scale": 0.7441775869957783, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.2816608710136746}, "sun": {"angular_diameter": 0.5, "azimuth": 302.50924025290476, "color": [1.0, 0.97, 0.92], "elevation": 69.22609953919778, "irradiance": 4.877174983415774}}, "name": "broad_0_r240", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.003, "focal_sigma_rel": 0.0, "pitch_sigma": 0.3, "roll_sigma": 0.3}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 3771602344, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 1.7, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.5016558023963027}, "right_gain": 1.0}})json");
+  const render::StereoPair pair =
+      Render(render::ParseScene(j, "(broad_0_r240)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
+  const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{});
+  ExpectBox(m, TruthOf(pair), 0.003, true);
+  const auto* cluster = m.Stage("cluster");
+  ASSERT_NE(cluster, nullptr);
+  ASSERT_TRUE(cluster->figures.contains("segmentation_overlapping"));
+  const auto* geometric = m.Stage("box_fit_geometry");
+  ASSERT_NE(geometric, nullptr);
+  const double rms = m.Stage("box_fit")->figures.at("silhouette_rms_px").get<double>();
+  EXPECT_LT(2 * rms, geometric->figures.at("silhouette_rms_px").get<double>());
+}
+
 TEST(RobustBox, NoisyJpegPaperBoxWithin4mm) {
   render::Scene s = LoadRepoScene("paper_box", 4);
   s.sensor.read_sigma = 4.0;
