@@ -671,71 +671,56 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   for (size_t i = 0; i < raw.size(); ++i) on_floor[i] = D.frame.FromCamera(raw.xyz[i]);
   // 6. The box (Ceres), with its 1-sigma; the obstacle's region becomes its silhouette.
   FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
-  // A segmentation region the box cannot explain (a floor area, a shadow the disparity
-  // could not cut) gives way to the geometric one, when the box fitted to that explains
-  // it at least twice as well (seg_max_rms_px; else the segmentation's fit stands).
-  if (D.box.ok && !D.geometric_region.empty() && D.region_source == "segmentation" &&
-      D.box.silhouette_rms_px > o.seg_max_rms_px) {
-    const BoxFitResult seg_box = D.box;
-    const ObstacleClusterResult seg_cluster = D.cluster;
-    const cv::Mat seg_region = D.obstacle_region, seg_gate = D.obstacle_gate;
-    D.obstacle_region = D.geometric_region;
-    D.region_source = "geometry";
+  // The box fitted to another region replaces the one fitted now when it explains its
+  // own region's outline at least twice as well; else everything returns as it was. The
+  // stages: the new fit's named `tried`, or, kept, "box_fit" with the old one's renamed
+  // `replaced`; `why` names the kept region and `old` the fit it replaced.
+  auto refit_in = [&](const cv::Mat& region, const std::string& source, const char* tried, const char* replaced,
+                      const std::string& why, const std::string& old) {
+    const BoxFitResult old_box = D.box;
+    const ObstacleClusterResult old_cluster = D.cluster;
+    const cv::Mat old_region = D.obstacle_region, old_gate = D.obstacle_gate;
+    const std::string old_source = D.region_source;
+    D.obstacle_region = region;
+    D.region_source = source;
     GatedCluster(in.calib, raw, o, false, &D);
     bool keep = false;
     if (D.cluster.found) {
       FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
-      keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * seg_box.silhouette_rms_px;
-      m.stages.back().name = "box_fit_geometry";
+      keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * old_box.silhouette_rms_px;
+      m.stages.back().name = tried;
       m.stages.back().figures["kept"] = keep;
     }
     if (keep) {
-      m.stages[m.stages.size() - 2].name = "box_fit_segmentation";
+      m.stages[m.stages.size() - 2].name = replaced;
       m.stages.back().name = "box_fit";
-      m.stages.back().figures["region"] = "geometry (the segmentation's fit left its outline " +
-                                          cv::format("%.1f", seg_box.silhouette_rms_px) + " px off)";
+      m.stages.back().figures["region"] =
+          why + " (the " + old + " fit left its outline " + cv::format("%.1f", old_box.silhouette_rms_px) + " px off)";
     } else {
-      D.box = seg_box;
-      D.cluster = seg_cluster;
-      D.obstacle_region = seg_region;
-      D.obstacle_gate = seg_gate;
-      D.region_source = "segmentation";
+      D.box = old_box;
+      D.cluster = old_cluster;
+      D.obstacle_region = old_region;
+      D.obstacle_gate = old_gate;
+      D.region_source = old_source;
     }
-  }
+    return keep;
+  };
+  // A segmentation region the box cannot explain (a floor area, a shadow the disparity
+  // could not cut) gives way to the geometric one (seg_max_rms_px).
+  if (D.box.ok && !D.geometric_region.empty() && D.region_source == "segmentation" &&
+      D.box.silhouette_rms_px > o.seg_max_rms_px)
+    refit_in(D.geometric_region, "geometry", "box_fit_geometry", "box_fit_segmentation", "geometry", "segmentation's");
   // A geometric region the box cannot explain either (the box's faces gave no disparity,
   // its region is their outline's fragments) gives way to the segmentation's component
-  // over it (RegionStage), when the box fitted to that explains it at least twice as well.
+  // over it (RegionStage).
   if (D.box.ok && D.region_source == "geometry" && D.segmentation_overlapping.found &&
       D.box.silhouette_rms_px > o.seg_max_rms_px) {
-    const BoxFitResult geo_box = D.box;
-    const ObstacleClusterResult geo_cluster = D.cluster;
-    const cv::Mat geo_region = D.obstacle_region, geo_gate = D.obstacle_gate;
     HsiSegmentationResult first = std::move(D.segmentation);
     D.segmentation = D.segmentation_overlapping;
-    D.obstacle_region = D.segmentation.mask;
-    D.region_source = "segmentation";
-    GatedCluster(in.calib, raw, o, false, &D);
-    bool keep = false;
-    if (D.cluster.found) {
-      FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
-      keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * geo_box.silhouette_rms_px;
-      m.stages.back().name = "box_fit_overlapping_segmentation";
-      m.stages.back().figures["kept"] = keep;
-    }
-    if (keep) {
-      m.stages[m.stages.size() - 2].name = "box_fit_geometry";
-      m.stages.back().name = "box_fit";
-      m.stages.back().figures["region"] = "the segmentation's component over the geometric region (the geometric fit "
-                                          "left its outline " + cv::format("%.1f", geo_box.silhouette_rms_px) + " px off)";
-      D.segmentation_rechosen = true;
-    } else {
-      D.segmentation = std::move(first);
-      D.box = geo_box;
-      D.cluster = geo_cluster;
-      D.obstacle_region = geo_region;
-      D.obstacle_gate = geo_gate;
-      D.region_source = "geometry";
-    }
+    D.segmentation_rechosen =
+        refit_in(D.segmentation.mask, "segmentation", "box_fit_overlapping_segmentation", "box_fit_geometry",
+                 "the segmentation's component over the geometric region", "geometric");
+    if (!D.segmentation_rechosen) D.segmentation = std::move(first);
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
   const cv::Mat floor_seen = FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol);
