@@ -377,18 +377,6 @@ void RegionStage(const StereoInput& in, const RawPoints& raw, const RobustOption
     if (seg && h_area > 0)
       D->seg_cover = cv::countNonZero(D->geometric_region & Dilated(D->segmentation.mask, 3)) / double(h_area);
   }
-  D->segmentation_overlapping = HsiSegmentationResult();
-  if (seg && o.seg_rechoose && !D->geometric_region.empty() && D->seg_cover < o.seg_min_cover) {
-    // The component nearest the robot is not the one standing above the floor (a speck
-    // of the floor's texture before the box): the component that overlaps the geometric
-    // region most, under the same floor reference.
-    const cv::Mat gate = Dilated(D->geometric_region, 3);
-    HsiSegmentationResult alt = SegmentObstacle(in.left, o.segmentation, &in.calib, &D->segmentation.floor, &gate);
-    const double cover = alt.found ? cv::countNonZero(D->geometric_region & Dilated(alt.mask, 3)) /
-                                         double(cv::countNonZero(D->geometric_region))
-                                   : 0.0;
-    if (cover >= o.seg_min_cover) D->segmentation_overlapping = std::move(alt);
-  }
   if (seg && (D->geometric_region.empty() || D->seg_cover >= o.seg_min_cover)) {
     D->obstacle_region = D->segmentation.mask;
     D->region_source = "segmentation";
@@ -459,11 +447,6 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
   }
   nlohmann::json fig = D->cluster.Figures();
   fig["gated_by_mask"] = gated;
-  if (D->segmentation_overlapping.found) {
-    const HsiSegmentationResult& s = D->segmentation_overlapping;
-    fig["segmentation_overlapping"] = {{"mask_area", s.mask_area},
-                                       {"bbox", {s.bbox.x, s.bbox.y, s.bbox.width, s.bbox.height}}};
-  }
   if (patch_returned) fig["segmentation_patch_returned"] = true;
   fig["region"] = D->region_source.empty() ? "none" : D->region_source;
   if (geometric) {
@@ -636,6 +619,20 @@ void ExtendCollapsedFit(const StereoInput& in, const cv::Mat& floor_seen, const 
     }
 }
 
+// The segmentation's component over the geometric region (dilated by 3 px), under the
+// same floor reference, when it covers at least seg_min_cover of that region (else not
+// found): where the component nearest the robot was a speck of the floor's texture before
+// the box, this is the box.
+HsiSegmentationResult OverlappingSegmentation(const StereoInput& in, const RobustOptions& o, const RobustDetails& D) {
+  const cv::Mat gate = Dilated(D.geometric_region, 3);
+  HsiSegmentationResult alt = SegmentObstacle(in.left, o.segmentation, &in.calib, &D.segmentation.floor, &gate);
+  const double cover = alt.found ? cv::countNonZero(D.geometric_region & Dilated(alt.mask, 3)) /
+                                       double(cv::countNonZero(D.geometric_region))
+                                 : 0.0;
+  if (cover < o.seg_min_cover) alt.found = false;
+  return alt;
+}
+
 Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDetails* details) {
   // The PCL module is loaded (once per process, robust_pcl.h) before any timer starts:
   // the stages' milliseconds stay the work's alone.
@@ -646,7 +643,6 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   D.collapsed_unverified = false;
   D.segmentation_repatched = false;
   D.segmentation_rechosen = false;
-  D.segmentation_overlapping = HsiSegmentationResult();
   Measurement m;
   m.method = "robust";
   auto finish = [&](const std::string& reason) {
@@ -711,16 +707,25 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
       D.box.silhouette_rms_px > o.seg_max_rms_px)
     refit_in(D.geometric_region, "geometry", "box_fit_geometry", "box_fit_segmentation", "geometry", "segmentation's");
   // A geometric region the box cannot explain either (the box's faces gave no disparity,
-  // its region is their outline's fragments) gives way to the segmentation's component
-  // over it (RegionStage).
-  if (D.box.ok && D.region_source == "geometry" && D.segmentation_overlapping.found &&
-      D.box.silhouette_rms_px > o.seg_max_rms_px) {
-    HsiSegmentationResult first = std::move(D.segmentation);
-    D.segmentation = D.segmentation_overlapping;
-    D.segmentation_rechosen =
-        refit_in(D.segmentation.mask, "segmentation", "box_fit_overlapping_segmentation", "box_fit_geometry",
-                 "the segmentation's component over the geometric region", "geometric");
-    if (!D.segmentation_rechosen) D.segmentation = std::move(first);
+  // its region is their outline's fragments), taken because the segmentation's nearest
+  // component covered too little of it, gives way to the segmentation's component over it
+  // (seg_rechoose).
+  if (D.box.ok && D.region_source == "geometry" && o.seg_rechoose && o.use_segmentation && D.segmentation.found &&
+      D.seg_cover < o.seg_min_cover && D.box.silhouette_rms_px > o.seg_max_rms_px) {
+    HsiSegmentationResult alt = OverlappingSegmentation(in, o, D);
+    if (alt.found) {
+      const nlohmann::json alt_fig = {{"mask_area", alt.mask_area},
+                                      {"bbox", {alt.bbox.x, alt.bbox.y, alt.bbox.width, alt.bbox.height}}};
+      HsiSegmentationResult first = std::move(D.segmentation);
+      D.segmentation = std::move(alt);
+      D.segmentation_rechosen =
+          refit_in(D.segmentation.mask, "segmentation", "box_fit_overlapping_segmentation", "box_fit_geometry",
+                   "the segmentation's component over the geometric region", "geometric");
+      for (StageReport& st : m.stages)
+        if (st.name == (D.segmentation_rechosen ? "box_fit" : "box_fit_overlapping_segmentation"))
+          st.figures["segmentation_overlapping"] = alt_fig;
+      if (!D.segmentation_rechosen) D.segmentation = std::move(first);
+    }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);
   const cv::Mat floor_seen = FloorSeen(raw, on_floor, in.left.size(), o.free_space_floor_tol);

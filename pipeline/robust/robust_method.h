@@ -99,9 +99,15 @@ struct RobustOptions {
   // better, 3 worse (r097 by 204 mm) and one more crossable box called not.
   double seg_max_rms_px = 15.0;
   double seg_min_cover = 0.3;
-  // A segmentation covering less than seg_min_cover of the geometric region chose the
-  // wrong component (the nearest is a speck of floor texture before the box): take the
-  // component that overlaps the geometric region most instead, when that one covers it.
+  // A segmentation whose nearest component covers less than seg_min_cover of the
+  // geometric region may have chosen a speck of floor texture before the box. When the box
+  // fitted to the geometric region then leaves its outline further than seg_max_rms_px
+  // (a plain box's faces gave no disparity: the region is its outline's fragments), the
+  // segmentation's component with the most pixels in that region, if it covers
+  // seg_min_cover of it, is fitted too, and kept when it explains its outline at least
+  // twice as well. Tune half: 4 axis-runs better by > 3 mm (r240 W 88 -> 0.1 mm), 2 worse
+  // (r326, < 5 mm); taking the component without the fits' comparison: 6 better, 8 worse
+  // (results/accuracy.md).
   bool seg_rechoose = true;
   // A segmentation whose obstacle holds more than this fraction of its own floor
   // reference patch is redone from a patch in a bottom corner (robust_method.cc
@@ -300,9 +306,8 @@ struct RobustDetails {
   HsiSegmentationResult segmentation;
   HsiSegmentationResult segmentation_first;  // the default patch's, when one from a corner replaced it
   bool segmentation_repatched = false;
-  // The segmentation's component over the geometric region, when the one nearest the robot
-  // covered too little of it (seg_rechoose); and whether the box was fitted to it.
-  HsiSegmentationResult segmentation_overlapping;
+  // The box was fitted to the segmentation's component over the geometric region
+  // (seg_rechoose); `segmentation` is that component.
   bool segmentation_rechosen = false;
   HsiSegmentationResult segmentation_right;
   cv::Rect roi;

@@ -98,12 +98,12 @@ TEST(RobustBox, TheSegmentationsComponentOverTheGeometricRegion) {
       Render(render::ParseScene(j, "(broad_0_r240)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
   const Measurement m = MeasureRobust(InputFromPair(pair), RobustOptions{});
   ExpectBox(m, TruthOf(pair), 0.003, true);
-  const auto* cluster = m.Stage("cluster");
-  ASSERT_NE(cluster, nullptr);
-  ASSERT_TRUE(cluster->figures.contains("segmentation_overlapping"));
+  const auto* fit = m.Stage("box_fit");
+  ASSERT_NE(fit, nullptr);
+  ASSERT_TRUE(fit->figures.contains("segmentation_overlapping"));
   const auto* geometric = m.Stage("box_fit_geometry");
   ASSERT_NE(geometric, nullptr);
-  const double rms = m.Stage("box_fit")->figures.at("silhouette_rms_px").get<double>();
+  const double rms = fit->figures.at("silhouette_rms_px").get<double>();
   EXPECT_LT(2 * rms, geometric->figures.at("silhouette_rms_px").get<double>());
 }
 
