@@ -642,7 +642,6 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   RobustDetails& D = details ? *details : local;
   D.collapsed_unverified = false;
   D.segmentation_repatched = false;
-  D.segmentation_rechosen = false;
   Measurement m;
   m.method = "robust";
   auto finish = [&](const std::string& reason) {
@@ -669,10 +668,11 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
   // The box fitted to another region replaces the one fitted now when it explains its
   // own region's outline at least twice as well; else everything returns as it was. The
-  // stages: the new fit's named `tried`, or, kept, "box_fit" with the old one's renamed
-  // `replaced`; `why` names the kept region and `old` the fit it replaced.
+  // stages: the new fit's named `tried` (with `figures` added), or, kept, "box_fit" with
+  // the old one's renamed `replaced`; `why` names the kept region and `old` the fit it
+  // replaced.
   auto refit_in = [&](const cv::Mat& region, const std::string& source, const char* tried, const char* replaced,
-                      const std::string& why, const std::string& old) {
+                      const std::string& why, const std::string& old, const nlohmann::json& figures) {
     const BoxFitResult old_box = D.box;
     const ObstacleClusterResult old_cluster = D.cluster;
     const cv::Mat old_region = D.obstacle_region, old_gate = D.obstacle_gate;
@@ -685,6 +685,7 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
       FitBoxStage(in, m.disparity, raw, on_floor, o, &D, &m);
       keep = D.box.ok && D.box.silhouette_rms_px < 0.5 * old_box.silhouette_rms_px;
       m.stages.back().name = tried;
+      m.stages.back().figures.update(figures);
       m.stages.back().figures["kept"] = keep;
     }
     if (keep) {
@@ -705,7 +706,8 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
   // could not cut) gives way to the geometric one (seg_max_rms_px).
   if (D.box.ok && !D.geometric_region.empty() && D.region_source == "segmentation" &&
       D.box.silhouette_rms_px > o.seg_max_rms_px)
-    refit_in(D.geometric_region, "geometry", "box_fit_geometry", "box_fit_segmentation", "geometry", "segmentation's");
+    refit_in(D.geometric_region, "geometry", "box_fit_geometry", "box_fit_segmentation", "geometry", "segmentation's",
+             nlohmann::json::object());
   // A geometric region the box cannot explain either (the box's faces gave no disparity,
   // its region is their outline's fragments), taken because the segmentation's nearest
   // component covered too little of it, gives way to the segmentation's component over it
@@ -718,13 +720,10 @@ Measurement MeasureOnce(const StereoInput& in, const RobustOptions& o, RobustDet
                                       {"bbox", {alt.bbox.x, alt.bbox.y, alt.bbox.width, alt.bbox.height}}};
       HsiSegmentationResult first = std::move(D.segmentation);
       D.segmentation = std::move(alt);
-      D.segmentation_rechosen =
-          refit_in(D.segmentation.mask, "segmentation", "box_fit_overlapping_segmentation", "box_fit_geometry",
-                   "the segmentation's component over the geometric region", "geometric");
-      for (StageReport& st : m.stages)
-        if (st.name == (D.segmentation_rechosen ? "box_fit" : "box_fit_overlapping_segmentation"))
-          st.figures["segmentation_overlapping"] = alt_fig;
-      if (!D.segmentation_rechosen) D.segmentation = std::move(first);
+      if (!refit_in(D.segmentation.mask, "segmentation", "box_fit_overlapping_segmentation", "box_fit_geometry",
+                    "the segmentation's component over the geometric region", "geometric",
+                    {{"segmentation_overlapping", alt_fig}}))
+        D.segmentation = std::move(first);
     }
   }
   if (!D.box.ok) return finish("box_fit: " + D.box.reason);

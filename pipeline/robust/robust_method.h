@@ -306,9 +306,6 @@ struct RobustDetails {
   HsiSegmentationResult segmentation;
   HsiSegmentationResult segmentation_first;  // the default patch's, when one from a corner replaced it
   bool segmentation_repatched = false;
-  // The box was fitted to the segmentation's component over the geometric region
-  // (seg_rechoose); `segmentation` is that component.
-  bool segmentation_rechosen = false;
   HsiSegmentationResult segmentation_right;
   cv::Rect roi;
   int num_disparities = 0;          // SGBM's search range (px)
