@@ -811,6 +811,31 @@ bool ChooseRight(const cv::Mat& right_bgr, const HsiSegmentationResult& left, co
 
 }  // namespace
 
+bool HoldsFloorPatch(const HsiSegmentationResult& r, double max_fraction) {
+  return r.found && !r.floor.patch.empty() && !r.mask.empty() &&
+         cv::countNonZero(r.mask(r.floor.patch)) > max_fraction * r.floor.patch.area();
+}
+
+HsiSegmentationResult SegmentObstacleFreePatch(const cv::Mat& bgr, const HsiSegmentationOptions& options,
+                                               const StereoCalib* calib, double max_fraction,
+                                               HsiSegmentationResult* first, bool* moved) {
+  if (moved) *moved = false;
+  HsiSegmentationResult r = SegmentObstacle(bgr, options, calib);
+  if (max_fraction <= 0 || !HoldsFloorPatch(r, max_fraction)) return r;
+  const cv::Rect p = r.floor.patch;
+  for (const int x : {0, bgr.cols - p.width}) {
+    HsiSegmentationOptions o = options;
+    o.patch_x = x, o.patch_y = p.y, o.patch_width = p.width, o.patch_height = p.height;
+    HsiSegmentationResult alt = SegmentObstacle(bgr, o, calib);
+    if (alt.found && !HoldsFloorPatch(alt, max_fraction)) {
+      if (first) *first = std::move(r);
+      if (moved) *moved = true;
+      return alt;
+    }
+  }
+  return r;
+}
+
 HsiSegmentationResult SegmentRightFromLeft(const cv::Mat& right_bgr, const HsiSegmentationResult& left,
                                            const HsiSegmentationOptions& o, double max_disparity, bool whole_image) {
   o.Check();

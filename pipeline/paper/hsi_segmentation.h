@@ -127,6 +127,21 @@ HsiSegmentationResult SegmentObstacle(const cv::Mat& bgr, const HsiSegmentationO
                                       const StereoCalib* calib = nullptr, const FloorReference* reference = nullptr,
                                       const cv::Mat* overlapping = nullptr);
 
+// Whether the obstacle's mask holds more than `max_fraction` of its own floor reference
+// patch: the patch was not obstacle-free floor (a box's shadow lay on it, or the lit
+// floor all differed from it).
+bool HoldsFloorPatch(const HsiSegmentationResult& r, double max_fraction);
+
+// SegmentObstacle with an obstacle-free reference patch (the paper's "obstacle-free
+// M x N patch of floor in front of the robot"): a mask that holds its own patch
+// (HoldsFloorPatch) is redone from a patch of the same size in the bottom-left, then
+// bottom-right, corner; the first that leaves its own patch is returned and the one from
+// the options' patch goes to *first (when given; `*moved` says so). With none, the
+// options' patch's stands. max_fraction <= 0: SegmentObstacle alone.
+HsiSegmentationResult SegmentObstacleFreePatch(const cv::Mat& bgr, const HsiSegmentationOptions& options,
+                                               const StereoCalib* calib, double max_fraction,
+                                               HsiSegmentationResult* first = nullptr, bool* moved = nullptr);
+
 // The right image's mask: segment `right_bgr` with the left image's floor reference and
 // keep the component that overlaps most the left mask swept left by [0, max_disparity].
 // The image is segmented around that band first, and as a whole only where the choice

@@ -16,6 +16,7 @@ void PaperOptions::Check() const {
   height.Check();
   triangulation.Check();
   extents.Check();
+  STEPOVER_CHECK_GE(seg_max_patch_fraction, 0.0);
   STEPOVER_CHECK_MSG(std::isfinite(max_disparity), "max_disparity = " + std::to_string(max_disparity));
 }
 
@@ -53,7 +54,9 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
 
   // 1. HSI segmentation (eqs. 1-4), both images.
   StageTimer t_seg;
-  D.seg_left = SegmentObstacle(in.left, o.segmentation, &in.calib);
+  bool patch_moved = false;
+  D.seg_left = SegmentObstacleFreePatch(in.left, o.segmentation, &in.calib, o.seg_max_patch_fraction, nullptr,
+                                        &patch_moved);
   cv::Mat mask_right;
   if (D.seg_left.found) {
     if (o.right_mask == PaperOptions::RightMask::kSegmentRight) {
@@ -66,6 +69,7 @@ Measurement MeasurePaper(const StereoInput& in, const PaperOptions& o, PaperDeta
   m.mask = D.seg_left.mask;
   {
     StageReport r{"segmentation", t_seg.ms(), D.seg_left.Figures()};
+    if (patch_moved) r.figures["patch_moved"] = true;
     r.figures["mask_area_right"] = mask_right.empty() ? 0 : cv::countNonZero(mask_right);
     r.figures["right_mask"] = o.right_mask == PaperOptions::RightMask::kSegmentRight ? "segment_right" : "sweep_left";
     r.figures["max_disparity"] = max_disp;

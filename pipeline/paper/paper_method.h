@@ -48,6 +48,15 @@ struct PaperOptions {
     extents.trim_fraction = 0.01;
   }
   HsiSegmentationOptions segmentation;
+  // The paper's reference patch is obstacle-free floor: a left mask holding more than this
+  // fraction of its own patch (a box's shadow on it, or the floor there unlike the rest)
+  // is redone from a bottom corner's patch (hsi_segmentation.h SegmentObstacleFreePatch;
+  // 0: the bottom-centre patch whatever it holds). Broad sweep, against 0 (axis-runs by
+  // > 3 mm): tune 3 better, 2 worse (r062, in the envelope, 201 -> 7 mm wide; r414, a
+  // muted box on a rug whose mask misses it either way, worse); test, run once after the
+  // choice, 5 better, 1 worse, 3 more pairs detected, and in the envelope detected
+  // 71.8 -> 76.9 %, length / width p95 404 / 250 -> 278 / 132 %.
+  double seg_max_patch_fraction = 0.5;
   // The right image's search mask for SIFT: kSegmentRight segments the right image
   // against the left's floor reference (the component overlapping the left mask's
   // disparity sweep); kSweepLeft uses the left mask swept left by [0, max_disparity].

@@ -96,33 +96,6 @@ std::vector<Eigen::Vector2d> Outline(const cv::Mat& mask) {
   return out;
 }
 
-// Stage 1a: the HSI segmentation. Its floor reference patch (bottom centre) is floor by
-// definition; an obstacle mask holding more than seg_max_patch_fraction of it says the
-// patch was not the floor's colour (the box's shadow lay on it, and the lit floor all
-// differed from it). Then the patch moves to the bottom left, then right, corner; the
-// first segmentation whose mask leaves its own patch is taken (ClusterStage returns to the
-// first when it leads to no obstacle); with none, the first stands.
-void SegmentationStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D) {
-  auto holds_patch = [&](const HsiSegmentationResult& r) {
-    return r.found && !r.floor.patch.empty() &&
-           cv::countNonZero(r.mask(r.floor.patch)) > o.seg_max_patch_fraction * r.floor.patch.area();
-  };
-  D->segmentation = SegmentObstacle(in.left, o.segmentation, &in.calib);
-  if (!holds_patch(D->segmentation)) return;
-  const cv::Rect p = D->segmentation.floor.patch;
-  for (const int x : {0, in.left.cols - p.width}) {
-    HsiSegmentationOptions so = o.segmentation;
-    so.patch_x = x, so.patch_y = p.y, so.patch_width = p.width, so.patch_height = p.height;
-    HsiSegmentationResult alt = SegmentObstacle(in.left, so, &in.calib);
-    if (alt.found && !holds_patch(alt)) {
-      D->segmentation_first = std::move(D->segmentation);
-      D->segmentation = std::move(alt);
-      D->segmentation_repatched = true;
-      return;
-    }
-  }
-}
-
 // Stage 1: the segmented obstacle's bounding box widened by the margins, down to the
 // bottom row and to the least width; the whole image without a segmentation.
 void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, Measurement* m) {
@@ -131,7 +104,11 @@ void RoiStage(const StereoInput& in, const RobustOptions& o, RobustDetails* D, M
   cv::Rect roi(0, 0, size.width, size.height);
   nlohmann::json fig;
   if (o.use_segmentation) {
-    SegmentationStage(in, o, D);
+    // The HSI segmentation, from an obstacle-free floor patch (seg_max_patch_fraction;
+    // ClusterStage returns to the first segmentation when the redone one leads to no
+    // obstacle).
+    D->segmentation = SegmentObstacleFreePatch(in.left, o.segmentation, &in.calib, o.seg_max_patch_fraction,
+                                               &D->segmentation_first, &D->segmentation_repatched);
     fig["segmentation"] = D->segmentation.Figures();
     if (D->segmentation_repatched) fig["segmentation"]["patch_moved"] = true;
     if (D->segmentation.found && D->segmentation.bbox.area() > 0) {

@@ -110,10 +110,11 @@ struct RobustOptions {
   // (results/accuracy.md).
   bool seg_rechoose = true;
   // A segmentation whose obstacle holds more than this fraction of its own floor
-  // reference patch is redone from a patch in a bottom corner (robust_method.cc
-  // SegmentationStage). On the broad sweep's tune half 9 of 236 pairs held their patch
-  // (a box's shadow on it, or a floor whose every pixel differed from it); 4 found a
-  // corner patch, and one run moved by > 3 mm: r359's length 14.6 -> 1.7 mm.
+  // reference patch is redone from a patch in a bottom corner (robust_method.cc RoiStage,
+  // hsi_segmentation.h SegmentObstacleFreePatch). On the broad sweep's tune half 9 of 236
+  // pairs held their patch (a box's shadow on it, or a floor whose every pixel differed
+  // from it); 4 found a corner patch, and one run moved by > 3 mm: r359's length 14.6 ->
+  // 1.7 mm. 0: off.
   double seg_max_patch_fraction = 0.5;
   double roi_margin_frac = 0.6;
   int roi_margin_px = 48;

@@ -169,6 +169,33 @@ TEST(HsiSegmentation, OverlappingChoosesTheComponentOverTheRegion) {
   EXPECT_NE(none.reason.find("overlaps"), std::string::npos) << none.reason;
 }
 
+// A mask holds its floor patch when more than the fraction of the patch's pixels are in
+// it; without a patch, or with nothing found, it holds none. On clean paper_box the
+// bottom-centre patch is floor: the segmentation is not redone.
+TEST(HsiSegmentation, HoldsFloorPatch) {
+  HsiSegmentationResult r;
+  r.found = true;
+  r.mask = cv::Mat::zeros(100, 100, CV_8U);
+  r.floor.patch = cv::Rect(40, 80, 20, 10);
+  r.mask(cv::Rect(40, 80, 11, 10)).setTo(255);  // 110 of the patch's 200 pixels
+  EXPECT_TRUE(HoldsFloorPatch(r, 0.5));
+  EXPECT_FALSE(HoldsFloorPatch(r, 0.6));
+  r.found = false;
+  EXPECT_FALSE(HoldsFloorPatch(r, 0.5));
+  r.found = true;
+  r.floor.patch = cv::Rect();
+  EXPECT_FALSE(HoldsFloorPatch(r, 0.5));
+
+  const render::StereoPair& p = CleanPaperBoxPair();
+  bool moved = true;
+  const HsiSegmentationResult once = SegmentObstacle(p.left, HsiSegmentationOptions{}, &p.calib);
+  const HsiSegmentationResult free = SegmentObstacleFreePatch(p.left, HsiSegmentationOptions{}, &p.calib, 0.5,
+                                                              nullptr, &moved);
+  EXPECT_FALSE(moved);
+  EXPECT_EQ(cv::countNonZero(once.mask != free.mask), 0);
+  EXPECT_EQ(free.floor.patch, once.floor.patch);
+}
+
 // paper_box with read noise 4 DN at the scene's own spp, rendered once.
 const render::StereoPair& NoisyPaperBoxPair() {
   static const render::StereoPair pair = [] {

@@ -135,6 +135,34 @@ TEST(PaperMethod, GreyOnGreyIsDocumentedNotCrashing) {
   }
 }
 
+// The broad sweep's tune pair r062: a purple checkered box on gravel, the sun low
+// behind the camera. The mask from the bottom-centre floor patch holds the patch and
+// misses the box (IoU 0.02; the width 201 mm off). The patch from a bottom corner
+// (PaperOptions::seg_max_patch_fraction) is obstacle-free floor, and the box is found.
+TEST(PaperMethod, AReferencePatchThatIsNotFloorIsMoved) {
+  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.45, 0.1, 0.55], "texture": {"contrast": 0.3038559465037757, "rotation": 0.0, "scale": 0.031743664855648404, "type": "checker"}}, "position": [0.3879589507445833, 0.014815473576208577], "size": [0.05198639029469215, 0.1340144882631749, 0.08834533982111423], "yaw": -10.132562421639847}], "camera": {"baseline": 0.09726311807553593, "cx": 319.5, "cy": 239.5, "fx": 480.0, "fy": 480.0, "height": 480, "pitch": 39.73365006385167, "position": [0.0, 0.0, 0.7632288993871341], "roll": 0.25789211123492173, "width": 640, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.85, 0.85, 0.83], "texture": {"contrast": 0.5, "path": "textures/gravel.png", "rotation": 38.0, "scale": 0.7941603179888237, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.05479525682905227}, "sun": {"angular_diameter": 0.5, "azimuth": 159.5444467714134, "color": [1.0, 0.97, 0.92], "elevation": 12.501626401341634, "irradiance": 3.163585055359652}}, "name": "broad_0_r062", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 253059015, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 2.6, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.4796703328861991}, "right_gain": 1.0}})json");
+  const render::StereoPair p =
+      Render(render::ParseScene(j, "(broad_0_r062)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
+  const cv::Mat truth = GtMask(p.mask_left);
+  const auto& b = p.truth.at("boxes").at(0);
+  PaperOptions literal;
+  literal.seg_max_patch_fraction = 0;
+  PaperDetails d0, d1;
+  const Measurement m0 = MeasurePaper(ToInput(p), literal, &d0);
+  const Measurement m1 = MeasurePaper(ToInput(p), PaperOptions{}, &d1);
+  const double iou0 = IoU(d0.seg_left.mask, truth), iou1 = IoU(d1.seg_left.mask, truth);
+  std::printf("r062: IoU %.3f -> %.3f\n", iou0, iou1);
+  EXPECT_LT(iou0, 0.2);
+  EXPECT_GT(iou1, 0.8);
+  EXPECT_TRUE(m1.stages.front().figures.value("patch_moved", false));
+  ASSERT_EQ(m1.obstacles.size(), 1u);
+  EXPECT_NEAR(m1.obstacles[0].width, b.at("width").get<double>(), 0.2 * b.at("width").get<double>());
+  EXPECT_NEAR(m1.obstacles[0].height, b.at("height").get<double>(), 0.05 * b.at("height").get<double>());
+  if (!m0.obstacles.empty()) {
+    EXPECT_GT(std::abs(m0.obstacles[0].width - b.at("width").get<double>()), 0.1);
+  }
+}
+
 // `stepover measure` on a rendered folder: measurement.json as the contract says; bad
 // input exits 2 with a message naming the file.
 TEST(PaperMethod, MeasureCli) {
