@@ -135,9 +135,8 @@ TEST(PaperMethod, GreyOnGreyIsDocumentedNotCrashing) {
   }
 }
 
-// The broad sweep's tune pair r062: a purple checkered box on gravel, the sun low
-// behind the camera. The mask from the bottom-centre floor patch holds the patch and
-// misses the box (IoU 0.02; the width 201 mm off). The patch from a bottom corner
+// The broad sweep's tune pair r062: a purple checkered box on gravel under a low sun
+// (12.5 deg). The mask from the bottom-centre floor patch holds the patch and misses the box (IoU 0.02; the width 201 mm off). The patch from a bottom corner
 // (PaperOptions::seg_max_patch_fraction) is obstacle-free floor, and the box is found.
 TEST(PaperMethod, AReferencePatchThatIsNotFloorIsMoved) {
   const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.45, 0.1, 0.55], "texture": {"contrast": 0.3038559465037757, "rotation": 0.0, "scale": 0.031743664855648404, "type": "checker"}}, "position": [0.3879589507445833, 0.014815473576208577], "size": [0.05198639029469215, 0.1340144882631749, 0.08834533982111423], "yaw": -10.132562421639847}], "camera": {"baseline": 0.09726311807553593, "cx": 319.5, "cy": 239.5, "fx": 480.0, "fy": 480.0, "height": 480, "pitch": 39.73365006385167, "position": [0.0, 0.0, 0.7632288993871341], "roll": 0.25789211123492173, "width": 640, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.85, 0.85, 0.83], "texture": {"contrast": 0.5, "path": "textures/gravel.png", "rotation": 38.0, "scale": 0.7941603179888237, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.05479525682905227}, "sun": {"angular_diameter": 0.5, "azimuth": 159.5444467714134, "color": [1.0, 0.97, 0.92], "elevation": 12.501626401341634, "irradiance": 3.163585055359652}}, "name": "broad_0_r062", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 253059015, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 2.6, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.4796703328861991}, "right_gain": 1.0}})json");
