@@ -9,7 +9,9 @@ small, and how many are over 30 mm, 5-30 mm, under 5 mm off. Then the thin fits:
 fitted length or width lies in [LO, HI) m (default 0.005-0.03), with the error of their
 largest extent and the sigma of their thin one. Then the runs over 5 mm off on length or
 width, by whether the miss is beyond 2 sigma and by the box's dense-disparity coverage
-(10 %) and segmentation IoU (0.5); the scale of the sigmas that would put 93 % within 2 sigma;
+(10 %) and segmentation IoU (0.5); the scale of the sigmas that would put 93 % within 2 sigma,
+the ratio of the 93rd to the 80th percentile of |error| / sigma (no scale meets both coverage
+goals above 2), and the coverage by quarter of sigma;
 and, where runs.csv has floor_source and prior, the 2-sigma coverage by both. Tabulates
 results/accuracy.md's figures on collapsed fits and on the misses."""
 import argparse
@@ -75,9 +77,16 @@ def classes(R):
           f"{sum(low_cov(r) for r in within)})")
     for ax in ("length", "width", "height"):
         zs = sorted(z(r, ax) for r in R)
-        q93 = zs[min(len(zs) - 1, int(0.93 * len(zs)))]
+        q80, q93 = (zs[min(len(zs) - 1, int(q * len(zs)))] for q in (0.80, 0.93))
         print(f"  {ax}: |e| / sigma at the 93rd percentile {q93:.2f}: a sigma scale of {q93 / 2:.2f} holds "
-              f"93 % within 2 sigma, and then {100 * sum(x <= q93 / 2 for x in zs) / len(zs):.0f} % lie within 1")
+              f"93 % within 2 sigma, and then {100 * sum(x <= q93 / 2 for x in zs) / len(zs):.0f} % lie within 1; "
+              f"at the 80th {q80:.2f}: both goals (1 sigma <= 80 %, 2 sigma >= 93 %) need q93 / q80 <= 2, "
+              f"here {q93 / q80:.2f}")
+        by_sigma = sorted(R, key=lambda r: float(r[f"sigma_{ax}_m"]))
+        quarters = [by_sigma[k * len(R) // 4:(k + 1) * len(R) // 4] for k in range(4)]
+        print(f"    by quarter of sigma, within 1 / 2 sigma: " + ", ".join(
+            f"{100 * sum(z(r, ax) <= 1 for r in g) / len(g):.0f} / {100 * sum(z(r, ax) <= 2 for r in g) / len(g):.0f} %"
+            for g in quarters if g))
     if R and "floor_source" in R[0] and "prior" in R[0]:
         for src in ("fitted", "calib_updated", "calib"):
             for prior in ("exact", "typical", "poor"):
