@@ -24,14 +24,28 @@ inline uint32_t Lattice(uint32_t seed, int32_t i, int32_t j) {
 }
 
 // Perlin's trick: gradients from a fixed set of 16 unit directions picked by the lattice
-// hash (no trigonometry per lookup).
-constexpr float kGradX[16] = {1.0f,      0.92388f,  0.70711f,  0.38268f,  0.0f,      -0.38268f, -0.70711f, -0.92388f,
-                              -1.0f,     -0.92388f, -0.70711f, -0.38268f, 0.0f,      0.38268f,  0.70711f,  0.92388f};
-constexpr float kGradY[16] = {0.0f,      0.38268f,  0.70711f,  0.92388f,  1.0f,      0.92388f,  0.70711f,  0.38268f,
-                              0.0f,      -0.38268f, -0.70711f, -0.92388f, -1.0f,     -0.92388f, -0.70711f, -0.38268f};
-inline float Grad(uint32_t h, float dx, float dy) { return kGradX[h >> 28] * dx + kGradY[h >> 28] * dy; }
+// hash (no trigonometry per lookup). Direction k's x component's bits, by integer
+// arithmetic rather than a table: a vectorised loop cannot index a table (GCC inserts each
+// lane's load one at a time) nor branch. Direction k is k 22.5 deg:
+// b = 0..4 steps from the nearest of 0 and 180 deg picks |cos| by masks of the constants'
+// bits (1, 0.92388f, 0.70711f, 0.38268f, 0), and the sign bit is set where cos < 0 (never on
+// the zero). The floats are the table's, bit for bit (tests/render/textures_test.cc).
+[[gnu::always_inline]] inline uint32_t GradXBits(uint32_t k) {
+  const int32_t a = static_cast<int32_t>(k & 7u);
+  const int32_t b = 4 - std::abs(a - 4);  // a for a <= 4, 8 - a above
+  const uint32_t m1 = 0u - uint32_t(b == 0), m2 = 0u - uint32_t(b == 1), m3 = 0u - uint32_t(b == 2),
+                 m4 = 0u - uint32_t(b == 3);
+  const uint32_t magnitude = (m1 & 0x3f800000u) | (m2 & 0x3f6c8366u) | (m3 & 0x3f350529u) | (m4 & 0x3ec3eea2u);
+  const uint32_t negative = (uint32_t(a > 4) ^ uint32_t(k >= 8u)) & uint32_t(b != 4);
+  return magnitude | (negative << 31);
+}
+// Its y component: that of direction k - 4 (mod 16)'s x.
+[[gnu::always_inline]] inline uint32_t GradYBits(uint32_t k) { return GradXBits((k + 12u) & 15u); }
+[[gnu::always_inline]] inline float Grad(uint32_t h, float dx, float dy) {
+  return simd::BitsFloat(GradXBits(h >> 28)) * dx + simd::BitsFloat(GradYBits(h >> 28)) * dy;
+}
 
-inline float Gradient(uint32_t seed, float x, float y) {
+[[gnu::always_inline]] inline float Gradient(uint32_t seed, float x, float y) {
   const float fx = Floor(x), fy = Floor(y);
   const int32_t i = static_cast<int32_t>(fx), j = static_cast<int32_t>(fy);
   const float rx = x - fx, ry = y - fy;
@@ -115,7 +129,7 @@ STEPOVER_VECTORISE void NoiseBatch(uint32_t seed, const Batch& b, float* __restr
 // Square tiles of one period with grout lines 4 % of the period wide; each tile gets its
 // own brightness and, kMottled, a faint mottling so that tiles are not identical.
 template <bool kMottled>
-inline float TileAt(uint32_t seed, uint32_t sm, float u, float v, float inv_fp) {
+[[gnu::always_inline]] inline float TileAt(uint32_t seed, uint32_t sm, float u, float v, float inv_fp) {
   const float half = 0.02f;
   const float iu = Floor(u), iv = Floor(v), fu = u - iu, fv = v - iv;
   const bool grout = (fu < half) | (fu > 1 - half) | (fv < half) | (fv > 1 - half);  // | not ||: no branches
@@ -130,7 +144,7 @@ inline float TileAt(uint32_t seed, uint32_t sm, float u, float v, float inv_fp) 
 // face), wobbled by low-frequency noise; grain (kGrained) is noise stretched 40:1 along
 // u; each plank gets its own tone.
 template <bool kGrained>
-inline float WoodAt(uint32_t seed, uint32_t s5, uint32_t sg, float u, float v, float inv_fp) {
+[[gnu::always_inline]] inline float WoodAt(uint32_t seed, uint32_t s5, uint32_t sg, float u, float v, float inv_fp) {
   const float joint = 0.015f;  // joint width, in periods
   const float rowf = Floor(v);
   const int32_t row = static_cast<int32_t>(rowf);

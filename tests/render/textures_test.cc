@@ -1,6 +1,7 @@
 // Procedural and image textures: ranges, periods in metres, determinism by seed,
 // the image texture's RGB lookup, tiling and its path through the scene file.
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -9,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/atomic_file.h"
+#include "render/random.h"
 #include "render/sensor.h"
 #include "render/stereo_pair.h"
 #include "render/textures.h"
@@ -70,6 +72,47 @@ TEST(Textures, CheckerAndTilesPeriodInMetres) {
   EXPECT_GT(TilesPattern(3, 1.5, 0.5), 0.6);
   const Stats grout = Sample([](double u, double v) { return TilesPattern(3, u, v) < 0.2 ? 1.0 : 0.0; }, 400);
   EXPECT_NEAR(grout.mean, 1 - 0.96 * 0.96, 0.01);
+}
+
+// Perlin gradient noise as textures.cc defined it with a table of the 16 directions'
+// components, in float: the renderer's table-free version must give the same floats, bit
+// for bit (the images of every scene depend on them).
+float TableGradientNoise(uint64_t seed64, float x, float y) {
+  static const float kGradX[16] = {1.0f,  0.92388f,  0.70711f,  0.38268f,  0.0f, -0.38268f, -0.70711f, -0.92388f,
+                                   -1.0f, -0.92388f, -0.70711f, -0.38268f, 0.0f, 0.38268f,  0.70711f,  0.92388f};
+  static const float kGradY[16] = {0.0f, 0.38268f,  0.70711f,  0.92388f,  1.0f,  0.92388f,  0.70711f,  0.38268f,
+                                   0.0f, -0.38268f, -0.70711f, -0.92388f, -1.0f, -0.92388f, -0.70711f, -0.38268f};
+  const uint32_t seed = static_cast<uint32_t>(seed64 ^ (seed64 >> 32));
+  auto lattice = [&](int32_t i, int32_t j) {
+    return Hash32(seed ^ (static_cast<uint32_t>(i) * 0x8da6b343u) ^ (static_cast<uint32_t>(j) * 0xd8163841u));
+  };
+  auto grad = [&](uint32_t h, float dx, float dy) { return kGradX[h >> 28] * dx + kGradY[h >> 28] * dy; };
+  auto fade = [](float t) { return t * t * t * (t * (t * 6 - 15) + 10); };
+  auto lerp = [](float a, float b, float t) { return a + (b - a) * t; };
+  const float fx = std::floor(x), fy = std::floor(y);
+  const int32_t i = static_cast<int32_t>(fx), j = static_cast<int32_t>(fy);
+  const float rx = x - fx, ry = y - fy;
+  const float n00 = grad(lattice(i, j), rx, ry), n10 = grad(lattice(i + 1, j), rx - 1, ry);
+  const float n01 = grad(lattice(i, j + 1), rx, ry - 1), n11 = grad(lattice(i + 1, j + 1), rx - 1, ry - 1);
+  const float tx = fade(rx), ty = fade(ry);
+  return 1.41421356f * lerp(lerp(n00, n10, tx), lerp(n01, n11, tx), ty);
+}
+
+TEST(Textures, GradientNoiseIsThePerlinTableVersionBitForBit) {
+  int differ = 0;
+  for (uint64_t seed : {uint64_t{0}, uint64_t{17}, uint64_t{0xfedcba9876543210ull}})
+    for (int i = 0; i < 300; ++i)
+      for (int j = 0; j < 300; ++j) {
+        // Both signs, lattice points included (i, j multiples of 20).
+        const float x = -7.5f + 0.05f * i, y = -7.5f + 0.05f * j;
+        const float want = TableGradientNoise(seed, x, y);
+        const float got = static_cast<float>(GradientNoise(seed, x, y));
+        if (std::memcmp(&want, &got, sizeof want) != 0) ++differ;
+      }
+  EXPECT_EQ(differ, 0);
+  // The directions are not all one: the noise varies (a constant table would pass above
+  // only if the reference were wrong too).
+  EXPECT_NE(GradientNoise(17, 0.3, 0.7), GradientNoise(17, 1.3, 0.7));
 }
 
 TEST(Textures, DeterministicBySeed) {
