@@ -8,7 +8,8 @@
 # measure wall time per megapixel and peak memory per pair, one process per run), measure
 # (bench/measure_vs_sgbm: robust and paper vs one full-frame SGBM_3WAY, one thread),
 # pipeline (bench/bench_pipeline), eval (`stepover bench-eval`), sweep (`stepover eval` of
-# the default sweep on 2 threads, wall time; its runs.csv and summary.json compared with
+# the default sweep on 2 threads, STEPOVER_BENCH_SWEEP_RUNS times (default 3): wall and CPU
+# time, the fastest wall taken; its runs.csv and summary.json compared with
 # STEPOVER_BENCH_BASELINE's, default results/).
 # Each file records the machine, the git revision (refused if the tree is dirty unless
 # STEPOVER_BENCH_DIRTY=1) and the load average (uptime) before and after: the machine may be
@@ -160,27 +161,67 @@ if want eval; then
 fi
 
 if want sweep; then
-  l0=$(load)
-  t0=$(now); "$bin" eval scenes/sweeps/default.json --out "$tmp/sweep" --threads 2 > /dev/null 2>&1; t1=$(now)
+  # Several runs (STEPOVER_BENCH_SWEEP_RUNS, default 3), each timed for wall and for the
+  # process's CPU (user + system, children included): on a shared machine other work only
+  # adds wall time, so the fastest run is the sweep's own; CPU / 2 is the wall two free
+  # cores would need. Every run's runs.csv must be the first's (determinism).
+  runs=${STEPOVER_BENCH_SWEEP_RUNS:-3}
+  timed() {  # timed OUTFILE CMD...: runs CMD, appends "wall cpu" (s) to OUTFILE
+    python3 - "$@" <<'PY'
+import resource, subprocess, sys, time
+out, cmd = sys.argv[1], sys.argv[2:]
+t0 = time.monotonic()
+subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+wall = time.monotonic() - t0
+ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+with open(out, "a") as f:
+    f.write("%.2f %.2f\n" % (wall, ru.ru_utime + ru.ru_stime))
+PY
+  }
+  rows=""
+  : > "$tmp/sweep_times"
+  for ((k = 1; k <= runs; k++)); do
+    lk=$(load)
+    rm -rf "$tmp/sweep$k"
+    timed "$tmp/sweep_times" "$bin" eval scenes/sweeps/default.json --out "$tmp/sweep$k" --threads 2
+    read -r w c < <(tail -n 1 "$tmp/sweep_times")
+    rows+="| $k | $w | $c | $(python3 -c 'import sys; print("%.2f" % (float(sys.argv[1]) / 2))' "$c") | $lk |"$'\n'
+  done
+  best=$(sort -n "$tmp/sweep_times" | head -n 1 | cut -d' ' -f1)
   {
     echo "# Default sweep: \`stepover eval scenes/sweeps/default.json --threads 2\`"; echo
     machine
-    echo "Wall: **$(secs "$t0" "$t1") s** for the sweep (render, both methods, every output). Target (issue 10): <= 60 s."
-    echo "Load average before: $l0; after: $(load)."
+    echo "Wall: **$best s** for the sweep (render, both methods, every output), the fastest of $runs runs. Target (issue 10): <= 60 s."
+    echo
+    echo "Each run timed for its wall and its process CPU (user + system). The machine is shared: other work only adds"
+    echo "wall time, so the fastest run is the sweep's own; CPU / 2 is the wall two free cores would need."
+    echo
+    echo "| run | wall s | CPU s | CPU / 2 s | load average before |"
+    echo "|---|---:|---:|---:|---|"
+    printf '%s' "$rows"
+    echo
+    echo "Load average after: $(load)."
+    echo
+    same=0
+    for ((k = 2; k <= runs; k++)); do
+      cmp_out=$(python3 scripts/compare_runs.py "$tmp/sweep1" "$tmp/sweep$k" 2>&1 || true)
+      if [[ "$cmp_out" == *"columns compared"*", 0 differences"* ]]; then same=$((same + 1)); fi
+    done
+    echo "Runs 2..$runs against run 1 (scripts/compare_runs.py, timings aside): $same of $((runs - 1)) with 0 differences in runs.csv."
     echo
     base=${STEPOVER_BENCH_BASELINE:-results}
     if [ -f "$base/runs.csv" ]; then
-      echo "runs.csv against $base/runs.csv (the committed evaluation; scripts/compare_runs.py, timings aside):"
+      echo "Run 1's runs.csv against $base/runs.csv (the committed evaluation; scripts/compare_runs.py, timings aside):"
       echo; echo '```'
       # (the temporary folder's name, which differs per run, written as <bench tmpdir>)
-      python3 scripts/compare_runs.py "$base" "$tmp/sweep" 2>&1 | tail -n 12 | sed "s#$tmp/#<bench tmpdir>/#g" || true
+      python3 scripts/compare_runs.py "$base" "$tmp/sweep1" 2>&1 | tail -n 12 | sed "s#$tmp/#<bench tmpdir>/#g" || true
       echo '```'; echo
       echo "Accuracy (summary.json, per method: median and p95 of |error| of H, L, W in mm; before -> after):"
       echo; echo '```'
-      python3 scripts/summary_diff.py "$base/summary.json" "$tmp/sweep/summary.json" 2>&1 || true
+      python3 scripts/summary_diff.py "$base/summary.json" "$tmp/sweep1/summary.json" 2>&1 || true
       echo '```'
     fi
-    cp "$tmp/sweep/runs.csv" "$out/bench_sweep_runs.csv"
+    cp "$tmp/sweep1/runs.csv" "$out/bench_sweep_runs.csv"
   } | write "$out/bench_sweep.md"
 fi
 
