@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <memory>
 
+#include <tbb/task_group.h>
+
 #include "core/atomic_file.h"
 #include "core/image_io.h"
 #include "core/progress.h"
@@ -60,17 +62,28 @@ void WriteStereoPair(const std::string& dir, const StereoPair& pair) {
   // half-way (a full disk) must not leave the old one beside a mix of old and new files.
   std::error_code ec;
   std::filesystem::remove(d + "truth.json", ec);
-  WriteImageAtomic(d + "left.png", pair.left);
-  WriteImageAtomic(d + "right.png", pair.right);
+  // The files are independent of each other: encoded and written as tasks, so that a
+  // pair's writing (its PNG and EXR encoders, a third of a dataset's CPU) runs on every
+  // core, beside other pairs' renders. Each is atomic on its own; an error in any one
+  // reaches the caller from wait(), after the others finished.
+  const int ndisp = pair.truth.value("ndisp", 256);
+  tbb::task_group writes;
+  writes.run([&] { WriteImageAtomic(d + "left.png", pair.left); });
+  writes.run([&] { WriteImageAtomic(d + "right.png", pair.right); });
+  writes.run([&] { WriteExrDepth(d + "depth_left.exr", pair.depth_left); });
+  writes.run([&] { WriteExrDepth(d + "depth_right.exr", pair.depth_right); });
+  writes.run([&] {
+    WritePfm(d + "disp0.pfm", pair.disp0);
+    WritePfm(d + "disp1.pfm", pair.disp1);
+  });
+  writes.run([&] {
+    WriteImageAtomic(d + "mask_left.png", pair.mask_left);
+    WriteImageAtomic(d + "mask_right.png", pair.mask_right);
+    WriteImageAtomic(d + "occlusion_left.png", pair.occlusion_left);
+  });
   WriteCalibYml(d + "calib.yml", pair.calib);
-  WriteCalibTxt(d + "calib.txt", pair.calib, pair.truth.value("ndisp", 256));
-  WriteExrDepth(d + "depth_left.exr", pair.depth_left);
-  WriteExrDepth(d + "depth_right.exr", pair.depth_right);
-  WritePfm(d + "disp0.pfm", pair.disp0);
-  WritePfm(d + "disp1.pfm", pair.disp1);
-  WriteImageAtomic(d + "mask_left.png", pair.mask_left);
-  WriteImageAtomic(d + "mask_right.png", pair.mask_right);
-  WriteImageAtomic(d + "occlusion_left.png", pair.occlusion_left);
+  WriteCalibTxt(d + "calib.txt", pair.calib, ndisp);
+  writes.wait();
   // The robot's own parameters (an input of `measure`, not ground truth).
   if (pair.truth.contains("scene") && pair.truth["scene"].contains("robot"))
     WriteFileAtomic(d + "robot.json", pair.truth["scene"]["robot"].dump(2) + "\n");
