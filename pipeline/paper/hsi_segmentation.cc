@@ -23,6 +23,9 @@ void HsiSegmentationOptions::Check() const {
   STEPOVER_CHECK_LE(hue_threshold, 180);
   STEPOVER_CHECK_GT(saturation_threshold, 0);
   STEPOVER_CHECK_LE(saturation_threshold, 1);
+  STEPOVER_CHECK_GE(floor_spread_quantile, 0);
+  STEPOVER_CHECK_LE(floor_spread_quantile, 1);
+  STEPOVER_CHECK_GT(floor_spread_factor, 0);
   STEPOVER_CHECK_GT(patch_width_frac, 0);
   STEPOVER_CHECK_LE(patch_width_frac, 1);
   STEPOVER_CHECK_GT(patch_height_frac, 0);
@@ -53,6 +56,8 @@ nlohmann::json HsiSegmentationResult::Figures() const {
           {"SA", floor.saturation_mean},
           {"IA", floor.intensity_mean},
           {"floor_hue_defined", floor.hue_defined},
+          {"hue_threshold_deg", floor.hue_threshold},
+          {"saturation_threshold", floor.saturation_threshold},
           {"shadow_pixels", shadow_pixels},
           {"hue_undefined_pixels", hue_undefined_pixels}};
 }
@@ -369,7 +374,46 @@ FloorReference MeasureFloor(const HsiPlanes& hsi, const Means& m, const cv::Rect
   f.intensity_mean = isum / n;
   f.chroma = cv::Vec2d(rsum / n, gsum / n);
   f.hue_defined = f.saturation_mean >= o.min_saturation_for_hue;
+  f.hue_threshold = o.hue_threshold;
+  f.saturation_threshold = o.saturation_threshold;
+  if (o.floor_spread_quantile > 0 && patch.area() > 0) {
+    // F and G of the patch's own pixels, from their W means as Classify sees them.
+    std::vector<double> F, G;
+    F.reserve(patch.area()), G.reserve(patch.area());
+    const double cm = std::cos(Deg2Rad(f.hue_mean)), sm = std::sin(Deg2Rad(f.hue_mean));
+    for (int y = patch.y; y < patch.y + patch.height; ++y)
+      for (int x = patch.x; x < patch.x + patch.width; ++x) {
+        const double s_mean = m.sat.at<float>(y, x);
+        G.push_back(std::abs(s_mean - f.saturation_mean));
+        if (!f.hue_defined || s_mean < o.min_saturation_for_hue) continue;  // judged without hue
+        double d;
+        if (o.circular_hue) {
+          const double c = m.c.at<float>(y, x), sn = m.s.at<float>(y, x), norm = std::hypot(c, sn);
+          if (!(norm > 1e-6)) continue;
+          d = Rad2Deg(std::acos(std::clamp((c * cm + sn * sm) / norm, -1.0, 1.0)));
+        } else {
+          d = std::abs(m.h.at<float>(y, x) - f.hue_mean);
+        }
+        F.push_back(d);
+      }
+    auto quantile = [&](std::vector<double>& v) {
+      if (v.empty()) return 0.0;
+      const size_t k = std::min(v.size() - 1, static_cast<size_t>(o.floor_spread_quantile * (v.size() - 1) + 0.5));
+      std::nth_element(v.begin(), v.begin() + k, v.end());
+      return v[k];
+    };
+    f.hue_threshold = std::min(180.0, std::max(o.hue_threshold, o.floor_spread_factor * quantile(F)));
+    f.saturation_threshold = std::min(1.0, std::max(o.saturation_threshold, o.floor_spread_factor * quantile(G)));
+  }
   return f;
+}
+
+// The options with eq. 4's thresholds as the floor reference records them.
+HsiSegmentationOptions WithFloorThresholds(const HsiSegmentationOptions& o, const FloorReference& f) {
+  HsiSegmentationOptions out = o;
+  if (f.hue_threshold > 0) out.hue_threshold = f.hue_threshold;
+  if (f.saturation_threshold > 0) out.saturation_threshold = f.saturation_threshold;
+  return out;
 }
 
 // Eq. 4's hue test, F >= hue_threshold, for the circular mean hue (c, s) of a pixel. F is
@@ -446,8 +490,9 @@ struct FastClassify {
 // squares compared), lies clear of HueTest's margins (1e-5, widened by 2e-6). The others
 // (hue undefined, a flat mean hue, a cosine near a margin) go through the rule itself, and
 // every obstacle pixel through the shadow rule.
-cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& o, int* shadow_pixels,
+cv::Mat Classify(const Means& m, const FloorReference& f, const HsiSegmentationOptions& options, int* shadow_pixels,
                  int* hue_undefined_pixels) {
+  const HsiSegmentationOptions o = WithFloorThresholds(options, f);
   cv::Mat obst(m.sat.size(), CV_8U, cv::Scalar(0));
   *shadow_pixels = 0;
   *hue_undefined_pixels = 0;
@@ -820,12 +865,25 @@ HsiSegmentationResult SegmentObstacleFreePatch(const cv::Mat& bgr, const HsiSegm
                                                const StereoCalib* calib, double max_fraction,
                                                HsiSegmentationResult* first, bool* moved) {
   if (moved) *moved = false;
-  HsiSegmentationResult r = SegmentObstacle(bgr, options, calib);
+  // The fixed thresholds first; the floor's spread (floor_spread_quantile) only when no
+  // patch gives a mask that leaves it.
+  HsiSegmentationOptions fixed = options;
+  fixed.floor_spread_quantile = 0;
+  HsiSegmentationResult r = SegmentObstacle(bgr, fixed, calib);
   if (max_fraction <= 0 || !HoldsFloorPatch(r, max_fraction)) return r;
   const cv::Rect p = r.floor.patch;
-  for (const int x : {0, bgr.cols - p.width}) {
-    HsiSegmentationOptions o = options;
-    o.patch_x = x, o.patch_y = p.y, o.patch_width = p.width, o.patch_height = p.height;
+  std::vector<HsiSegmentationOptions> tries;
+  for (const bool spread : {false, true}) {
+    if (spread && !(options.floor_spread_quantile > 0)) break;
+    HsiSegmentationOptions base = spread ? options : fixed;
+    if (spread) tries.push_back(base);  // the options' own patch
+    for (const int x : {0, bgr.cols - p.width}) {
+      HsiSegmentationOptions o = base;
+      o.patch_x = x, o.patch_y = p.y, o.patch_width = p.width, o.patch_height = p.height;
+      tries.push_back(o);
+    }
+  }
+  for (const HsiSegmentationOptions& o : tries) {
     HsiSegmentationResult alt = SegmentObstacle(bgr, o, calib);
     if (alt.found && !HoldsFloorPatch(alt, max_fraction)) {
       if (first) *first = std::move(r);

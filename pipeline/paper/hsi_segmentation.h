@@ -27,6 +27,14 @@ struct HsiSegmentationOptions {
   // Thresholds of eq. 4: hue difference HT (degrees) and saturation difference ST.
   double hue_threshold = 20.0;
   double saturation_threshold = 0.08;
+  // Eq. 4's thresholds, at least the floor's own spread (0 = off, the paper's fixed HT and
+  // ST): raised to `floor_spread_factor` times the `floor_spread_quantile` quantile of F
+  // and of G over the reference patch's own pixels (their W means, as every pixel is
+  // judged). A floor whose 4 x 4 means vary more than HT (noise in dim light, a patterned
+  // floor) would otherwise differ from its own reference. FloorReference records the
+  // thresholds used.
+  double floor_spread_quantile = 0;
+  double floor_spread_factor = 1.0;
   // Open point 1: hue is an angle. true: circular means (of unit hue vectors) and
   // circular differences (350 deg apart = 10 deg); false: the paper's literal |h - HA|.
   bool circular_hue = true;
@@ -71,6 +79,9 @@ struct FloorReference {
   double intensity_mean = 0;   // IA (for the low-saturation and shadow rules), [0,1]
   cv::Vec2d chroma{1.0 / 3, 1.0 / 3};  // mean normalised (r, g)
   bool hue_defined = true;     // SA >= min_saturation_for_hue
+  // The thresholds eq. 4 uses with this reference (HsiSegmentationOptions's, or raised
+  // to the patch's spread); 0: the options' own.
+  double hue_threshold = 0, saturation_threshold = 0;
 };
 
 struct HsiSegmentationResult {
@@ -137,7 +148,10 @@ bool HoldsFloorPatch(const HsiSegmentationResult& r, double max_fraction);
 // (HoldsFloorPatch) is redone from a patch of the same size in the bottom-left, then
 // bottom-right, corner; the first that leaves its own patch is returned and the one from
 // the options' patch goes to *first (when given; `*moved` says so). With none, the
-// options' patch's stands. max_fraction <= 0: SegmentObstacle alone.
+// options' patch's stands. max_fraction <= 0: SegmentObstacle alone. The options'
+// floor_spread_quantile applies only after that: when every patch's mask holds it, the
+// three patches are tried again with thresholds raised to the floor's spread (the floor
+// differs from its own reference by more than HT or ST).
 HsiSegmentationResult SegmentObstacleFreePatch(const cv::Mat& bgr, const HsiSegmentationOptions& options,
                                                const StereoCalib* calib, double max_fraction,
                                                HsiSegmentationResult* first = nullptr, bool* moved = nullptr);

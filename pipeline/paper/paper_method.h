@@ -46,6 +46,18 @@ struct PaperOptions {
     growing.outlier_radius = 7;
     growing.subpixel_steps = 4;
     extents.trim_fraction = 0.01;
+    // When every floor patch's mask holds its patch (the floor differs from its own
+    // reference: noise or texture spreads its 4 x 4 means past HT or ST), the patches are
+    // tried again with eq. 4's thresholds at least 1.5 times the patch's own 95 % quantile
+    // of F and G (hsi_segmentation.h floor_spread_quantile, SegmentObstacleFreePatch).
+    // Broad sweep, against none (axis-runs by > 3 mm): tune 6 better, 0 worse (r473 L 1895
+    // -> 15 mm, r428 W 518 -> 10 mm), one more pair detected. Always on instead of as the
+    // last resort: tune 17 better, 10 worse, and r062 lost (its patch, half shadow, spreads
+    // too); 0.99 x 1, 0.99 x 1.5 and caps at twice HT and ST were worse in the envelope.
+    // Test half, run once after the choice: 3 better, 0 worse (r102 L 2783 -> 93 mm), L / W
+    // / H p95 586 / 344 / 100 -> 270 / 186 / 75 mm; two wild pairs now "no obstacle".
+    segmentation.floor_spread_quantile = 0.95;
+    segmentation.floor_spread_factor = 1.5;
   }
   HsiSegmentationOptions segmentation;
   // The paper's reference patch is obstacle-free floor: a left mask holding more than this

@@ -162,6 +162,41 @@ TEST(PaperMethod, AReferencePatchThatIsNotFloorIsMoved) {
   }
 }
 
+// The broad sweep's tune pair r473: a green checkered box on asphalt, read noise 6 DN.
+// The floor's 4 x 4 means vary by more than HT and ST, so every floor patch differs from
+// itself: each patch's mask holds it (IoU below 0.1) and the extents are metres off. With
+// the thresholds raised to the patch's spread (floor_spread_quantile; here the hue's
+// spread reaches 180 deg: the grey floor's hue is noise, and saturation alone decides),
+// the box is found.
+TEST(PaperMethod, AFloorThatDiffersFromItsOwnPatchRaisesTheThresholds) {
+  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.1, 0.6, 0.15], "texture": {"contrast": 0.25968037118721776, "rotation": 0.0, "scale": 0.015495126157888573, "type": "checker"}}, "position": [1.1490481353158803, 0.03571106708246917], "size": [0.28561678079198927, 0.28318979663500715, 0.14029290558812887], "yaw": 51.50370587263305}], "camera": {"baseline": 0.06940388967855908, "cx": 639.5, "cy": 359.5, "fx": 1000.0, "fy": 1000.0, "height": 720, "pitch": 24.275931480044868, "position": [0.0, 0.0, 0.5621752902134581], "roll": -1.6757240879488595, "width": 1280, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.62, 0.62, 0.62], "texture": {"contrast": 0.5, "path": "textures/asphalt.png", "rotation": 71.0, "scale": 0.5095385099065044, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.38257557950136656}, "sun": {"angular_diameter": 0.5, "azimuth": 333.93336142323534, "color": [1.0, 0.97, 0.92], "elevation": 19.41361072193758, "irradiance": 4.182990064149571}}, "name": "broad_0_r473", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 2440331468, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 1.0, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 4000.0, "read_sigma": 6.110814760632273}, "right_gain": 1.0}})json");
+  const render::StereoPair p =
+      Render(render::ParseScene(j, "(broad_0_r473)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
+  const cv::Mat truth = GtMask(p.mask_left);
+  const auto& b = p.truth.at("boxes").at(0);
+  PaperOptions fixed;
+  fixed.segmentation.floor_spread_quantile = 0;
+  PaperDetails d0, d1;
+  const Measurement m0 = MeasurePaper(ToInput(p), fixed, &d0);
+  const Measurement m1 = MeasurePaper(ToInput(p), PaperOptions{}, &d1);
+  const double iou0 = IoU(d0.seg_left.mask, truth), iou1 = IoU(d1.seg_left.mask, truth);
+  std::printf("r473: IoU %.3f -> %.3f, thresholds %.1f deg / %.3f\n", iou0, iou1, d1.seg_left.floor.hue_threshold,
+              d1.seg_left.floor.saturation_threshold);
+  EXPECT_LT(iou0, 0.1);
+  EXPECT_GT(iou1, 0.7);
+  EXPECT_GT(d1.seg_left.floor.hue_threshold, PaperOptions{}.segmentation.hue_threshold);
+  ASSERT_EQ(m1.obstacles.size(), 1u);
+  for (const char* k : {"length", "width"}) {
+    const double want = b.at(k).get<double>();
+    const double got = std::string(k) == "length" ? m1.obstacles[0].length : m1.obstacles[0].width;
+    EXPECT_NEAR(got, want, 0.1 * want) << k;
+  }
+  EXPECT_NEAR(m1.obstacles[0].height, b.at("height").get<double>(), 0.05 * b.at("height").get<double>());
+  if (!m0.obstacles.empty()) {
+    EXPECT_GT(std::abs(m0.obstacles[0].length - b.at("length").get<double>()), 0.5);
+  }
+}
+
 // `stepover measure` on a rendered folder: measurement.json as the contract says; bad
 // input exits 2 with a message naming the file.
 TEST(PaperMethod, MeasureCli) {
