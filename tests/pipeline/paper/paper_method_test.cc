@@ -135,30 +135,44 @@ TEST(PaperMethod, GreyOnGreyIsDocumentedNotCrashing) {
   }
 }
 
+// A broad-sweep pair (its scene as truth.json records it) measured without a rule and
+// with the default options: the masks' IoU against the rendered mask, both measurements.
+struct WithAndWithout {
+  render::StereoPair pair;
+  PaperDetails d0, d1;
+  Measurement m0, m1;
+  double iou0 = 0, iou1 = 0;
+  double Truth(const char* axis) const { return pair.truth.at("boxes").at(0).at(axis).get<double>(); }
+};
+WithAndWithout MeasureWithAndWithout(const char* scene_json, const PaperOptions& without) {
+  const nlohmann::json j = nlohmann::json::parse(scene_json);
+  WithAndWithout r;
+  r.pair = Render(render::ParseScene(j, "(" + j.at("name").get<std::string>() + ")",
+                                     std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
+  const cv::Mat truth = GtMask(r.pair.mask_left);
+  r.m0 = MeasurePaper(ToInput(r.pair), without, &r.d0);
+  r.m1 = MeasurePaper(ToInput(r.pair), PaperOptions{}, &r.d1);
+  r.iou0 = IoU(r.d0.seg_left.mask, truth), r.iou1 = IoU(r.d1.seg_left.mask, truth);
+  std::printf("%s: IoU %.3f -> %.3f\n", j.at("name").get<std::string>().c_str(), r.iou0, r.iou1);
+  return r;
+}
+
 // The broad sweep's tune pair r062: a purple checkered box on gravel under a low sun
-// (12.5 deg). The mask from the bottom-centre floor patch holds the patch and misses the box (IoU 0.02; the width 201 mm off). The patch from a bottom corner
+// (12.5 deg). The mask from the bottom-centre floor patch holds the patch and misses the
+// box (IoU 0.02; the width 201 mm off). The patch from a bottom corner
 // (PaperOptions::seg_max_patch_fraction) is obstacle-free floor, and the box is found.
 TEST(PaperMethod, AReferencePatchThatIsNotFloorIsMoved) {
-  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.45, 0.1, 0.55], "texture": {"contrast": 0.3038559465037757, "rotation": 0.0, "scale": 0.031743664855648404, "type": "checker"}}, "position": [0.3879589507445833, 0.014815473576208577], "size": [0.05198639029469215, 0.1340144882631749, 0.08834533982111423], "yaw": -10.132562421639847}], "camera": {"baseline": 0.09726311807553593, "cx": 319.5, "cy": 239.5, "fx": 480.0, "fy": 480.0, "height": 480, "pitch": 39.73365006385167, "position": [0.0, 0.0, 0.7632288993871341], "roll": 0.25789211123492173, "width": 640, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.85, 0.85, 0.83], "texture": {"contrast": 0.5, "path": "textures/gravel.png", "rotation": 38.0, "scale": 0.7941603179888237, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.05479525682905227}, "sun": {"angular_diameter": 0.5, "azimuth": 159.5444467714134, "color": [1.0, 0.97, 0.92], "elevation": 12.501626401341634, "irradiance": 3.163585055359652}}, "name": "broad_0_r062", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 253059015, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 2.6, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.4796703328861991}, "right_gain": 1.0}})json");
-  const render::StereoPair p =
-      Render(render::ParseScene(j, "(broad_0_r062)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
-  const cv::Mat truth = GtMask(p.mask_left);
-  const auto& b = p.truth.at("boxes").at(0);
   PaperOptions literal;
   literal.seg_max_patch_fraction = 0;
-  PaperDetails d0, d1;
-  const Measurement m0 = MeasurePaper(ToInput(p), literal, &d0);
-  const Measurement m1 = MeasurePaper(ToInput(p), PaperOptions{}, &d1);
-  const double iou0 = IoU(d0.seg_left.mask, truth), iou1 = IoU(d1.seg_left.mask, truth);
-  std::printf("r062: IoU %.3f -> %.3f\n", iou0, iou1);
-  EXPECT_LT(iou0, 0.2);
-  EXPECT_GT(iou1, 0.8);
-  EXPECT_TRUE(m1.stages.front().figures.value("patch_moved", false));
-  ASSERT_EQ(m1.obstacles.size(), 1u);
-  EXPECT_NEAR(m1.obstacles[0].width, b.at("width").get<double>(), 0.2 * b.at("width").get<double>());
-  EXPECT_NEAR(m1.obstacles[0].height, b.at("height").get<double>(), 0.05 * b.at("height").get<double>());
-  if (!m0.obstacles.empty()) {
-    EXPECT_GT(std::abs(m0.obstacles[0].width - b.at("width").get<double>()), 0.1);
+  const WithAndWithout r = MeasureWithAndWithout(R"json({"boxes": [{"material": {"color": [0.45, 0.1, 0.55], "texture": {"contrast": 0.3038559465037757, "rotation": 0.0, "scale": 0.031743664855648404, "type": "checker"}}, "position": [0.3879589507445833, 0.014815473576208577], "size": [0.05198639029469215, 0.1340144882631749, 0.08834533982111423], "yaw": -10.132562421639847}], "camera": {"baseline": 0.09726311807553593, "cx": 319.5, "cy": 239.5, "fx": 480.0, "fy": 480.0, "height": 480, "pitch": 39.73365006385167, "position": [0.0, 0.0, 0.7632288993871341], "roll": 0.25789211123492173, "width": 640, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.85, 0.85, 0.83], "texture": {"contrast": 0.5, "path": "textures/gravel.png", "rotation": 38.0, "scale": 0.7941603179888237, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.05479525682905227}, "sun": {"angular_diameter": 0.5, "azimuth": 159.5444467714134, "color": [1.0, 0.97, 0.92], "elevation": 12.501626401341634, "irradiance": 3.163585055359652}}, "name": "broad_0_r062", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 253059015, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 2.6, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 0.0, "read_sigma": 0.4796703328861991}, "right_gain": 1.0}})json", literal);
+  EXPECT_LT(r.iou0, 0.2);
+  EXPECT_GT(r.iou1, 0.8);
+  EXPECT_TRUE(r.m1.stages.front().figures.value("patch_moved", false));
+  ASSERT_EQ(r.m1.obstacles.size(), 1u);
+  EXPECT_NEAR(r.m1.obstacles[0].width, r.Truth("width"), 0.2 * r.Truth("width"));
+  EXPECT_NEAR(r.m1.obstacles[0].height, r.Truth("height"), 0.05 * r.Truth("height"));
+  if (!r.m0.obstacles.empty()) {
+    EXPECT_GT(std::abs(r.m0.obstacles[0].width - r.Truth("width")), 0.1);
   }
 }
 
@@ -169,31 +183,18 @@ TEST(PaperMethod, AReferencePatchThatIsNotFloorIsMoved) {
 // spread reaches 180 deg: the grey floor's hue is noise, and saturation alone decides),
 // the box is found.
 TEST(PaperMethod, AFloorThatDiffersFromItsOwnPatchRaisesTheThresholds) {
-  const nlohmann::json j = nlohmann::json::parse(R"json({"boxes": [{"material": {"color": [0.1, 0.6, 0.15], "texture": {"contrast": 0.25968037118721776, "rotation": 0.0, "scale": 0.015495126157888573, "type": "checker"}}, "position": [1.1490481353158803, 0.03571106708246917], "size": [0.28561678079198927, 0.28318979663500715, 0.14029290558812887], "yaw": 51.50370587263305}], "camera": {"baseline": 0.06940388967855908, "cx": 639.5, "cy": 359.5, "fx": 1000.0, "fy": 1000.0, "height": 720, "pitch": 24.275931480044868, "position": [0.0, 0.0, 0.5621752902134581], "roll": -1.6757240879488595, "width": 1280, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.62, 0.62, 0.62], "texture": {"contrast": 0.5, "path": "textures/asphalt.png", "rotation": 71.0, "scale": 0.5095385099065044, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.38257557950136656}, "sun": {"angular_diameter": 0.5, "azimuth": 333.93336142323534, "color": [1.0, 0.97, 0.92], "elevation": 19.41361072193758, "irradiance": 4.182990064149571}}, "name": "broad_0_r473", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 2440331468, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 1.0, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 4000.0, "read_sigma": 6.110814760632273}, "right_gain": 1.0}})json");
-  const render::StereoPair p =
-      Render(render::ParseScene(j, "(broad_0_r473)", std::string(STEPOVER_SOURCE_DIR) + "/scenes"));
-  const cv::Mat truth = GtMask(p.mask_left);
-  const auto& b = p.truth.at("boxes").at(0);
   PaperOptions fixed;
   fixed.segmentation.floor_spread_quantile = 0;
-  PaperDetails d0, d1;
-  const Measurement m0 = MeasurePaper(ToInput(p), fixed, &d0);
-  const Measurement m1 = MeasurePaper(ToInput(p), PaperOptions{}, &d1);
-  const double iou0 = IoU(d0.seg_left.mask, truth), iou1 = IoU(d1.seg_left.mask, truth);
-  std::printf("r473: IoU %.3f -> %.3f, thresholds %.1f deg / %.3f\n", iou0, iou1, d1.seg_left.floor.hue_threshold,
-              d1.seg_left.floor.saturation_threshold);
-  EXPECT_LT(iou0, 0.1);
-  EXPECT_GT(iou1, 0.7);
-  EXPECT_GT(d1.seg_left.floor.hue_threshold, PaperOptions{}.segmentation.hue_threshold);
-  ASSERT_EQ(m1.obstacles.size(), 1u);
-  for (const char* k : {"length", "width"}) {
-    const double want = b.at(k).get<double>();
-    const double got = std::string(k) == "length" ? m1.obstacles[0].length : m1.obstacles[0].width;
-    EXPECT_NEAR(got, want, 0.1 * want) << k;
-  }
-  EXPECT_NEAR(m1.obstacles[0].height, b.at("height").get<double>(), 0.05 * b.at("height").get<double>());
-  if (!m0.obstacles.empty()) {
-    EXPECT_GT(std::abs(m0.obstacles[0].length - b.at("length").get<double>()), 0.5);
+  const WithAndWithout r = MeasureWithAndWithout(R"json({"boxes": [{"material": {"color": [0.1, 0.6, 0.15], "texture": {"contrast": 0.25968037118721776, "rotation": 0.0, "scale": 0.015495126157888573, "type": "checker"}}, "position": [1.1490481353158803, 0.03571106708246917], "size": [0.28561678079198927, 0.28318979663500715, 0.14029290558812887], "yaw": 51.50370587263305}], "camera": {"baseline": 0.06940388967855908, "cx": 639.5, "cy": 359.5, "fx": 1000.0, "fy": 1000.0, "height": 720, "pitch": 24.275931480044868, "position": [0.0, 0.0, 0.5621752902134581], "roll": -1.6757240879488595, "width": 1280, "yaw": 0.0}, "floor": {"center": [0.0, 0.0], "material": {"color": [0.62, 0.62, 0.62], "texture": {"contrast": 0.5, "path": "textures/asphalt.png", "rotation": 71.0, "scale": 0.5095385099065044, "type": "image"}}, "size": [12.0, 12.0]}, "lights": {"ambient": {"color": [0.9, 0.95, 1.0], "radiance": 0.38257557950136656}, "sun": {"angular_diameter": 0.5, "azimuth": 333.93336142323534, "color": [1.0, 0.97, 0.92], "elevation": 19.41361072193758, "irradiance": 4.182990064149571}}, "name": "broad_0_r473", "prior": {"baseline_sigma_rel": 0.0, "camera_height_sigma": 0.0, "focal_sigma_rel": 0.0, "pitch_sigma": 0.0, "roll_sigma": 0.0}, "render": {"shadow_rays": 4, "spp": 4, "tile": 16}, "robot": {"clearance": 0.02, "foot_length": 0.12, "max_step_height": 0.15, "max_step_length": 0.3}, "seed": 2440331468, "sensor": {"bit_depth": 8, "blur_sigma": 0.0, "exposure": 1.0, "gamma": "srgb", "jpeg_quality": 0, "noise": {"full_well": 4000.0, "read_sigma": 6.110814760632273}, "right_gain": 1.0}})json", fixed);
+  EXPECT_LT(r.iou0, 0.1);
+  EXPECT_GT(r.iou1, 0.7);
+  EXPECT_GT(r.d1.seg_left.floor.hue_threshold, PaperOptions{}.segmentation.hue_threshold);
+  ASSERT_EQ(r.m1.obstacles.size(), 1u);
+  EXPECT_NEAR(r.m1.obstacles[0].length, r.Truth("length"), 0.1 * r.Truth("length"));
+  EXPECT_NEAR(r.m1.obstacles[0].width, r.Truth("width"), 0.1 * r.Truth("width"));
+  EXPECT_NEAR(r.m1.obstacles[0].height, r.Truth("height"), 0.05 * r.Truth("height"));
+  if (!r.m0.obstacles.empty()) {
+    EXPECT_GT(std::abs(r.m0.obstacles[0].length - r.Truth("length")), 0.5);
   }
 }
 
