@@ -11,14 +11,18 @@ import csv
 import sys
 
 
-def p95(xs):
+def quantile(xs, q):
     xs = sorted(xs)
     if not xs:
         return float("nan")
-    k = 0.95 * (len(xs) - 1)
+    k = q * (len(xs) - 1)
     lo = int(k)
     hi = min(lo + 1, len(xs) - 1)
     return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
+
+
+def p95(xs):
+    return quantile(xs, 0.95)
 
 
 def truthy(v):

@@ -5,7 +5,7 @@
   scripts/paper_limits.py DIR [DIR ...]
 
 Per folder: the paper method's runs in issue 12's envelope (saturated box colour, textured
-box, at most 0.8 m ahead: eval/bounds/goals.json), detected and |error| p95 per axis (% of
+box, at most 0.8 m ahead: the "where" of eval/bounds/goals.json's paper detection bound), detected and |error| p95 per axis (% of
 the true extent, detected runs); then every run by kind of box (the envelope, saturated
 plain, saturated textured beyond 0.8 m, muted, grey): runs, detected, masks with IoU below
 0.5, |error| median and p95 per axis (%), the stages the undetected stopped at; then the
@@ -13,28 +13,37 @@ envelope's runs with a mask of IoU >= 0.5, split at 10 SIFT matches after RANSAC
 Medians and p95 interpolate linearly (as numpy and scripts/accuracy_table.py)."""
 import collections
 import csv
+import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from accuracy_table import truthy  # noqa: E402
+from accuracy_table import quantile, truthy  # noqa: E402
 
 AXES = ("length", "width", "height")
+GOALS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "eval", "bounds", "goals.json")
 
 
-def quantile(xs, q):
-    xs = sorted(xs)
-    if not xs:
-        return float("nan")
-    k = q * (len(xs) - 1)
-    lo = int(k)
-    hi = min(lo + 1, len(xs) - 1)
-    return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
+def envelope_where():
+    """The paper method's envelope as the goals define it: the "where" of its detection bound."""
+    with open(GOALS) as f:
+        bounds = json.load(f)["bounds"]
+    return next(b["where"] for b in bounds if b["method"] == "paper" and b["metric"] == "detection_rate")
+
+
+ENVELOPE = envelope_where()
 
 
 def in_envelope(r):
-    return (r["box_colour"].startswith("sat_") and r["box_texture"] != "plain"
-            and float(r["boxes[0].position[0]"]) <= 0.8)
+    """A row inside ENVELOPE: each key's value one of the listed, or within [lo, hi] for numbers."""
+    for key, allowed in ENVELOPE.items():
+        v = r[key]
+        if isinstance(allowed[0], str):
+            if v not in allowed:
+                return False
+        elif not allowed[0] <= float(v) <= allowed[1]:
+            return False
+    return True
 
 
 def kind(r):

@@ -872,17 +872,18 @@ HsiSegmentationResult SegmentObstacleFreePatch(const cv::Mat& bgr, const HsiSegm
   HsiSegmentationResult r = SegmentObstacle(bgr, fixed, calib);
   if (max_fraction <= 0 || !HoldsFloorPatch(r, max_fraction)) return r;
   const cv::Rect p = r.floor.patch;
+  // The bottom-left and bottom-right patches of `base`, after `base`'s own when asked.
   std::vector<HsiSegmentationOptions> tries;
-  for (const bool spread : {false, true}) {
-    if (spread && !(options.floor_spread_quantile > 0)) break;
-    HsiSegmentationOptions base = spread ? options : fixed;
-    if (spread) tries.push_back(base);  // the options' own patch
+  auto add = [&](const HsiSegmentationOptions& base, bool own_patch) {
+    if (own_patch) tries.push_back(base);
     for (const int x : {0, bgr.cols - p.width}) {
       HsiSegmentationOptions o = base;
       o.patch_x = x, o.patch_y = p.y, o.patch_width = p.width, o.patch_height = p.height;
       tries.push_back(o);
     }
-  }
+  };
+  add(fixed, false);
+  if (options.floor_spread_quantile > 0) add(options, true);
   for (const HsiSegmentationOptions& o : tries) {
     HsiSegmentationResult alt = SegmentObstacle(bgr, o, calib);
     if (alt.found && !HoldsFloorPatch(alt, max_fraction)) {
