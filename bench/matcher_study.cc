@@ -5,6 +5,7 @@
 //   matcher_study --dataset DIR --sweep SWEEP.json [--split tune|test] [--first N]
 //                 [--variants a,b,...] [--by factor,...] [--threads N]
 // Prints a Markdown table per grouping factor.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -42,19 +43,32 @@ struct Variant {
   std::string name;
   pipeline::SgbmOptions o;
   double scale = 1.0;  // match at this fraction of the resolution
+  bool upside_down = false;  // match the pair turned upside down (and turn the disparity back)
 };
 
 std::vector<Variant> Variants() {
   std::vector<Variant> v;
-  auto add = [&](const std::string& name, auto&& f, double scale = 1.0) {
+  auto add = [&](const std::string& name, auto&& f, double scale = 1.0, bool upside_down = false) {
     Variant x;
     x.name = name;
     f(x.o);
     x.scale = scale;
+    x.upside_down = upside_down;
     v.push_back(x);
   };
   add("current", [](pipeline::SgbmOptions&) {});
   add("norefine", [](pipeline::SgbmOptions& o) { o.refine_radius = 0; });
+  // MODE_SGBM's one pass aggregates from above only: on a floor, whose disparity grows down
+  // the image, that biases it (the "floor bias" column); upside down, the other way.
+  add("norefine_upside_down", [](pipeline::SgbmOptions& o) { o.refine_radius = 0; }, 1.0, true);
+  add("norefine_hh", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.mode = "hh";
+  });
+  add("norefine_3way", [](pipeline::SgbmOptions& o) {
+    o.refine_radius = 0;
+    o.mode = "3way";
+  });
   add("fill", [](pipeline::SgbmOptions& o) {
     o.refine_radius = 0;
     o.uniqueness_ratio = 0;
@@ -103,12 +117,19 @@ std::vector<Variant> Variants() {
 
 struct Acc {
   double n = 0, box_cov = 0, box_epe = 0, box_bad1 = 0, floor_cov = 0, floor_epe = 0, floor_bad1 = 0, ms = 0;
-  double box_n = 0, floor_n = 0;
+  double box_n = 0, floor_n = 0, floor_bias = 0;
 };
 
 struct Region {
   double px = 0, covered = 0, abs = 0, bad1 = 0;
+  std::vector<float> signed_err;  // matched minus true (px)
 };
+
+// The median of v (upper median; v is reordered).
+double Median(std::vector<float>* v) {
+  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
+  return (*v)[v->size() / 2];
+}
 
 }  // namespace
 
@@ -182,7 +203,14 @@ int main(int argc, char** argv) {
       var.o.num_disparities = ndisp;
       cv::Mat disp;
       double ms = 0;
-      if (var.scale == 1.0) {
+      if (var.upside_down) {
+        cv::Mat lf, rf;
+        cv::flip(left, lf, 0);
+        cv::flip(right, rf, 0);
+        const pipeline::SgbmResult r = pipeline::ComputeSgbmDisparity(lf, rf, cv::Mat(), var.o);
+        cv::flip(r.disparity, disp, 0);
+        ms = r.ms;
+      } else if (var.scale == 1.0) {
         const pipeline::SgbmResult r = pipeline::ComputeSgbmDisparity(left, right, cv::Mat(), var.o);
         disp = r.disparity;
         ms = r.ms;
@@ -210,7 +238,9 @@ int main(int argc, char** argv) {
           r.covered += 1;
           r.abs += std::abs(d - g);
           r.bad1 += std::abs(d - g) > 1.0;
+          if (!inb) r.signed_err.push_back(d - g);
         }
+      const double floor_bias = rf.signed_err.empty() ? 0.0 : Median(&rf.signed_err);
       std::lock_guard<std::mutex> lock(mu);
       for (const auto& key : keys) {
         Acc& a = acc[vi][key];
@@ -224,7 +254,8 @@ int main(int argc, char** argv) {
         if (rf.px > 0) {
           a.floor_n += 1;
           a.floor_cov += rf.covered / rf.px;
-          if (rf.covered > 0) a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered;
+          if (rf.covered > 0)
+            a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered, a.floor_bias += floor_bias;
         }
       }
     }
@@ -233,7 +264,8 @@ int main(int argc, char** argv) {
               split.empty() ? "" : (split + " half, ").c_str(), items.size());
   std::printf("%s\n\n", ToMarkdown(CurrentEnvironment(limit.threads())).c_str());
   std::printf("Per pair means: coverage = matched / ground-truth pixels; EPE (px) and bad-1 (%%) over the matched ones. "
-              "Box: the true box's pixels; floor: the floor within 0.75 box sizes of its bounding box.\n\n");
+              "Box: the true box's pixels; floor: the floor within 0.75 box sizes of its bounding box. Floor bias: "
+              "the median of matched minus true disparity over the floor's matched pixels (px).\n\n");
   std::vector<std::string> all_keys = {"all"};
   {
     std::map<std::string, int> seen;
@@ -243,18 +275,18 @@ int main(int argc, char** argv) {
       if (k != "all") all_keys.push_back(k);
   }
   for (const auto& key : all_keys) {
-    std::printf("## %s\n\n| variant | n | box coverage | box EPE | box bad-1 %% | floor coverage | floor EPE | floor bad-1 %% | ms |\n"
-                "|---|---|---|---|---|---|---|---|---|\n",
+    std::printf("## %s\n\n| variant | n | box coverage | box EPE | box bad-1 %% | floor coverage | floor EPE | floor bad-1 %% | "
+                "floor bias | ms |\n|---|---|---|---|---|---|---|---|---|---|\n",
                 key.c_str());
     for (size_t vi = 0; vi < variants.size(); ++vi) {
       auto it = acc[vi].find(key);
       if (it == acc[vi].end()) continue;
       const Acc& a = it->second;
-      std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %.0f |\n", variants[vi].name.c_str(), a.n,
-                  a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),
+      std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %+.3f | %.0f |\n", variants[vi].name.c_str(),
+                  a.n, a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),
                   100 * a.box_bad1 / std::max(1.0, a.box_n), a.floor_cov / std::max(1.0, a.floor_n),
                   a.floor_epe / std::max(1.0, a.floor_n), 100 * a.floor_bad1 / std::max(1.0, a.floor_n),
-                  a.ms / std::max(1.0, a.n));
+                  a.floor_bias / std::max(1.0, a.floor_n), a.ms / std::max(1.0, a.n));
     }
     std::printf("\n");
   }
