@@ -117,7 +117,8 @@ std::vector<Variant> Variants() {
 
 struct Acc {
   double n = 0, box_cov = 0, box_epe = 0, box_bad1 = 0, floor_cov = 0, floor_epe = 0, floor_bad1 = 0, ms = 0;
-  double box_n = 0, floor_n = 0, floor_bias = 0;
+  double box_n = 0, floor_n = 0;
+  std::vector<float> floor_bias;  // each pair's
 };
 
 struct Region {
@@ -255,7 +256,7 @@ int main(int argc, char** argv) {
           a.floor_n += 1;
           a.floor_cov += rf.covered / rf.px;
           if (rf.covered > 0)
-            a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered, a.floor_bias += floor_bias;
+            a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered, a.floor_bias.push_back(floor_bias);
         }
       }
     }
@@ -265,7 +266,8 @@ int main(int argc, char** argv) {
   std::printf("%s\n\n", ToMarkdown(CurrentEnvironment(limit.threads())).c_str());
   std::printf("Per pair means: coverage = matched / ground-truth pixels; EPE (px) and bad-1 (%%) over the matched ones. "
               "Box: the true box's pixels; floor: the floor within 0.75 box sizes of its bounding box. Floor bias: "
-              "the median of matched minus true disparity over the floor's matched pixels (px).\n\n");
+              "each pair's median of matched minus true disparity over the floor's matched pixels (px), its median "
+              "over the pairs (a few pairs' gross mismatches would dominate a mean).\n\n");
   std::vector<std::string> all_keys = {"all"};
   {
     std::map<std::string, int> seen;
@@ -281,12 +283,13 @@ int main(int argc, char** argv) {
     for (size_t vi = 0; vi < variants.size(); ++vi) {
       auto it = acc[vi].find(key);
       if (it == acc[vi].end()) continue;
-      const Acc& a = it->second;
+      Acc& a = it->second;
+      const double bias = a.floor_bias.empty() ? NAN : Median(&a.floor_bias);
       std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %+.3f | %.0f |\n", variants[vi].name.c_str(),
                   a.n, a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),
                   100 * a.box_bad1 / std::max(1.0, a.box_n), a.floor_cov / std::max(1.0, a.floor_n),
                   a.floor_epe / std::max(1.0, a.floor_n), 100 * a.floor_bad1 / std::max(1.0, a.floor_n),
-                  a.floor_bias / std::max(1.0, a.floor_n), a.ms / std::max(1.0, a.n));
+                  bias, a.ms / std::max(1.0, a.n));
     }
     std::printf("\n");
   }
