@@ -12,7 +12,8 @@ width, by whether the miss is beyond 2 sigma and by the box's dense-disparity co
 (10 %) and segmentation IoU (0.5); the scale of the sigmas that would put 93 % within 2 sigma,
 the ratio of the 93rd to the 80th percentile of |error| / sigma (no scale meets both coverage
 goals above 2), and the coverage by quarter of sigma;
-and, where runs.csv has floor_source and prior, the 2-sigma coverage by both. Tabulates
+the runs the unrefined fallback measured against the others (where runs.csv has
+ms_refined_attempt); and, where runs.csv has floor_source and prior, the 2-sigma coverage by both. Tabulates
 results/accuracy.md's figures on collapsed fits and on the misses."""
 import argparse
 import csv
@@ -87,6 +88,23 @@ def classes(R):
         print(f"    by quarter of sigma, within 1 / 2 sigma: " + ", ".join(
             f"{100 * sum(z(r, ax) <= 1 for r in g) / len(g):.0f} / {100 * sum(z(r, ax) <= 2 for r in g) / len(g):.0f} %"
             for g in quarters if g))
+    if R and "ms_refined_attempt" in R[0]:
+        # The robust method's unrefined fallback (a refined_attempt stage: the refined
+        # disparities left no obstacle, SGBM's own sub-pixel ones measured).
+        def fallback(r):
+            return r["ms_refined_attempt"] not in ("", "0", "nan")
+
+        def larger(r):
+            return max(abs(float(r["err_length_mm"])), abs(float(r["err_width_mm"])))
+
+        for name, g in (("unrefined fallback", [r for r in R if fallback(r)]),
+                        ("refined", [r for r in R if not fallback(r)])):
+            if not g:
+                continue
+            m = sorted(larger(r) for r in g)
+            print(f"  {name}: {len(g)} runs, over 5 mm off on length or width {sum(x > 5 for x in m)}, median of "
+                  f"the larger miss {m[len(m) // 2]:.1f} mm; beyond 2 sigma L / W / H "
+                  + " / ".join(str(sum(z(r, ax) > 2 for r in g)) for ax in ("length", "width", "height")))
     if R and "floor_source" in R[0] and "prior" in R[0]:
         for src in ("fitted", "calib_updated", "calib"):
             for prior in ("exact", "typical", "poor"):
