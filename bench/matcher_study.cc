@@ -119,7 +119,7 @@ struct Acc {
   double n = 0, box_cov = 0, box_epe = 0, box_bad1 = 0, floor_cov = 0, floor_epe = 0, floor_bad1 = 0, ms = 0;
   double box_n = 0, floor_n = 0;
   std::vector<float> floor_bias;  // each pair's
-  double ring_n = 0, ring_fat = 0;
+  double ring_n = 0, ring_fat = 0, ring_far = 0;
 };
 
 struct Region {
@@ -232,7 +232,7 @@ int main(int argc, char** argv) {
         ms = r.ms;
       }
       Region rb, rf;
-      double ring_matched = 0, ring_fat = 0;
+      double ring_matched = 0, ring_fat = 0, ring_far = 0;
       for (int y = 0; y < disp.rows; ++y)
         for (int x = 0; x < disp.cols; ++x) {
           const bool inb = gt_box.at<uchar>(y, x), inf = gt_floor.at<uchar>(y, x);
@@ -246,7 +246,7 @@ int main(int argc, char** argv) {
           r.abs += std::abs(d - g);
           r.bad1 += std::abs(d - g) > 1.0;
           if (!inb) r.signed_err.push_back(d - g);
-          if (ring.at<uchar>(y, x)) ++ring_matched, ring_fat += d - g > 1.0f;
+          if (ring.at<uchar>(y, x)) ++ring_matched, ring_fat += d - g > 1.0f, ring_far += g - d > 1.0f;
         }
       const double floor_bias = rf.signed_err.empty() ? 0.0 : Median(&rf.signed_err);
       std::lock_guard<std::mutex> lock(mu);
@@ -259,7 +259,8 @@ int main(int argc, char** argv) {
           a.box_cov += rb.covered / rb.px;
           if (rb.covered > 0) a.box_epe += rb.abs / rb.covered, a.box_bad1 += rb.bad1 / rb.covered;
         }
-        if (ring_matched > 0) a.ring_n += 1, a.ring_fat += ring_fat / ring_matched;
+        if (ring_matched > 0)
+          a.ring_n += 1, a.ring_fat += ring_fat / ring_matched, a.ring_far += ring_far / ring_matched;
         if (rf.px > 0) {
           a.floor_n += 1;
           a.floor_cov += rf.covered / rf.px;
@@ -277,7 +278,8 @@ int main(int argc, char** argv) {
               "each pair's median of matched minus true disparity over the floor's matched pixels (px), its median "
               "over the pairs (a few pairs' gross mismatches would dominate a mean). Fattened: of the matched floor pixels "
               "within 8 px of the box, the share matched more than 1 px nearer than the truth (the box's disparity "
-              "spread over the floor beside it), per pair mean.\n\n");
+              "spread over the floor beside it), and, against it, the share matched more than 1 px farther (noise would "
+              "make the two alike); per pair means.\n\n");
   std::vector<std::string> all_keys = {"all"};
   {
     std::map<std::string, int> seen;
@@ -288,18 +290,20 @@ int main(int argc, char** argv) {
   }
   for (const auto& key : all_keys) {
     std::printf("## %s\n\n| variant | n | box coverage | box EPE | box bad-1 %% | floor coverage | floor EPE | floor bad-1 %% | "
-                "floor bias | fattened %% | ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+                "floor bias | fattened %% | farther %% | ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
                 key.c_str());
     for (size_t vi = 0; vi < variants.size(); ++vi) {
       auto it = acc[vi].find(key);
       if (it == acc[vi].end()) continue;
       Acc& a = it->second;
       const double bias = a.floor_bias.empty() ? NAN : Median(&a.floor_bias);
-      std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %+.3f | %.1f | %.0f |\n", variants[vi].name.c_str(),
+      std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %+.3f | %.1f | %.1f | %.0f |\n",
+                  variants[vi].name.c_str(),
                   a.n, a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),
                   100 * a.box_bad1 / std::max(1.0, a.box_n), a.floor_cov / std::max(1.0, a.floor_n),
                   a.floor_epe / std::max(1.0, a.floor_n), 100 * a.floor_bad1 / std::max(1.0, a.floor_n),
-                  bias, 100 * a.ring_fat / std::max(1.0, a.ring_n), a.ms / std::max(1.0, a.n));
+                  bias, 100 * a.ring_fat / std::max(1.0, a.ring_n), 100 * a.ring_far / std::max(1.0, a.ring_n),
+                  a.ms / std::max(1.0, a.n));
     }
     std::printf("\n");
   }
