@@ -5,7 +5,6 @@
 //   matcher_study --dataset DIR --sweep SWEEP.json [--split tune|test] [--first N]
 //                 [--variants a,b,...] [--by factor,...] [--threads N]
 // Prints a Markdown table per grouping factor.
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -18,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/environment.h"
+#include "core/stats.h"
 #include "core/threads.h"
 #include "eval/dataset.h"
 #include "eval/evaluate.h"
@@ -126,12 +126,6 @@ struct Region {
   double px = 0, covered = 0, abs = 0, bad1 = 0;
   std::vector<float> signed_err;  // matched minus true (px)
 };
-
-// The median of v (upper median; v is reordered).
-double Median(std::vector<float>* v) {
-  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
-  return (*v)[v->size() / 2];
-}
 
 }  // namespace
 
@@ -248,7 +242,8 @@ int main(int argc, char** argv) {
           if (!inb) r.signed_err.push_back(d - g);
           if (ring.at<uchar>(y, x)) ++ring_matched, ring_fat += d - g > 1.0f, ring_far += g - d > 1.0f;
         }
-      const double floor_bias = rf.signed_err.empty() ? 0.0 : Median(&rf.signed_err);
+      // The floor's bias: the upper median of its signed errors (rf.covered of them).
+      const float bias = rf.covered > 0 ? UpperMedianInPlace(&rf.signed_err) : 0.0f;
       std::lock_guard<std::mutex> lock(mu);
       for (const auto& key : keys) {
         Acc& a = acc[vi][key];
@@ -265,7 +260,7 @@ int main(int argc, char** argv) {
           a.floor_n += 1;
           a.floor_cov += rf.covered / rf.px;
           if (rf.covered > 0)
-            a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered, a.floor_bias.push_back(floor_bias);
+            a.floor_epe += rf.abs / rf.covered, a.floor_bad1 += rf.bad1 / rf.covered, a.floor_bias.push_back(bias);
         }
       }
     }
@@ -296,7 +291,7 @@ int main(int argc, char** argv) {
       auto it = acc[vi].find(key);
       if (it == acc[vi].end()) continue;
       Acc& a = it->second;
-      const double bias = a.floor_bias.empty() ? NAN : Median(&a.floor_bias);
+      const double bias = a.floor_bias.empty() ? NAN : UpperMedianInPlace(&a.floor_bias);
       std::printf("| %s | %.0f | %.3f | %.3f | %.1f | %.3f | %.3f | %.1f | %+.3f | %.1f | %.1f | %.0f |\n",
                   variants[vi].name.c_str(),
                   a.n, a.box_cov / std::max(1.0, a.box_n), a.box_epe / std::max(1.0, a.box_n),

@@ -17,10 +17,11 @@ ms_refined_attempt); and, where runs.csv has floor_source and prior, the 2-sigma
 results/accuracy.md's figures on collapsed fits and on the misses."""
 import argparse
 import csv
+import os
+import sys
 
-
-def truthy(v):
-    return v in ("1", "true", "True")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from accuracy_table import quantile, truthy  # noqa: E402
 
 
 def runs(folder):
@@ -101,9 +102,9 @@ def classes(R):
                         ("refined", [r for r in R if not fallback(r)])):
             if not g:
                 continue
-            m = sorted(larger(r) for r in g)
+            m = [larger(r) for r in g]
             print(f"  {name}: {len(g)} runs, over 5 mm off on length or width {sum(x > 5 for x in m)}, median of "
-                  f"the larger miss {m[len(m) // 2]:.1f} mm; beyond 2 sigma L / W / H "
+                  f"the larger miss {quantile(m, 0.5):.1f} mm; beyond 2 sigma L / W / H "
                   + " / ".join(str(sum(z(r, ax) > 2 for r in g)) for ax in ("length", "width", "height")))
     if R and "floor_source" in R[0] and "prior" in R[0]:
         for src in ("fitted", "calib_updated", "calib"):
