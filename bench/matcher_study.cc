@@ -4,7 +4,9 @@
 // Parameters are chosen on the tune half of a split sweep and reported on the test half.
 //   matcher_study --dataset DIR --sweep SWEEP.json [--split tune|test] [--first N]
 //                 [--variants a,b,...] [--by factor,...] [--threads N]
-// Prints a Markdown table per grouping factor.
+// Prints a Markdown table per grouping factor, then where the fattening lies (by distance
+// from the box, and on which side).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -122,6 +124,23 @@ struct Acc {
   double ring_n = 0, ring_fat = 0, ring_far = 0;
 };
 
+// The floor within 8 px of the box, pooled over the pairs, by Chebyshev distance from the
+// box (1 = next to it): matched pixels and, of them, those matched more than 1 px too
+// near (fattened); of the fattened ones, how many lie beside the box along their row,
+// how many of those the right camera cannot see (the left image's occlusion mask), and
+// their errors (px).
+struct Fattening {
+  static constexpr int kMaxDist = 8;
+  double matched[kMaxDist + 1] = {}, fat[kMaxDist + 1] = {};
+  double lateral = 0, lateral_occluded = 0;
+  std::vector<float> lateral_err;
+  void Add(const Fattening& o) {
+    for (int k = 0; k <= kMaxDist; ++k) matched[k] += o.matched[k], fat[k] += o.fat[k];
+    lateral += o.lateral, lateral_occluded += o.lateral_occluded;
+    lateral_err.insert(lateral_err.end(), o.lateral_err.begin(), o.lateral_err.end());
+  }
+};
+
 struct Region {
   double px = 0, covered = 0, abs = 0, bad1 = 0;
   std::vector<float> signed_err;  // matched minus true (px)
@@ -168,6 +187,7 @@ int main(int argc, char** argv) {
   const std::vector<std::string> groups = Split(by);
   // results[variant][group "factor=level"] -> accumulators
   std::vector<std::map<std::string, Acc>> acc(variants.size());
+  std::vector<Fattening> fattening(variants.size());
   std::mutex mu;
   tbb::parallel_for(0, static_cast<int>(items.size()), 1, [&](int k) {
     const eval::SweepItem& item = items[k];
@@ -190,6 +210,8 @@ int main(int argc, char** argv) {
     cv::Mat ring;
     cv::dilate(gt_box, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(17, 17)));
     ring &= gt_floor;
+    cv::Mat dist_box;  // Chebyshev distance (px) from the box
+    cv::distanceTransform(gt_box == 0, dist_box, cv::DIST_C, 3);
     const cv::Mat left = pipeline::ToBgr8(pair.left), right = pipeline::ToBgr8(pair.right);
     std::vector<std::string> keys = {"all"};
     for (const auto& g : groups)
@@ -227,6 +249,7 @@ int main(int argc, char** argv) {
       }
       Region rb, rf;
       double ring_matched = 0, ring_fat = 0, ring_far = 0;
+      Fattening fat;
       for (int y = 0; y < disp.rows; ++y)
         for (int x = 0; x < disp.cols; ++x) {
           const bool inb = gt_box.at<uchar>(y, x), inf = gt_floor.at<uchar>(y, x);
@@ -240,11 +263,27 @@ int main(int argc, char** argv) {
           r.abs += std::abs(d - g);
           r.bad1 += std::abs(d - g) > 1.0;
           if (!inb) r.signed_err.push_back(d - g);
-          if (ring.at<uchar>(y, x)) ++ring_matched, ring_fat += d - g > 1.0f, ring_far += g - d > 1.0f;
+          if (ring.at<uchar>(y, x)) {
+            ++ring_matched, ring_fat += d - g > 1.0f, ring_far += g - d > 1.0f;
+            const int k = std::min(Fattening::kMaxDist, static_cast<int>(dist_box.at<float>(y, x)));
+            fat.matched[k] += 1;
+            if (d - g > 1.0f) {
+              fat.fat[k] += 1;
+              bool lateral = false;
+              for (int c = std::max(0, x - Fattening::kMaxDist); c <= std::min(disp.cols - 1, x + Fattening::kMaxDist); ++c)
+                lateral = lateral || gt_box.at<uchar>(y, c) != 0;
+              if (lateral) {
+                fat.lateral += 1;
+                fat.lateral_occluded += !pair.occlusion_left.empty() && pair.occlusion_left.at<uchar>(y, x) != 0;
+                fat.lateral_err.push_back(d - g);
+              }
+            }
+          }
         }
       // The floor's bias: the upper median of its signed errors (rf.covered of them).
       const float bias = rf.covered > 0 ? UpperMedianInPlace(&rf.signed_err) : 0.0f;
       std::lock_guard<std::mutex> lock(mu);
+      fattening[vi].Add(fat);
       for (const auto& key : keys) {
         Acc& a = acc[vi][key];
         a.n += 1;
@@ -302,5 +341,28 @@ int main(int argc, char** argv) {
     }
     std::printf("\n");
   }
+  std::printf("## Where the fattening lies\n\nThe floor within %d px of the box, pooled over the pairs: per Chebyshev "
+              "distance from the box (px), the share of its matched pixels matched more than 1 px nearer than the "
+              "truth (of how many matched). Lateral: of those fattened, the share with the box in their own row "
+              "(within %d px); occluded: of the lateral ones, the share the right camera cannot see; their error "
+              "(matched minus true, px): median and 90th percentile.\n\n| variant |",
+              Fattening::kMaxDist, Fattening::kMaxDist);
+  for (int k = 1; k <= Fattening::kMaxDist; ++k) std::printf(" %d px |", k);
+  std::printf(" lateral %% | occluded %% | error median | error p90 |\n|---|");
+  for (int k = 0; k < Fattening::kMaxDist + 4; ++k) std::printf("---|");
+  std::printf("\n");
+  for (size_t vi = 0; vi < variants.size(); ++vi) {
+    Fattening& f = fattening[vi];
+    std::printf("| %s |", variants[vi].name.c_str());
+    for (int k = 1; k <= Fattening::kMaxDist; ++k)
+      std::printf(" %.1f (%.0f) |", 100 * f.fat[k] / std::max(1.0, f.matched[k]), f.matched[k]);
+    double all_fat = 0;
+    for (int k = 0; k <= Fattening::kMaxDist; ++k) all_fat += f.fat[k];
+    const double p50 = f.lateral_err.empty() ? NAN : QuantileNearestInPlace(&f.lateral_err, 0.5);
+    const double p90 = f.lateral_err.empty() ? NAN : QuantileNearestInPlace(&f.lateral_err, 0.9);
+    std::printf(" %.1f | %.1f | %.2f | %.2f |\n", 100 * f.lateral / std::max(1.0, all_fat),
+                100 * f.lateral_occluded / std::max(1.0, f.lateral), p50, p90);
+  }
+  std::printf("\n");
   return 0;
 }
