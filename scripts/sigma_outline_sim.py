@@ -1,0 +1,160 @@
+#!/usr/bin/env python3
+"""A candidate calibration of the robust method's sigmas, simulated on evaluations.
+
+  scripts/sigma_outline_sim.py --tune EVAL_DIR MEASURE_DIR DATASET_DIR
+                               [--test EVAL_DIR MEASURE_DIR DATASET_DIR]
+                               [--scale K --c C --s0 S0 | --grid]
+
+EVAL_DIR holds an evaluation's runs.csv; MEASURE_DIR one `stepover measure` output per pair,
+named after the scene, from the same code and data:
+
+  for p in DATASET_DIR/*/; do s=$(basename $p)
+    stepover measure $p --method robust --threads 1 --out MEASURE_DIR/$s.json; done
+
+(a run whose length differs from runs.csv's is left out and counted). The candidate: each
+sigma that is not the "unknown" extent's (>= 160 mm) becomes
+
+  hypot(K sigma, C sqrt(max(0, s^2 - S0^2)) Z / f)
+
+on every axis, where s is the box fit's silhouette scale (px, 1.4826 x the median distance
+of the outline to the fitted box), Z its mean depth and f the focal length (calib.yml's P1);
+the second term only where the fit has no outline term of its own (`sigma_outline` 0: image
+edges placed it). K shrinks the near-constant edge term that makes the bulk's sigmas too
+wide; the second term widens the fits whose outline the box does not explain, where the
+misses beyond 2 sigma lie. Prints, per half, the 1- and 2-sigma coverage per axis before and
+with the candidate, and the bulk's and the tail's figures behind it. --grid searches K, C
+and S0 on the tune half for the setting that meets the goals (1-sigma 60-80 %, 2-sigma at
+least 93 %, every axis) or else comes nearest (fewest coverage points short of the goals,
+summed over the axes), and reports that one on the test half. The decisions
+(made on the upper bound with the sigmas) are not simulated."""
+import argparse
+import csv
+import json
+import math
+import os
+import re
+import statistics
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from accuracy_table import quantile, truthy  # noqa: E402
+
+AXES = ("length", "width", "height")
+UNKNOWN_MM = 160.0  # the "unknown" extent's sigma is 166.7 mm (its range / sqrt(12))
+
+
+def focal(dataset, scene):
+    with open(os.path.join(dataset, scene, "calib.yml")) as f:
+        m = re.search(r"P1:.*?data:\s*\[\s*([-0-9.eE+]+)", f.read(), re.S)
+    return float(m.group(1))
+
+
+def load(eval_dir, measure_dir, dataset):
+    with open(os.path.join(eval_dir, "runs.csv"), newline="") as f:
+        rows = [r for r in csv.DictReader(f)
+                if r["method"] == "robust" and truthy(r["detected"]) and r["sigma_length_m"] not in ("", "nan")]
+    out, missing, differ = [], 0, 0
+    for r in rows:
+        path = os.path.join(measure_dir, r["scene"] + ".json")
+        if not os.path.exists(path):
+            missing += 1
+            continue
+        with open(path) as f:
+            m = json.load(f)
+        if not m.get("obstacles") or abs(m["obstacles"][0]["length"] - float(r["meas_length_m"])) > 1e-6:
+            differ += 1
+            continue
+        b = m["stages"]["box_fit"]
+        out.append({"scene": r["scene"],
+                    "e": [float(r["err_%s_mm" % a]) for a in AXES],
+                    "s": [1000 * float(r["sigma_%s_m" % a]) for a in AXES],
+                    "sil": b.get("silhouette_scale_px", 0.0), "outline": b.get("sigma_outline", 0.0),
+                    "z": b.get("mean_depth", 0.0), "f": focal(dataset, r["scene"])})
+    print("%s: %d runs (%d without a measurement, %d whose measurement differs from runs.csv)"
+          % (eval_dir, len(out), missing, differ))
+    return out
+
+
+def sigma(d, ax, k, c, s0):
+    s = d["s"][ax]
+    if s >= UNKNOWN_MM:
+        return s
+    t = 0.0
+    if d["outline"] == 0:
+        t = c * math.sqrt(max(0.0, d["sil"] ** 2 - s0 ** 2)) * d["z"] / d["f"] * 1000
+    return math.hypot(k * s, t)
+
+
+def coverage(data, k=1.0, c=0.0, s0=0.0):
+    res = []
+    for ax in range(3):
+        within = [abs(d["e"][ax]) / sigma(d, ax, k, c, s0) for d in data]
+        res.append((100.0 * sum(x <= 1 for x in within) / len(within), 100.0 * sum(x <= 2 for x in within) / len(within)))
+    return res
+
+
+def meets(cov):
+    return all(60 <= a <= 80 and b >= 93 for a, b in cov)
+
+
+def shortfall(cov):
+    """Coverage points short of the goals, summed over the axes."""
+    return sum(max(0.0, a - 80) + max(0.0, 60 - a) + max(0.0, 93 - b) for a, b in cov)
+
+
+def show(cov):
+    return " / ".join("%.0f %% | %.0f %%" % (a, b) for a, b in cov)
+
+
+def bulk_and_tail(data):
+    tail = [d for d in data if any(abs(d["e"][ax]) > 2 * d["s"][ax] and d["s"][ax] < UNKNOWN_MM for ax in range(3))]
+    bulk = [d for d in data if d not in tail]
+    print("  runs within 2 sigma on every axis: %d; beyond on one: %d" % (len(bulk), len(tail)))
+    for ax, name in enumerate(AXES):
+        r = [abs(d["e"][ax]) / d["s"][ax] for d in bulk if d["s"][ax] < UNKNOWN_MM]
+        print("  %s, the former: |error| / sigma median %.2f, 68th percentile %.2f; sigma median %.2f mm, |error| median %.2f mm"
+              % (name, quantile(sorted(r), 0.5), quantile(sorted(r), 0.68),
+                 statistics.median(d["s"][ax] for d in bulk if d["s"][ax] < UNKNOWN_MM),
+                 statistics.median(abs(d["e"][ax]) for d in bulk)))
+    if tail:
+        print("  silhouette scale median: %.1f px within 2 sigma, %.1f px beyond"
+              % (statistics.median(d["sil"] for d in bulk), statistics.median(d["sil"] for d in tail)))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tune", nargs=3, required=True, metavar=("EVAL_DIR", "MEASURE_DIR", "DATASET_DIR"))
+    ap.add_argument("--test", nargs=3, metavar=("EVAL_DIR", "MEASURE_DIR", "DATASET_DIR"))
+    ap.add_argument("--scale", type=float, default=0.6)
+    ap.add_argument("--c", type=float, default=2.0)
+    ap.add_argument("--s0", type=float, default=1.5)
+    ap.add_argument("--grid", action="store_true")
+    a = ap.parse_args()
+    tune = load(*a.tune)
+    test = load(*a.test) if a.test else None
+    k, c, s0 = a.scale, a.c, a.s0
+    if a.grid:
+        best = None
+        for kk in (0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 1.0):
+            for cc in (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0):
+                for ss in (1.5, 2.5, 4.0):
+                    cov = coverage(tune, kk, cc, ss)
+                    key = (meets(cov), -shortfall(cov))
+                    if best is None or key > best[0]:
+                        best = (key, kk, cc, ss)
+        _, k, c, s0 = best
+        print("grid on the tune half: K %.2f, C %.1f, S0 %.1f px (%s the goals there)"
+              % (k, c, s0, "meets" if best[0][0] else "does not meet"))
+    print("\n1- and 2-sigma coverage per axis (length / width / height), before and with K %.2f, C %.1f, S0 %.1f px:"
+          % (k, c, s0))
+    for name, data in (("tune", tune), ("test", test)):
+        if not data:
+            continue
+        before, after = coverage(data), coverage(data, k, c, s0)
+        print("%s, %d runs: before %s; with it %s%s" % (name, len(data), show(before), show(after),
+                                                         " (meets the goals)" if meets(after) else ""))
+        bulk_and_tail(data)
+
+
+if __name__ == "__main__":
+    main()
