@@ -69,7 +69,12 @@ def load(eval_dir, measure_dir, dataset):
                     "e": [float(r["err_%s_mm" % a]) for a in AXES],
                     "s": [1000 * float(r["sigma_%s_m" % a]) for a in AXES],
                     "sil": b.get("silhouette_scale_px", 0.0), "outline": b.get("sigma_outline", 0.0),
-                    "z": b.get("mean_depth", 0.0), "f": focal(dataset, r["scene"])})
+                    "z": b.get("mean_depth", 0.0), "f": focal(dataset, r["scene"]),
+                    "fit_sigma": [1000 * x for x in b.get("sigma", [0, 0, 0])],
+                    "fit_cov": [1000 * x for x in b.get("sigma_cov", [0, 0, 0])],
+                    "final_length": 1000 * m["obstacles"][0]["sigma_length"],
+                    "before_free_space": 1000 * m["stages"].get("decision", {}).get("free_space", {}).get(
+                        "sigma_before", [float("nan")])[0]})
     print("%s: %d runs (%d without a measurement, %d whose measurement differs from runs.csv)"
           % (eval_dir, len(out), missing, differ))
     return out
@@ -116,6 +121,14 @@ def bulk_and_tail(data):
               % (name, quantile(sorted(r), 0.5), quantile(sorted(r), 0.68),
                  statistics.median(d["s"][ax] for d in bulk if d["s"][ax] < UNKNOWN_MM),
                  statistics.median(abs(d["e"][ax]) for d in bulk)))
+        print("    the box fit's sigma median %.2f mm, of it the covariance's %.2f mm"
+              % (statistics.median(d["fit_sigma"][ax] for d in bulk), statistics.median(d["fit_cov"][ax] for d in bulk)))
+    # The decision's free-space bound: sigma >= room / 3, the room in 5 mm bands.
+    raised = [d for d in data if d["final_length"] > d["before_free_space"] + 1e-9]
+    banded = [d for d in data
+              if round(3 * d["final_length"]) > 0 and abs(3 * d["final_length"] - 5 * round(3 * d["final_length"] / 5)) < 1e-6]
+    print("  length sigmas raised after the box fit: %d of %d; a multiple of 5 mm / 3: %d"
+          % (len(raised), len(data), len(banded)))
     if tail:
         print("  silhouette scale median: %.1f px within 2 sigma, %.1f px beyond"
               % (statistics.median(d["sil"] for d in bulk), statistics.median(d["sil"] for d in tail)))
