@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -124,19 +125,22 @@ struct Acc {
   double ring_n = 0, ring_fat = 0, ring_far = 0;
 };
 
-// The floor within 8 px of the box, pooled over the pairs, by Chebyshev distance from the
-// box (1 = next to it): matched pixels and, of them, those matched more than 1 px too
-// near (fattened); of the fattened ones, how many lie beside the box along their row,
+// The floor within 8 px of the box, by Chebyshev distance from the box (1 = next to it):
+// matched pixels and, of them, those matched more than 1 px too near (fattened), and the
+// ones more than 1 px too far; of the fattened ones, how many lie beside the box along their row,
 // how many of those the right camera cannot see (the left image's occlusion mask), and
 // their errors (px).
 struct Fattening {
   static constexpr int kMaxDist = 8;
   double matched[kMaxDist + 1] = {}, fat[kMaxDist + 1] = {};
+  double farther = 0;  // matched more than 1 px farther than the truth, any distance
   double lateral = 0, lateral_occluded = 0;
   std::vector<float> lateral_err;
+  double Matched() const { return std::accumulate(matched, matched + kMaxDist + 1, 0.0); }
+  double Fattened() const { return std::accumulate(fat, fat + kMaxDist + 1, 0.0); }
   void Add(const Fattening& o) {
     for (int k = 0; k <= kMaxDist; ++k) matched[k] += o.matched[k], fat[k] += o.fat[k];
-    lateral += o.lateral, lateral_occluded += o.lateral_occluded;
+    farther += o.farther, lateral += o.lateral, lateral_occluded += o.lateral_occluded;
     lateral_err.insert(lateral_err.end(), o.lateral_err.begin(), o.lateral_err.end());
   }
 };
@@ -206,11 +210,9 @@ int main(int argc, char** argv) {
     cv::Mat gt_floor = cv::Mat::zeros(gt_box.size(), CV_8U);
     gt_floor(near).setTo(255);
     gt_floor &= (pair.mask_left == 0);
-    // The floor's ring within 8 px of the box: where SGBM's foreground fattening lands.
-    cv::Mat ring;
-    cv::dilate(gt_box, ring, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(17, 17)));
-    ring &= gt_floor;
-    cv::Mat dist_box;  // Chebyshev distance (px) from the box
+    // Chebyshev distance (px) from the box: its floor within 8 px is where SGBM's
+    // foreground fattening lands.
+    cv::Mat dist_box;
     cv::distanceTransform(gt_box == 0, dist_box, cv::DIST_C, 3);
     const cv::Mat left = pipeline::ToBgr8(pair.left), right = pipeline::ToBgr8(pair.right);
     std::vector<std::string> keys = {"all"};
@@ -248,8 +250,7 @@ int main(int argc, char** argv) {
         ms = r.ms;
       }
       Region rb, rf;
-      double ring_matched = 0, ring_fat = 0, ring_far = 0;
-      Fattening fat;
+      Fattening fat;  // this pair's
       for (int y = 0; y < disp.rows; ++y)
         for (int x = 0; x < disp.cols; ++x) {
           const bool inb = gt_box.at<uchar>(y, x), inf = gt_floor.at<uchar>(y, x);
@@ -263,10 +264,11 @@ int main(int argc, char** argv) {
           r.abs += std::abs(d - g);
           r.bad1 += std::abs(d - g) > 1.0;
           if (!inb) r.signed_err.push_back(d - g);
-          if (ring.at<uchar>(y, x)) {
-            ++ring_matched, ring_fat += d - g > 1.0f, ring_far += g - d > 1.0f;
-            const int k = std::min(Fattening::kMaxDist, static_cast<int>(dist_box.at<float>(y, x)));
+          const float dist = dist_box.at<float>(y, x);
+          if (inf && dist <= Fattening::kMaxDist) {
+            const int k = static_cast<int>(dist);
             fat.matched[k] += 1;
+            fat.farther += g - d > 1.0f;
             if (d - g > 1.0f) {
               fat.fat[k] += 1;
               bool lateral = false;
@@ -293,8 +295,8 @@ int main(int argc, char** argv) {
           a.box_cov += rb.covered / rb.px;
           if (rb.covered > 0) a.box_epe += rb.abs / rb.covered, a.box_bad1 += rb.bad1 / rb.covered;
         }
-        if (ring_matched > 0)
-          a.ring_n += 1, a.ring_fat += ring_fat / ring_matched, a.ring_far += ring_far / ring_matched;
+        if (const double n = fat.Matched(); n > 0)
+          a.ring_n += 1, a.ring_fat += fat.Fattened() / n, a.ring_far += fat.farther / n;
         if (rf.px > 0) {
           a.floor_n += 1;
           a.floor_cov += rf.covered / rf.px;
@@ -356,11 +358,9 @@ int main(int argc, char** argv) {
     std::printf("| %s |", variants[vi].name.c_str());
     for (int k = 1; k <= Fattening::kMaxDist; ++k)
       std::printf(" %.1f (%.0f) |", 100 * f.fat[k] / std::max(1.0, f.matched[k]), f.matched[k]);
-    double all_fat = 0;
-    for (int k = 0; k <= Fattening::kMaxDist; ++k) all_fat += f.fat[k];
     const double p50 = f.lateral_err.empty() ? NAN : QuantileNearestInPlace(&f.lateral_err, 0.5);
     const double p90 = f.lateral_err.empty() ? NAN : QuantileNearestInPlace(&f.lateral_err, 0.9);
-    std::printf(" %.1f | %.1f | %.2f | %.2f |\n", 100 * f.lateral / std::max(1.0, all_fat),
+    std::printf(" %.1f | %.1f | %.2f | %.2f |\n", 100 * f.lateral / std::max(1.0, f.Fattened()),
                 100 * f.lateral_occluded / std::max(1.0, f.lateral), p50, p90);
   }
   std::printf("\n");

@@ -23,8 +23,8 @@ edges placed it). K shrinks the near-constant edge term that makes the bulk's si
 wide; the second term widens the fits whose outline the box does not explain, where the
 misses beyond 2 sigma lie. Prints, per half, the 1- and 2-sigma coverage per axis before and
 with the candidate, and the bulk's and the tail's figures behind it. --grid searches K, C
-and S0 on the tune half for the setting that meets the goals (1-sigma 60-80 %, 2-sigma at
-least 93 %, every axis) or else comes nearest (fewest coverage points short of the goals,
+and S0 on the tune half for the setting that meets the goals (eval/bounds/goals.json:
+1-sigma 60-80 %, 2-sigma at least 93 %, every axis) or else comes nearest (fewest coverage points short of the goals,
 summed over the axes), and reports that one on the test half. The decisions
 (made on the upper bound with the sigmas) are not simulated."""
 import argparse
@@ -41,6 +41,20 @@ from accuracy_table import quantile, truthy  # noqa: E402
 
 AXES = ("length", "width", "height")
 UNKNOWN_MM = 160.0  # the "unknown" extent's sigma is 166.7 mm (its range / sqrt(12))
+GOALS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "eval", "bounds", "goals.json")
+
+
+def coverage_goals():
+    """Per axis, (1-sigma min, 1-sigma max, 2-sigma min) in %, from eval/bounds/goals.json."""
+    with open(GOALS) as f:
+        bounds = [b for b in json.load(f)["bounds"] if b["method"] == "robust"]
+    def bound(metric, axis):
+        return next(b for b in bounds if b["metric"] == metric and b["axis"] == axis)
+    return [(100 * bound("sigma_coverage.1", a)["min"], 100 * bound("sigma_coverage.1", a)["max"],
+             100 * bound("sigma_coverage.2", a)["min"]) for a in AXES]
+
+
+GOALS_PCT = coverage_goals()
 
 
 def focal(dataset, scene):
@@ -98,13 +112,13 @@ def coverage(data, k=1.0, c=0.0, s0=0.0):
     return res
 
 
-def meets(cov):
-    return all(60 <= a <= 80 and b >= 93 for a, b in cov)
-
-
 def shortfall(cov):
     """Coverage points short of the goals, summed over the axes."""
-    return sum(max(0.0, a - 80) + max(0.0, 60 - a) + max(0.0, 93 - b) for a, b in cov)
+    return sum(max(0.0, a - hi1) + max(0.0, lo1 - a) + max(0.0, lo2 - b) for (a, b), (lo1, hi1, lo2) in zip(cov, GOALS_PCT))
+
+
+def meets(cov):
+    return shortfall(cov) == 0
 
 
 def show(cov):
@@ -112,8 +126,10 @@ def show(cov):
 
 
 def bulk_and_tail(data):
-    tail = [d for d in data if any(abs(d["e"][ax]) > 2 * d["s"][ax] and d["s"][ax] < UNKNOWN_MM for ax in range(3))]
-    bulk = [d for d in data if d not in tail]
+    bulk, tail = [], []
+    for d in data:
+        beyond = any(abs(d["e"][ax]) > 2 * d["s"][ax] and d["s"][ax] < UNKNOWN_MM for ax in range(3))
+        (tail if beyond else bulk).append(d)
     print("  runs within 2 sigma on every axis: %d; beyond on one: %d" % (len(bulk), len(tail)))
     for ax, name in enumerate(AXES):
         r = [abs(d["e"][ax]) / d["s"][ax] for d in bulk if d["s"][ax] < UNKNOWN_MM]
