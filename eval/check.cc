@@ -68,7 +68,9 @@ std::string BoundResult::Line() const {
   if (bound.has_max) ss << "<= " << Num(bound.max);
   if (bound.has_max && bound.has_min) ss << ", ";
   if (bound.has_min) ss << ">= " << Num(bound.min);
-  ss << "; n = " << n << (n == 0 ? ", no run matches" : "") << ")";
+  ss << "; n = " << n << (n == 0 ? ", no run matches" : "");
+  if (std::isfinite(interval.lo)) ss << "; 95 % interval " << Num(interval.lo) << "-" << Num(interval.hi);
+  ss << ")";
   if (!bound.gap.empty()) ss << (ok ? " [gap closed, it was: " : " [known gap: ") << bound.gap << "]";
   return ss.str();
 }
@@ -161,6 +163,7 @@ std::vector<BoundResult> CheckBounds(const RunTable& runs, const std::vector<Bou
     double v = NAN;
     MetricValue(s, b.metric, b.axis.empty() ? "all" : b.axis, v);
     res.value = v;
+    res.interval = MetricInterval(s, b.metric, b.axis.empty() ? "all" : b.axis);
     // No run, or a statistic that does not exist (no detection): broken.
     res.ok = res.n > 0 && std::isfinite(v) && (!b.has_max || v <= b.max) && (!b.has_min || v >= b.min);
     out.push_back(res);

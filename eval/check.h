@@ -34,6 +34,7 @@ struct BoundResult {
   Bound bound;
   int n = 0;            // runs selected
   double value = NAN;   // the measured metric
+  Interval interval;    // its 95 % Wilson interval, where it is a proportion of runs
   bool ok = false;
   bool Fails(bool strict) const { return !ok && (strict || bound.gap.empty()); }
   std::string Line() const;  // "ok     <desc>: value 1.23 <= 2.0 (n = 40)"; GAP for a known gap

@@ -241,7 +241,10 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs) {
   for (int k = 0; k < 4; ++k) {
     s.sigma_coverage[k].n = cov_n[k];
     if (cov_n[k])
-      for (int m = 0; m < 3; ++m) s.sigma_coverage[k].within[m] = double(cov_in[k][m]) / cov_n[k];
+      for (int m = 0; m < 3; ++m) {
+        s.sigma_coverage[k].within[m] = double(cov_in[k][m]) / cov_n[k];
+        if (k < 3) s.sigma_coverage[k].interval[m] = WilsonInterval(s.sigma_coverage[k].within[m], cov_n[k]);
+      }
   }
   s.detection_rate = double(s.detected) / s.n;
   s.decision_accuracy = double(correct) / s.n;
@@ -299,6 +302,12 @@ json ToJson(const GroupStats& s) {
     const SigmaCoverage& c = s.sigma_coverage[k];
     cov[names[k]] = {{"n", c.n}, {"within_1_sigma", JsonNumber(c.within[0])},
                      {"within_2_sigma", JsonNumber(c.within[1])}, {"within_3_sigma", JsonNumber(c.within[2])}};
+    if (k < 3) {
+      json iv;
+      for (int m = 0; m < 3; ++m)
+        iv["within_" + std::to_string(m + 1) + "_sigma"] = {JsonNumber(c.interval[m].lo), JsonNumber(c.interval[m].hi)};
+      cov[names[k]]["interval_95"] = iv;
+    }
   }
   j["sigma_coverage"] = cov;
   j["sigma_z_budget_mm"] = JsonNumber(s.sigma_z_budget_mm);
@@ -332,6 +341,24 @@ bool MetricValue(const GroupStats& s, const std::string& metric, const std::stri
   for (int m = 0; m < 3; ++m)
     if (metric == "sigma_coverage." + std::to_string(m + 1)) return value = s.sigma_coverage[k].within[m], true;
   return false;
+}
+
+Interval MetricInterval(const GroupStats& s, const std::string& metric, const std::string& axis) {
+  if (metric == "detection_rate") return WilsonInterval(s.detection_rate, s.n);
+  if (metric == "decision_accuracy") return WilsonInterval(s.decision_accuracy, s.n);
+  if (metric == "unsafe_rate") return WilsonInterval(s.unsafe_rate, s.n);
+  const char* names[3] = {"length", "width", "height"};
+  for (int k = 0; k < 3; ++k)
+    for (int m = 0; m < 3; ++m)
+      if (axis == names[k] && metric == "sigma_coverage." + std::to_string(m + 1)) return s.sigma_coverage[k].interval[m];
+  return {};
+}
+
+Interval WilsonInterval(double p, int n, double z) {
+  if (n <= 0 || !std::isfinite(p)) return {};
+  const double z2n = z * z / n, centre = (p + z2n / 2) / (1 + z2n);
+  const double half = z * std::sqrt(p * (1 - p) / n + z2n / (4.0 * n)) / (1 + z2n);
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
 }
 
 void RunTable::AddRun(RunRecord run) {

@@ -97,9 +97,20 @@ struct AxisStats {
 // How often the method's own 1-sigma covers its error, per axis: over the detected runs
 // that report a finite sigma, the fraction with |error| <= k sigma (k = 1, 2, 3; a
 // calibrated Gaussian sigma gives 0.683, 0.954, 0.997).
+// The 95 % Wilson score interval of a proportion seen in n trials: the range of true
+// rates that n runs cannot tell from the one seen (19 of 24: 0.60-0.91; 205 of 243:
+// 0.79-0.88). NaN for n = 0.
+struct Interval {
+  double lo = NAN, hi = NAN;
+};
+Interval WilsonInterval(double proportion, int n, double z = 1.959964);
+
 struct SigmaCoverage {
   int n = 0;
   double within[3] = {NAN, NAN, NAN};
+  // Each within[k]'s Wilson interval; none for "all", whose n counts three axes of the
+  // same runs, which are not independent trials.
+  Interval interval[3];
 };
 
 struct GroupStats {
@@ -122,6 +133,9 @@ nlohmann::json ToJson(const GroupStats& s);
 // "sigma_coverage.1" / ".2" / ".3" with axis (NaN when no run reports a sigma), ...
 // Returns false when the metric or axis is unknown.
 bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value);
+// The metric's Wilson interval where it is a proportion of independent runs (the rates,
+// over every run; sigma_coverage per axis, over the runs with a sigma); else NaN.
+Interval MetricInterval(const GroupStats& s, const std::string& metric, const std::string& axis);
 
 // Column order: the factor names in sweep order, then the stage names in order of
 // first appearance.

@@ -145,15 +145,22 @@ std::string MakeReport(const Sweep& sweep, const EvalResult& result, const std::
   // How well each method's own 1-sigma covers its errors.
   md << "## Uncertainty: the reported 1-sigma against the errors\n\n"
         "Over the detected runs that report a finite sigma, the fraction whose |error| is within k sigma; a "
-        "calibrated Gaussian sigma gives 68.3 / 95.4 / 99.7 %. n = runs with a sigma on that axis.\n\n"
+        "calibrated Gaussian sigma gives 68.3 / 95.4 / 99.7 %. n = runs with a sigma on that axis. In brackets, the "
+        "95 % Wilson score interval: the true coverages that n runs cannot tell from the one seen (none for `all`, "
+        "which counts three axes of the same runs).\n\n"
         "| method | axis | n | within 1 sigma | within 2 sigma | within 3 sigma |\n|---|---|---|---|---|---|\n";
   for (const auto& m : methods) {
     const GroupStats s = ComputeStats(SelectRuns(t, m));
     for (int a = 0; a < 4; ++a) {
       const SigmaCoverage& c = s.sigma_coverage[a];
       if (c.n == 0) continue;
-      md << "| " << m << " | " << (a < 3 ? kAxes[a] : "all") << " | " << c.n << " | " << Pct(c.within[0]) << " | "
-         << Pct(c.within[1]) << " | " << Pct(c.within[2]) << " |\n";
+      md << "| " << m << " | " << (a < 3 ? kAxes[a] : "all") << " | " << c.n;
+      for (int k = 0; k < 3; ++k) {
+        md << " | " << Pct(c.within[k]);
+        if (std::isfinite(c.interval[k].lo))
+          md << " (" << F(100.0 * c.interval[k].lo, 1) << "-" << F(100.0 * c.interval[k].hi, 1) << ")";
+      }
+      md << " |\n";
     }
   }
   md << "\n";

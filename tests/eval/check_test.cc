@@ -158,6 +158,45 @@ TEST(Check, SigmaCoverageBoundsCatchAMiscalibratedSigma) {
   }()));
   EXPECT_NEAR(j["sigma_coverage"]["length"]["within_1_sigma"].get<double>(), good[0].value, 1e-12);
   EXPECT_EQ(j["sigma_coverage"]["all"]["n"].get<int>(), 1200);
+  // With each fraction its 95 % Wilson interval, which holds the fraction; none for "all".
+  const json iv = j["sigma_coverage"]["length"]["interval_95"]["within_1_sigma"];
+  EXPECT_NEAR(iv[0].get<double>(), good[0].interval.lo, 1e-12);
+  EXPECT_LT(iv[0].get<double>(), good[0].value);
+  EXPECT_GT(iv[1].get<double>(), good[0].value);
+  EXPECT_FALSE(j["sigma_coverage"]["all"].contains("interval_95"));
+  EXPECT_NE(good[0].Line().find("; 95 % interval "), std::string::npos) << good[0].Line();
+}
+
+// The Wilson score interval against figures computed independently (the textbook
+// formula in Python): 19 of 24, 205 of 243, none and all of 24.
+TEST(Check, WilsonIntervalOfAProportion) {
+  const Interval a = WilsonInterval(19.0 / 24, 24);
+  EXPECT_NEAR(a.lo, 0.595295, 1e-6);
+  EXPECT_NEAR(a.hi, 0.907552, 1e-6);
+  const Interval b = WilsonInterval(205.0 / 243, 243);
+  EXPECT_NEAR(b.lo, 0.792649, 1e-6);
+  EXPECT_NEAR(b.hi, 0.883899, 1e-6);
+  const Interval none = WilsonInterval(0.0, 24), all = WilsonInterval(1.0, 24);
+  EXPECT_EQ(none.lo, 0.0);
+  EXPECT_NEAR(none.hi, 0.137976, 1e-6);
+  EXPECT_NEAR(all.lo, 0.862024, 1e-6);
+  EXPECT_LE(all.hi, 1.0);
+  EXPECT_TRUE(std::isnan(WilsonInterval(0.5, 0).lo));
+  // A rate bound carries one; an error bound none.
+  RunTable t;
+  for (int i = 0; i < 24; ++i) {
+    RunRecord r;
+    r.scene = "s" + std::to_string(i);
+    r.method = "robust";
+    r.detected = i < 19;
+    for (int a = 0; a < 3; ++a) r.true_dim[a] = 0.1, r.meas_dim[a] = 0.1;
+    t.AddRun(r);
+  }
+  Bound det = B("detection_rate", "", 1.0);
+  const auto r = CheckBounds(t, {det, B("abs_error_mm.max", "all", 1.0)});
+  EXPECT_NEAR(r[0].interval.lo, 0.595295, 1e-6);
+  EXPECT_TRUE(std::isnan(r[1].interval.lo));
+  EXPECT_EQ(r[1].Line().find("interval"), std::string::npos);
 }
 
 TEST(Check, RunsJsonRoundTrip) {
