@@ -3,6 +3,7 @@
 
   scripts/sigma_outline_sim.py --tune EVAL_DIR MEASURE_DIR DATASET_DIR
                                [--test EVAL_DIR MEASURE_DIR DATASET_DIR]
+                               [--ci EVAL_DIR MEASURE_DIR DATASET_DIR]
                                [--scale K --c C --s0 S0 | --grid]
 
 EVAL_DIR holds an evaluation's runs.csv; MEASURE_DIR one `stepover measure` output per pair,
@@ -26,7 +27,10 @@ with the candidate, and the bulk's and the tail's figures behind it. --grid sear
 and S0 on the tune half for the setting that meets the goals (eval/bounds/goals.json:
 1-sigma 60-80 %, 2-sigma at least 93 %, every axis) or else comes nearest (fewest coverage points short of the goals,
 summed over the axes), and reports that one on the test half. The decisions
-(made on the upper bound with the sigmas) are not simulated."""
+(made on the upper bound with the sigmas) are not simulated. --ci adds a third set, the CI
+sweep's draws (scenes/sweeps/ci_broad.json), reported like the test half. Each set also gets
+the runs beyond 2 sigma and beyond 5 mm by silhouette-scale band, among the fits placed by
+image edges: how well the scale tells the tail from the bulk."""
 import argparse
 import csv
 import json
@@ -148,12 +152,21 @@ def bulk_and_tail(data):
     if tail:
         print("  silhouette scale median: %.1f px within 2 sigma, %.1f px beyond"
               % (statistics.median(d["sil"] for d in bulk), statistics.median(d["sil"] for d in tail)))
+    for lo, hi in ((0.0, 1.5), (1.5, 3.5), (3.5, math.inf)):
+        band = [d for d in data if lo <= d["sil"] < hi and d["outline"] == 0]
+        beyond = sum(any(abs(d["e"][ax]) > 2 * d["s"][ax] for ax in range(3)) for d in band)
+        large = sum(max(abs(x) for x in d["e"]) > 5 for d in band)
+        print("  silhouette scale %.1f-%s px, edge-placed fits: %d runs, beyond 2 sigma on an axis %d (%.0f %%), "
+              "|error| > 5 mm on an axis %d (%.0f %%)"
+              % (lo, "%.1f" % hi if hi < math.inf else "", len(band), beyond, 100.0 * beyond / max(1, len(band)),
+                 large, 100.0 * large / max(1, len(band))))
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--tune", nargs=3, required=True, metavar=("EVAL_DIR", "MEASURE_DIR", "DATASET_DIR"))
     ap.add_argument("--test", nargs=3, metavar=("EVAL_DIR", "MEASURE_DIR", "DATASET_DIR"))
+    ap.add_argument("--ci", nargs=3, metavar=("EVAL_DIR", "MEASURE_DIR", "DATASET_DIR"))
     ap.add_argument("--scale", type=float, default=0.6)
     ap.add_argument("--c", type=float, default=2.0)
     ap.add_argument("--s0", type=float, default=1.5)
@@ -161,6 +174,7 @@ def main():
     a = ap.parse_args()
     tune = load(*a.tune)
     test = load(*a.test) if a.test else None
+    ci = load(*a.ci) if a.ci else None
     k, c, s0 = a.scale, a.c, a.s0
     if a.grid:
         best = None
@@ -176,7 +190,7 @@ def main():
               % (k, c, s0, "meets" if best[0][0] else "does not meet"))
     print("\n1- and 2-sigma coverage per axis (length / width / height), before and with K %.2f, C %.1f, S0 %.1f px:"
           % (k, c, s0))
-    for name, data in (("tune", tune), ("test", test)):
+    for name, data in (("tune", tune), ("test", test), ("ci", ci)):
         if not data:
             continue
         before, after = coverage(data), coverage(data, k, c, s0)
