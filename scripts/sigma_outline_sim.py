@@ -30,7 +30,9 @@ summed over the axes), and reports that one on the test half. The decisions
 (made on the upper bound with the sigmas) are not simulated. --ci adds a third set, the CI
 sweep's draws (scenes/sweeps/ci_broad.json), reported like the test half. Each set also gets
 the runs beyond 2 sigma and beyond 5 mm by silhouette-scale band, among the fits placed by
-image edges: how well the scale tells the tail from the bulk."""
+image edges: how well the scale tells the tail from the bulk, and the runs with another of
+the box fit's solves (box_fit.solves) within 5 % of the kept one's cost and an extent more
+than 3 mm from it. --alt-grid searches a term from that spread in place of the outline's."""
 import argparse
 import csv
 import json
@@ -92,10 +94,43 @@ def load(eval_dir, measure_dir, dataset):
                     "fit_cov": [1000 * x for x in b.get("sigma_cov", [0, 0, 0])],
                     "final_length": 1000 * m["obstacles"][0]["sigma_length"],
                     "before_free_space": 1000 * m["stages"].get("decision", {}).get("free_space", {}).get(
-                        "sigma_before", [float("nan")])[0]})
+                        "sigma_before", [float("nan")])[0],
+                    "alternatives": alternatives(b)})
     print("%s: %d runs (%d without a measurement, %d whose measurement differs from runs.csv)"
           % (eval_dir, len(out), missing, differ))
     return out
+
+
+def extents_mm(box):
+    x, y, z = box["size"]
+    return (1000 * max(x, y), 1000 * min(x, y), 1000 * z)
+
+
+def alternatives(box_fit):
+    """The box fit's other solves (box_fit.solves, finite and run to the end): each one's cost
+    over the kept fit's, and how far its length, width and height lie from the kept fit's (mm)."""
+    kept, cost = extents_mm(box_fit["fitted"]), max(box_fit["final_cost"], 1e-300)
+    return [(s["final_cost"] / cost, [abs(a - k) for a, k in zip(extents_mm(s["box"]), kept)])
+            for s in box_fit.get("solves", []) if s["finite"] and not s["abandoned"]]
+
+
+def spread(d, ratio):
+    """Per axis, the largest distance of a solve costing at most `ratio` x the kept one's (mm)."""
+    out = [0.0, 0.0, 0.0]
+    for r, diff in d["alternatives"]:
+        if r <= ratio:
+            out = [max(o, x) for o, x in zip(out, diff)]
+    return out
+
+
+def alt_coverage(data, k, ratio, c):
+    """Coverage with hypot(K sigma, C x the solves' spread) in place of the outline term."""
+    res = []
+    for ax in range(3):
+        within = [abs(d["e"][ax]) / (d["s"][ax] if d["s"][ax] >= UNKNOWN_MM else
+                                     math.hypot(k * d["s"][ax], c * spread(d, ratio)[ax])) for d in data]
+        res.append((100.0 * sum(x <= 1 for x in within) / len(within), 100.0 * sum(x <= 2 for x in within) / len(within)))
+    return res
 
 
 def sigma(d, ax, k, c, s0):
@@ -152,6 +187,10 @@ def bulk_and_tail(data):
     if tail:
         print("  silhouette scale median: %.1f px within 2 sigma, %.1f px beyond"
               % (statistics.median(d["sil"] for d in bulk), statistics.median(d["sil"] for d in tail)))
+    if any(d["alternatives"] for d in data):
+        far = [d for d in data if max(spread(d, 1.05)) > 3]
+        print("  another solve within 5 %% of the kept fit's cost, an extent > 3 mm off: %d of the %d runs beyond 2 sigma, "
+              "%d of the %d within" % (sum(d in far for d in tail), len(tail), sum(d in far for d in bulk), len(bulk)))
     for lo, hi in ((0.0, 1.5), (1.5, 3.5), (3.5, math.inf)):
         band = [d for d in data if lo <= d["sil"] < hi and d["outline"] == 0]
         beyond = sum(any(abs(d["e"][ax]) > 2 * d["s"][ax] for ax in range(3)) for d in band)
@@ -171,6 +210,9 @@ def main():
     ap.add_argument("--c", type=float, default=2.0)
     ap.add_argument("--s0", type=float, default=1.5)
     ap.add_argument("--grid", action="store_true")
+    ap.add_argument("--alt-grid", action="store_true",
+                    help="also search hypot(K sigma, C x the spread of the box fit's other solves) on the tune half "
+                         "(needs measurements whose box_fit has `solves`)")
     a = ap.parse_args()
     tune = load(*a.tune)
     test = load(*a.test) if a.test else None
@@ -188,6 +230,22 @@ def main():
         _, k, c, s0 = best
         print("grid on the tune half: K %.2f, C %.1f, S0 %.1f px (%s the goals there)"
               % (k, c, s0, "meets" if best[0][0] else "does not meet"))
+    if a.alt_grid:
+        best = None
+        for kk in (0.4, 0.5, 0.6, 0.7, 0.8, 1.0):
+            for rr in (1.05, 1.2, 1.5, 2.0, 3.0):
+                for cc in (0.25, 0.5, 0.75, 1.0, 1.5):
+                    cov = alt_coverage(tune, kk, rr, cc)
+                    key = (meets(cov), -shortfall(cov))
+                    if best is None or key > best[0]:
+                        best = (key, kk, rr, cc, cov)
+        (met, short), kk, rr, cc, cov = best
+        print("the solves' spread in place of the outline term, grid on the tune half: K %.2f, solves within %.2f x "
+              "the kept cost, C %.2f: %s the goals there (%.1f coverage points short; the outline term's nearest: %.1f)"
+              % (kk, rr, cc, "meets" if met else "does not meet", -short, shortfall(coverage(tune, k, c, s0))))
+        for name, data in (("tune", tune), ("test", test), ("ci", ci)):
+            if data:
+                print("  %s: %s" % (name, show(alt_coverage(data, kk, rr, cc))))
     print("\n1- and 2-sigma coverage per axis (length / width / height), before and with K %.2f, C %.1f, S0 %.1f px:"
           % (k, c, s0))
     for name, data in (("tune", tune), ("test", test), ("ci", ci)):

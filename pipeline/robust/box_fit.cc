@@ -71,6 +71,11 @@ nlohmann::json BoxFitResult::Figures() const {
                       {"covariance_ok", covariance_ok}, {"initial", box_json(initial)}, {"fitted", box_json(box)},
                       {"sigma_cov", {sigma_length_cov, sigma_width_cov, sigma_height_cov}},
                       {"sigma", {sigma_length, sigma_width, sigma_height}}};
+  nlohmann::json solved = nlohmann::json::array();
+  for (const Solve& a : solves)
+    solved.push_back({{"name", a.name}, {"finite", a.finite}, {"abandoned", a.abandoned}, {"final_cost", a.final_cost},
+                      {"silhouette_rms_px", a.silhouette_rms_px}, {"box", box_json(a.box)}});
+  j["solves"] = solved;
   if (!reason.empty()) j["reason"] = reason;
   return j;
 }
@@ -774,7 +779,11 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
   std::copy(p0, p0 + 6, init);
 
   const double px_to_m = res.mean_depth / ctx.focal;
+  auto note = [&res](const char* name, const Attempt& a) {
+    res.solves.push_back({name, a.finite, a.abandoned, a.final_cost, a.silhouette_rms_px, BoxFromParams(a.p)});
+  };
   Solve(&first, pts, floor, ctx, options, px_to_m);
+  note("first", first);
   if (options.diagonal_start_deg > 0) {
     Attempt turned;
     DiagonalStart(pts, init, Deg2Rad(options.diagonal_start_deg), turned.p);
@@ -782,6 +791,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
     std::copy(turned.p, turned.p + 6, start);
     const double abandon_above = first.finite ? options.diagonal_abandon_ratio * first.final_cost : 0.0;
     Solve(&turned, pts, floor, ctx, options, px_to_m, nullptr, abandon_above);
+    note("diagonal", turned);
     res.diagonal_abandoned = turned.abandoned;
     if (!turned.abandoned && turned.finite &&
         (!first.finite || turned.final_cost < options.diagonal_gain * first.final_cost)) {
@@ -804,6 +814,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
         std::copy(ps, ps + 6, restarts[k].p);
         if (k == 1) restarts[k].p[2] += kPi / 2;
         Solve(&restarts[k], pts, floor, ctx, options, px_to_m);
+        note("restart", restarts[k]);
         ++res.restarts;
         // A restart must explain the outline clearly better, not just a little: a mask
         // with a shadow or a hole in it also leaves a good fit some px off.
@@ -839,6 +850,7 @@ BoxFitResult FitBox(const std::vector<Eigen::Vector3d>& obstacle, const std::vec
       std::copy(init, init + 6, floor_fit.p);
       floor_fit.seen_floor = true;
       Solve(&floor_fit, pts, floor, ctx, options, px_to_m);
+      note("floor_refit", floor_fit);
       res.floor_refit_under = {under, floor_fit.finite ? ctx.seen_floor_under(BoxFromParams(floor_fit.p)) : -1};
       const double* b = floor_fit.p;
       if (floor_fit.finite && res.floor_refit_under[1] == 0 && std::min(b[3], b[4]) > 2 * ctx.seen_floor_margin) {

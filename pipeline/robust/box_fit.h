@@ -203,6 +203,15 @@ struct BoxFitResult {
   double sigma_height_floor = 0, sigma_scale_rel = 0;
   double sigma_outline = 0;   // the unexplained outline's term (outline_sigma; m)
   double mean_depth = 0;      // of the obstacle points from the left camera (m)
+  // Every solve, in the order run ("first", "diagonal", "restart", "floor_refit"): its
+  // final cost, outline RMS (px) and box, kept or not (how unique the fit is).
+  struct Solve {
+    std::string name;
+    bool finite = false, abandoned = false;
+    double final_cost = 0, silhouette_rms_px = 0;
+    Box box;
+  };
+  std::vector<Solve> solves;
   double ms = 0;
   nlohmann::json Figures() const;
 };

@@ -73,6 +73,16 @@ TEST(FitBox, ExactPointsGiveTheBox) {
   EXPECT_LT(YawError(r.box.yaw_deg, kTruth.yaw_deg), 0.2);
   EXPECT_GE(r.box.size_x, r.box.size_y);  // the contract's length >= width
   EXPECT_LT(r.residual_scale, 1e-4);
+  // Every solve is on record, the first one first; on exact points it is the box, and the
+  // figures carry each one.
+  ASSERT_GE(r.solves.size(), 2u);  // first, then the start turned diagonal_start_deg
+  EXPECT_EQ(r.solves[0].name, "first");
+  EXPECT_EQ(r.solves[1].name, "diagonal");
+  EXPECT_TRUE(r.solves[0].finite);
+  EXPECT_NEAR(r.solves[0].box.height(), kTruth.height(), 2e-4);
+  EXPECT_NEAR(std::max(r.solves[0].box.size_x, r.solves[0].box.size_y), kTruth.length(), 2e-4);
+  EXPECT_NEAR(r.solves[0].final_cost, r.final_cost, 1e-12 + 1e-9 * r.final_cost);
+  EXPECT_EQ(r.Figures()["solves"].size(), r.solves.size());
 }
 
 TEST(FitBox, NoisyPointsWithinTheirSigma) {
