@@ -28,5 +28,5 @@ target_compile_definitions(penumbra_noise PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_S
 
 # Measure vs one full-frame SGBM_3WAY on one thread (issue 10, target 2).
 add_executable(measure_vs_sgbm measure_vs_sgbm.cc)
-target_link_libraries(measure_vs_sgbm PRIVATE stepover_robust stepover_robust_pcl stepover_paper stepover_pipeline stepover_render stepover_core)
+target_link_libraries(measure_vs_sgbm PRIVATE stepover_eval stepover_robust stepover_robust_pcl stepover_paper stepover_pipeline stepover_render stepover_core)
 target_compile_definitions(measure_vs_sgbm PRIVATE STEPOVER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

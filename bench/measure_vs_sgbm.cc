@@ -2,7 +2,9 @@
 // same pair in the same run, the time of `measure --method robust` and `--method paper`
 // over the time of one full-frame OpenCV StereoSGBM MODE_SGBM_3WAY (128 disparities,
 // block 5, P1 = 8 c 5^2, P2 = 32 c 5^2 on the 3-channel images), interleaved per
-// repetition, medians of --reps (default 7). Per-stage medians of both methods. Scenes:
+// repetition, medians of --reps (default 7). Beside them the other peer a user would pick,
+// OpenCV contrib's QuasiDenseStereo (default parameters, full frame: eval/real_stereo.h's
+// "opencv-qds"), in the same loop. Per-stage medians of both methods. Scenes:
 // paper_box as rendered by `stepover dataset` (its own sensor noise and spp), 640x480 unless
 // --size WxH. Not a test: prints Markdown (and writes it to --out FILE).
 //   measure_vs_sgbm [--reps N] [--size WxH] [--scene NAME] [--out FILE]
@@ -22,6 +24,7 @@
 #include "core/stage_timer.h"
 #include "core/stats.h"
 #include "core/threads.h"
+#include "eval/real_stereo.h"
 #include "pipeline/paper/paper_method.h"
 #include "pipeline/robust/robust_method.h"
 #include "render/scene.h"
@@ -64,7 +67,10 @@ int main(int argc, char** argv) {
   const int cn = pair.left.channels();
   cv::Ptr<cv::StereoSGBM> sgbm =
       cv::StereoSGBM::create(0, 128, 5, 8 * cn * 25, 32 * cn * 25, 1, 0, 10, 100, 32, cv::StereoSGBM::MODE_SGBM_3WAY);
-  std::vector<double> sgbm_ms, robust_ms, paper_ms;
+  std::vector<double> sgbm_ms, robust_ms, paper_ms, qds_ms;
+  eval::StereoMatcherOptions qds_options;
+  qds_options.method = "opencv-qds";
+  qds_options.ndisp = 128;
   std::map<std::string, std::vector<double>> robust_stage, paper_stage;
   std::vector<std::string> robust_order, paper_order;
   Measurement mr, mp;
@@ -74,6 +80,11 @@ int main(int argc, char** argv) {
       StageTimer t;
       sgbm->compute(pair.left, pair.right, disp);
       sgbm_ms.push_back(t.ms());
+    }
+    {
+      StageTimer t;
+      eval::RunStereoMatcher(pair.left, pair.right, qds_options);
+      qds_ms.push_back(t.ms());
     }
     {
       StageTimer t;
@@ -94,22 +105,27 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const double s = UpperMedian(sgbm_ms), rb = UpperMedian(robust_ms), pp = UpperMedian(paper_ms);
+  const double s = UpperMedian(sgbm_ms), rb = UpperMedian(robust_ms), pp = UpperMedian(paper_ms),
+               q = UpperMedian(qds_ms);
   std::ostringstream md;
   char buf[512];
   md << "# Measure vs one full-frame SGBM\n\n"
      << "`build/bench/measure_vs_sgbm --reps " << reps << " --size " << width << "x" << height << " --scene "
-     << scene_name << "`: one thread (TBB and OpenCV), the same rendered pair, the three interleaved per "
+     << scene_name << "`: one thread (TBB and OpenCV), the same rendered pair, the four interleaved per "
      << "repetition, medians of " << reps << ". SGBM: cv::StereoSGBM MODE_SGBM_3WAY, 128 disparities, block 5, "
-     << "full frame, BGR. Methods: MeasureRobust / MeasurePaper with default options (as `stepover measure`), "
+     << "full frame, BGR. QuasiDenseStereo: OpenCV contrib's cv::stereo::QuasiDenseStereo, default parameters, "
+     << "full frame, grey (eval/real_stereo.h `opencv-qds`, its dense matches read out), in the same loop. "
+     << "Methods: MeasureRobust / MeasurePaper with default options (as `stepover measure`), "
      << "wall ms including every stage.\n\n"
      << ToMarkdown(CurrentEnvironment(1)) << "\n\n"
-     << "| | ms (median) | / SGBM | target |\n|---|---:|---:|---:|\n";
-  std::snprintf(buf, sizeof buf, "| full-frame SGBM_3WAY | %.1f | 1.00 | |\n", s);
+     << "| | ms (median) | / SGBM | / QuasiDenseStereo | target (issue 10) |\n|---|---:|---:|---:|---:|\n";
+  std::snprintf(buf, sizeof buf, "| full-frame SGBM_3WAY | %.1f | 1.00 | %.2f | |\n", s, s / q);
   md << buf;
-  std::snprintf(buf, sizeof buf, "| robust | %.1f | %.2f | <= 1.0 |\n", rb, rb / s);
+  std::snprintf(buf, sizeof buf, "| full-frame QuasiDenseStereo | %.1f | %.2f | 1.00 | |\n", q, q / s);
   md << buf;
-  std::snprintf(buf, sizeof buf, "| paper | %.1f | %.2f | <= 0.5 |\n\n", pp, pp / s);
+  std::snprintf(buf, sizeof buf, "| robust | %.1f | %.2f | %.2f | <= 1.0 x SGBM |\n", rb, rb / s, rb / q);
+  md << buf;
+  std::snprintf(buf, sizeof buf, "| paper | %.1f | %.2f | %.2f | <= 0.5 x SGBM |\n\n", pp, pp / s, pp / q);
   md << buf;
   auto stages = [&](const char* title, const std::vector<std::string>& order,
                     std::map<std::string, std::vector<double>>& ms, const Measurement& m) {

@@ -6,7 +6,7 @@
 # megapixel at 640x480 .. 1920x1080), blender (`stepover dataset` of bench/render8.json vs
 # Blender Cycles on the same 8 pairs, when `blender` is installed), scaling (render and
 # measure wall time per megapixel and peak memory per pair, one process per run), measure
-# (bench/measure_vs_sgbm: robust and paper vs one full-frame SGBM_3WAY, one thread),
+# (bench/measure_vs_sgbm: robust and paper vs one full-frame SGBM_3WAY and QuasiDenseStereo, one thread),
 # pipeline (bench/bench_pipeline), eval (`stepover bench-eval`), sweep (`stepover eval` of
 # the default sweep on 2 threads, STEPOVER_BENCH_SWEEP_RUNS times (default 3): wall and CPU
 # time, the fastest wall taken; its runs.csv and summary.json compared with
