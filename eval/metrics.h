@@ -94,9 +94,6 @@ struct AxisStats {
   double rms = NAN;                                      // mm
 };
 
-// How often the method's own 1-sigma covers its error, per axis: over the detected runs
-// that report a finite sigma, the fraction with |error| <= k sigma (k = 1, 2, 3; a
-// calibrated Gaussian sigma gives 0.683, 0.954, 0.997).
 // The 95 % Wilson score interval of a proportion seen in n trials: the range of true
 // rates that n runs cannot tell from the one seen (19 of 24: 0.60-0.91; 205 of 243:
 // 0.79-0.88). NaN for n = 0.
@@ -105,6 +102,9 @@ struct Interval {
 };
 Interval WilsonInterval(double proportion, int n, double z = 1.959964);
 
+// How often the method's own 1-sigma covers its error, per axis: over the detected runs
+// that report a finite sigma, the fraction with |error| <= k sigma (k = 1, 2, 3; a
+// calibrated Gaussian sigma gives 0.683, 0.954, 0.997).
 struct SigmaCoverage {
   int n = 0;
   double within[3] = {NAN, NAN, NAN};

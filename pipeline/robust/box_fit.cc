@@ -72,7 +72,7 @@ nlohmann::json BoxFitResult::Figures() const {
                       {"sigma_cov", {sigma_length_cov, sigma_width_cov, sigma_height_cov}},
                       {"sigma", {sigma_length, sigma_width, sigma_height}}};
   nlohmann::json solved = nlohmann::json::array();
-  for (const Solve& a : solves)
+  for (const SolveRecord& a : solves)
     solved.push_back({{"name", a.name}, {"finite", a.finite}, {"abandoned", a.abandoned}, {"final_cost", a.final_cost},
                       {"silhouette_rms_px", a.silhouette_rms_px}, {"box", box_json(a.box)}});
   j["solves"] = solved;

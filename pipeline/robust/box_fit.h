@@ -205,13 +205,13 @@ struct BoxFitResult {
   double mean_depth = 0;      // of the obstacle points from the left camera (m)
   // Every solve, in the order run ("first", "diagonal", "restart", "floor_refit"): its
   // final cost, outline RMS (px) and box, kept or not (how unique the fit is).
-  struct Solve {
+  struct SolveRecord {
     std::string name;
     bool finite = false, abandoned = false;
     double final_cost = 0, silhouette_rms_px = 0;
     Box box;
   };
-  std::vector<Solve> solves;
+  std::vector<SolveRecord> solves;
   double ms = 0;
   nlohmann::json Figures() const;
 };
