@@ -214,6 +214,9 @@ int main(int argc, char** argv) {
     // foreground fattening lands.
     cv::Mat dist_box;
     cv::distanceTransform(gt_box == 0, dist_box, cv::DIST_C, 3);
+    // Beside the box: the box within kMaxDist px along the row.
+    cv::Mat beside_box;
+    cv::dilate(gt_box, beside_box, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * Fattening::kMaxDist + 1, 1)));
     const cv::Mat left = pipeline::ToBgr8(pair.left), right = pipeline::ToBgr8(pair.right);
     std::vector<std::string> keys = {"all"};
     for (const auto& g : groups)
@@ -271,10 +274,7 @@ int main(int argc, char** argv) {
             fat.farther += g - d > 1.0f;
             if (d - g > 1.0f) {
               fat.fat[k] += 1;
-              bool lateral = false;
-              for (int c = std::max(0, x - Fattening::kMaxDist); c <= std::min(disp.cols - 1, x + Fattening::kMaxDist); ++c)
-                lateral = lateral || gt_box.at<uchar>(y, c) != 0;
-              if (lateral) {
+              if (beside_box.at<uchar>(y, x)) {
                 fat.lateral += 1;
                 fat.lateral_occluded += !pair.occlusion_left.empty() && pair.occlusion_left.at<uchar>(y, x) != 0;
                 fat.lateral_err.push_back(d - g);

@@ -161,9 +161,8 @@ std::vector<BoundResult> CheckBounds(const RunTable& runs, const std::vector<Bou
     res.n = static_cast<int>(sel.size());
     const GroupStats s = ComputeStats(sel);
     double v = NAN;
-    MetricValue(s, b.metric, b.axis.empty() ? "all" : b.axis, v);
+    MetricValue(s, b.metric, b.axis.empty() ? "all" : b.axis, v, &res.interval);
     res.value = v;
-    res.interval = MetricInterval(s, b.metric, b.axis.empty() ? "all" : b.axis);
     // No run, or a statistic that does not exist (no detection): broken.
     res.ok = res.n > 0 && std::isfinite(v) && (!b.has_max || v <= b.max) && (!b.has_min || v >= b.min);
     out.push_back(res);

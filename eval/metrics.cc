@@ -322,10 +322,15 @@ json ToJson(const GroupStats& s) {
   return j;
 }
 
-bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value) {
-  if (metric == "detection_rate") return value = s.detection_rate, true;
-  if (metric == "decision_accuracy") return value = s.decision_accuracy, true;
-  if (metric == "unsafe_rate") return value = s.unsafe_rate, true;
+bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value,
+                 Interval* interval) {
+  // The rates are proportions of every run of the group.
+  for (const auto& [name, rate] : {std::pair<const char*, double>{"detection_rate", s.detection_rate},
+                                   {"decision_accuracy", s.decision_accuracy}, {"unsafe_rate", s.unsafe_rate}})
+    if (metric == name) {
+      if (interval) *interval = WilsonInterval(rate, s.n);
+      return value = rate, true;
+    }
   int k = -1;
   const char* names[4] = {"length", "width", "height", "all"};
   for (int i = 0; i < 4; ++i)
@@ -339,19 +344,11 @@ bool MetricValue(const GroupStats& s, const std::string& metric, const std::stri
   if (metric == "rel_error_pct.p95") return value = a.rel_p95, true;
   if (metric == "rel_error_pct.max") return value = a.rel_max, true;
   for (int m = 0; m < 3; ++m)
-    if (metric == "sigma_coverage." + std::to_string(m + 1)) return value = s.sigma_coverage[k].within[m], true;
+    if (metric == "sigma_coverage." + std::to_string(m + 1)) {
+      if (interval) *interval = s.sigma_coverage[k].interval[m];  // none for "all"
+      return value = s.sigma_coverage[k].within[m], true;
+    }
   return false;
-}
-
-Interval MetricInterval(const GroupStats& s, const std::string& metric, const std::string& axis) {
-  if (metric == "detection_rate") return WilsonInterval(s.detection_rate, s.n);
-  if (metric == "decision_accuracy") return WilsonInterval(s.decision_accuracy, s.n);
-  if (metric == "unsafe_rate") return WilsonInterval(s.unsafe_rate, s.n);
-  const char* names[3] = {"length", "width", "height"};
-  for (int k = 0; k < 3; ++k)
-    for (int m = 0; m < 3; ++m)
-      if (axis == names[k] && metric == "sigma_coverage." + std::to_string(m + 1)) return s.sigma_coverage[k].interval[m];
-  return {};
 }
 
 Interval WilsonInterval(double p, int n, double z) {

@@ -131,11 +131,11 @@ GroupStats ComputeStats(const std::vector<const RunRecord*>& runs);
 nlohmann::json ToJson(const GroupStats& s);
 // A named metric of the bounds file: "abs_error_mm.p95" with axis, "detection_rate",
 // "sigma_coverage.1" / ".2" / ".3" with axis (NaN when no run reports a sigma), ...
-// Returns false when the metric or axis is unknown.
-bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value);
-// The metric's Wilson interval where it is a proportion of independent runs (the rates,
-// over every run; sigma_coverage per axis, over the runs with a sigma); else NaN.
-Interval MetricInterval(const GroupStats& s, const std::string& metric, const std::string& axis);
+// Returns false when the metric or axis is unknown. `interval`, when given, gets the
+// metric's Wilson interval where it is a proportion of independent runs (the rates, over
+// every run; sigma_coverage per axis, over the runs with a sigma); else it is left as is.
+bool MetricValue(const GroupStats& s, const std::string& metric, const std::string& axis, double& value,
+                 Interval* interval = nullptr);
 
 // Column order: the factor names in sweep order, then the stage names in order of
 // first appearance.

@@ -35,6 +35,7 @@ the box fit's solves (box_fit.solves) within 5 % of the kept one's cost and an e
 than 3 mm from it. --alt-grid searches a term from that spread in place of the outline's."""
 import argparse
 import csv
+import itertools
 import json
 import math
 import os
@@ -123,30 +124,30 @@ def spread(d, ratio):
     return out
 
 
-def alt_coverage(data, k, ratio, c):
-    """Coverage with hypot(K sigma, C x the solves' spread) in place of the outline term."""
-    res = []
-    for ax in range(3):
-        within = [abs(d["e"][ax]) / (d["s"][ax] if d["s"][ax] >= UNKNOWN_MM else
-                                     math.hypot(k * d["s"][ax], c * spread(d, ratio)[ax])) for d in data]
-        res.append((100.0 * sum(x <= 1 for x in within) / len(within), 100.0 * sum(x <= 2 for x in within) / len(within)))
-    return res
-
-
 def sigma(d, ax, k, c, s0):
-    s = d["s"][ax]
-    if s >= UNKNOWN_MM:
-        return s
+    """The outline candidate: hypot(K sigma, C sqrt(max(0, s^2 - S0^2)) Z / f)."""
     t = 0.0
     if d["outline"] == 0:
         t = c * math.sqrt(max(0.0, d["sil"] ** 2 - s0 ** 2)) * d["z"] / d["f"] * 1000
-    return math.hypot(k * s, t)
+    return math.hypot(k * d["s"][ax], t)
 
 
-def coverage(data, k=1.0, c=0.0, s0=0.0):
+def alt_sigma(d, ax, k, ratio, c):
+    """The solves' candidate: hypot(K sigma, C x the spread of the solves within `ratio`)."""
+    return math.hypot(k * d["s"][ax], c * spread(d, ratio)[ax])
+
+
+def coverage(data, candidate=None, *params):
+    """Per axis, the 1- and 2-sigma coverage (%) with the sigmas as reported, or as the
+    candidate function (sigma or alt_sigma, with its params) makes them; the "unknown"
+    extent's sigma is kept either way."""
+    def s(d, ax):
+        if candidate is None or d["s"][ax] >= UNKNOWN_MM:
+            return d["s"][ax]
+        return candidate(d, ax, *params)
     res = []
     for ax in range(3):
-        within = [abs(d["e"][ax]) / sigma(d, ax, k, c, s0) for d in data]
+        within = [abs(d["e"][ax]) / s(d, ax) for d in data]
         res.append((100.0 * sum(x <= 1 for x in within) / len(within), 100.0 * sum(x <= 2 for x in within) / len(within)))
     return res
 
@@ -158,6 +159,19 @@ def shortfall(cov):
 
 def meets(cov):
     return shortfall(cov) == 0
+
+
+def search(data, candidate, grid):
+    """The setting of the grid (a product of value lists) that meets the goals on `data`, or
+    else comes nearest: (meets, shortfall, setting, coverage)."""
+    best = None
+    for setting in itertools.product(*grid):
+        cov = coverage(data, candidate, *setting)
+        key = (meets(cov), -shortfall(cov))
+        if best is None or key > best[0]:
+            best = (key, setting, cov)
+    (met, short), setting, cov = best
+    return met, -short, setting, cov
 
 
 def show(cov):
@@ -219,39 +233,25 @@ def main():
     ci = load(*a.ci) if a.ci else None
     k, c, s0 = a.scale, a.c, a.s0
     if a.grid:
-        best = None
-        for kk in (0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 1.0):
-            for cc in (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0):
-                for ss in (1.5, 2.5, 4.0):
-                    cov = coverage(tune, kk, cc, ss)
-                    key = (meets(cov), -shortfall(cov))
-                    if best is None or key > best[0]:
-                        best = (key, kk, cc, ss)
-        _, k, c, s0 = best
+        met, _, (k, c, s0), _ = search(tune, sigma, ((0.4, 0.45, 0.5, 0.55, 0.6, 0.7, 0.8, 0.9, 1.0),
+                                                     (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0), (1.5, 2.5, 4.0)))
         print("grid on the tune half: K %.2f, C %.1f, S0 %.1f px (%s the goals there)"
-              % (k, c, s0, "meets" if best[0][0] else "does not meet"))
+              % (k, c, s0, "meets" if met else "does not meet"))
     if a.alt_grid:
-        best = None
-        for kk in (0.4, 0.5, 0.6, 0.7, 0.8, 1.0):
-            for rr in (1.05, 1.2, 1.5, 2.0, 3.0):
-                for cc in (0.25, 0.5, 0.75, 1.0, 1.5):
-                    cov = alt_coverage(tune, kk, rr, cc)
-                    key = (meets(cov), -shortfall(cov))
-                    if best is None or key > best[0]:
-                        best = (key, kk, rr, cc, cov)
-        (met, short), kk, rr, cc, cov = best
+        met, short, setting, _ = search(tune, alt_sigma, ((0.4, 0.5, 0.6, 0.7, 0.8, 1.0), (1.05, 1.2, 1.5, 2.0, 3.0),
+                                                          (0.25, 0.5, 0.75, 1.0, 1.5)))
         print("the solves' spread in place of the outline term, grid on the tune half: K %.2f, solves within %.2f x "
               "the kept cost, C %.2f: %s the goals there (%.1f coverage points short; the outline term's nearest: %.1f)"
-              % (kk, rr, cc, "meets" if met else "does not meet", -short, shortfall(coverage(tune, k, c, s0))))
+              % (setting + ("meets" if met else "does not meet", short, shortfall(coverage(tune, sigma, k, c, s0)))))
         for name, data in (("tune", tune), ("test", test), ("ci", ci)):
             if data:
-                print("  %s: %s" % (name, show(alt_coverage(data, kk, rr, cc))))
+                print("  %s: %s" % (name, show(coverage(data, alt_sigma, *setting))))
     print("\n1- and 2-sigma coverage per axis (length / width / height), before and with K %.2f, C %.1f, S0 %.1f px:"
           % (k, c, s0))
     for name, data in (("tune", tune), ("test", test), ("ci", ci)):
         if not data:
             continue
-        before, after = coverage(data), coverage(data, k, c, s0)
+        before, after = coverage(data), coverage(data, sigma, k, c, s0)
         print("%s, %d runs: before %s; with it %s%s" % (name, len(data), show(before), show(after),
                                                          " (meets the goals)" if meets(after) else ""))
         bulk_and_tail(data)

@@ -9,7 +9,8 @@ import csv
 import sys
 
 rows = {r["scene"]: r for r in csv.DictReader(open(sys.argv[2])) if r["method"] == "robust"}
-acc = collections.defaultdict(lambda: collections.defaultdict(lambda: [0.0] * 7))
+# Per group and matcher: the six pixel counts, the ms, the pairs.
+acc = collections.defaultdict(lambda: collections.defaultdict(lambda: [0.0] * 8))
 pairs = collections.Counter()
 for line in open(sys.argv[1]):
     path, name, *c = line.split()
@@ -21,13 +22,11 @@ for line in open(sys.argv[1]):
         a = acc[group][name]
         for i, x in enumerate(map(float, c)):
             a[i] += x
+        a[7] += 1
 print("%d pairs per matcher. Pixel counts pooled over the pairs.\n" % max(pairs.values()))
 print("| pairs | matcher | box covered | box within 1 px | floor covered | floor within 1 px | ms per pair |")
 print("|---|---|---|---|---|---|---|")
 for group in sorted(acc, key=lambda g: (g != "all", g)):
     for name, a in sorted(acc[group].items(), reverse=True):
-        n = sum(1 for line in open(sys.argv[1]) if line.split()[1] == name
-                and (group == "all" or rows.get(line.split()[0].rstrip("/").split("/")[-1], {}).get(
-                    group.split(": ")[0]) == group.split(": ")[1]))
         print("| %s | %s | %.1f %% | %.1f %% | %.1f %% | %.1f %% | %.0f |"
-              % (group, name, 100 * a[1] / a[0], 100 * a[2] / a[0], 100 * a[4] / a[3], 100 * a[5] / a[3], a[6] / n))
+              % (group, name, 100 * a[1] / a[0], 100 * a[2] / a[0], 100 * a[4] / a[3], 100 * a[5] / a[3], a[6] / a[7]))

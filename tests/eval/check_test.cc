@@ -165,6 +165,10 @@ TEST(Check, SigmaCoverageBoundsCatchAMiscalibratedSigma) {
   EXPECT_GT(iv[1].get<double>(), good[0].value);
   EXPECT_FALSE(j["sigma_coverage"]["all"].contains("interval_95"));
   EXPECT_NE(good[0].Line().find("; 95 % interval "), std::string::npos) << good[0].Line();
+  // A coverage bound over "all" (three axes of the same runs, not independent) gets none.
+  const auto pooled = CheckBounds(table(1.0), {B("sigma_coverage.1", "all", 1.0)});
+  EXPECT_TRUE(std::isnan(pooled[0].interval.lo));
+  EXPECT_EQ(pooled[0].Line().find("interval"), std::string::npos) << pooled[0].Line();
 }
 
 // The Wilson score interval against figures computed independently (the textbook
