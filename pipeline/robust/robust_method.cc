@@ -65,6 +65,9 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GT(max_box_size, 0.0);
   STEPOVER_CHECK_GE(geometric_merge_distance, 0.0);
   STEPOVER_CHECK_GT(geometric_max_extent, 0.0);
+  STEPOVER_CHECK_GE(bridge_min_points, 1);
+  STEPOVER_CHECK_GT(bridge_max_distance, 0.0);
+  STEPOVER_CHECK_GE(bridge_min_row_overlap, 0.0);
   STEPOVER_CHECK_GE(geometric_min_merge_points, 0);
   edges.Check();
 }
@@ -308,12 +311,114 @@ void GeometricClusterStage(const StereoCalib& calib, const RobustOptions& o, Rob
   }
 }
 
+// An untextured face leaves disparity on its vertical edges only: its horizontal ones are
+// ambiguous along the rows, and its inside has nothing to match. Its two sides are then
+// apart in the image, with nothing matched between them. A component of the above-floor
+// pixels (`labels`, `n` of them, `keep` those already taken) joins the region `own` when
+// (a) it holds at least bridge_min_points points, its centroid within bridge_max_distance
+// (m, floor frame) of the geometric cluster's, its highest point at least bridge_min_top
+// of the cluster's top (a box's vertical edge rises to its top; floor mismatches do not);
+// (b) it spans at least bridge_min_rows of the first region's rows, and on at least
+// bridge_min_row_overlap of its rows the region has pixels too; and (c) on those rows, at
+// most bridge_max_floor_frac of the pixels between the two have a disparity on the floor
+// (floor seen between them says they are two things). Repeated while components join (at
+// most 4 rounds). Returns how many joined.
+int BridgePlainFaces(const RawPoints& raw, const cv::Mat& above, const cv::Mat& labels, int n, const RobustOptions& o,
+                     const RobustDetails& D, std::vector<char>* keep, cv::Mat* own) {
+  const int W = above.cols, H = above.rows;
+  int joined_total = 0;
+  if (D.geometric_cluster.points.empty()) return 0;
+  Eigen::Vector2d c0 = Eigen::Vector2d::Zero();
+  for (const auto& p : D.geometric_cluster.points) c0 += p.head<2>();
+  c0 /= double(D.geometric_cluster.points.size());
+  const double cluster_top = ClusterTop(D.geometric_cluster);
+  // Per pixel: 1 = a disparity on the floor, 2 = above it; per component, its points' centroid.
+  cv::Mat seen = cv::Mat::zeros(above.size(), CV_8U);
+  std::vector<Eigen::Vector2d> centroid(n, Eigen::Vector2d::Zero());
+  std::vector<int> points(n, 0);
+  std::vector<double> top(n, 0.0);
+  for (size_t i = 0; i < raw.size(); ++i) {
+    const int u = static_cast<int>(raw.uvd[i][0]), v = static_cast<int>(raw.uvd[i][1]);
+    const bool up = above.at<uchar>(v, u) != 0;
+    seen.at<uchar>(v, u) = up ? 2 : 1;
+    const int l = labels.at<int>(v, u);
+    if (up && l > 0) {
+      const Eigen::Vector3d q = D.frame.FromCamera(raw.xyz[i]);
+      centroid[l] += q.head<2>(), ++points[l], top[l] = std::max(top[l], q.z());
+    }
+  }
+  // The candidates (enough points, near enough) and their column spans per row (lo > hi: none).
+  std::vector<int> cand, index(n, -1);
+  for (int l = 1; l < n; ++l)
+    if (!(*keep)[l] && points[l] >= o.bridge_min_points && top[l] >= o.bridge_min_top * cluster_top &&
+        (centroid[l] / points[l] - c0).norm() <= o.bridge_max_distance)
+      index[l] = static_cast<int>(cand.size()), cand.push_back(l);
+  if (cand.empty()) return 0;
+  std::vector<int> lo(cand.size() * H, W), hi(cand.size() * H, -1);
+  for (int v = 0; v < H; ++v) {
+    const int* lp = labels.ptr<int>(v);
+    for (int u = 0; u < W; ++u)
+      if (lp[u] > 0 && index[lp[u]] >= 0) {
+        const size_t k = size_t(index[lp[u]]) * H + v;
+        lo[k] = std::min(lo[k], u), hi[k] = std::max(hi[k], u);
+      }
+  }
+  std::vector<int> olo(H), ohi(H);
+  int own_rows = -1;  // the first region's rows
+  for (int round = 0; round < 4; ++round) {
+    int r = 0;
+    for (int v = 0; v < H; ++v) {
+      olo[v] = W, ohi[v] = -1;
+      const uchar* op = own->ptr<uchar>(v);
+      for (int u = 0; u < W; ++u)
+        if (op[u]) olo[v] = std::min(olo[v], u), ohi[v] = std::max(ohi[v], u);
+      r += olo[v] <= ohi[v];
+    }
+    if (own_rows < 0) own_rows = r;
+    bool joined = false;
+    for (size_t c = 0; c < cand.size(); ++c) {
+      const int l = cand[c];
+      if ((*keep)[l]) continue;
+      int rows = 0, shared = 0;
+      long gap = 0, floor = 0;
+      for (int v = 0; v < H; ++v) {
+        const size_t k = c * H + v;
+        if (lo[k] > hi[k]) continue;
+        ++rows;
+        if (olo[v] > ohi[v]) continue;
+        ++shared;
+        int a = 0, b = 0;  // the columns between, [a, b)
+        if (lo[k] > ohi[v]) a = ohi[v] + 1, b = lo[k];
+        else if (hi[k] < olo[v]) a = hi[k] + 1, b = olo[v];
+        const uchar* sp = seen.ptr<uchar>(v);
+        for (int u = a; u < b; ++u) floor += sp[u] == 1;
+        gap += b - a;
+      }
+      if (rows < o.bridge_min_rows * own_rows || shared < o.bridge_min_row_overlap * rows ||
+          double(floor) > o.bridge_max_floor_frac * double(gap))
+        continue;
+      (*keep)[l] = 1;
+      joined = true;
+      ++joined_total;
+      for (int v = 0; v < H; ++v) {
+        const int* lp = labels.ptr<int>(v);
+        uchar* op = own->ptr<uchar>(v);
+        for (int u = 0; u < W; ++u)
+          if (lp[u] == l) op[u] = 255;
+      }
+    }
+    if (!joined) break;
+  }
+  return joined_total;
+}
+
 // The geometric cluster's region, grown through the image: the hull of its pixels and of
 // the connected parts (closed over 5 px) of the above-floor pixels they touch. An
 // untextured box leaves disparity on its outline only, whose horizontal edges (ambiguous
 // along the rows) scatter in depth and split the outline into 3D clusters (one per
 // vertical edge) that the image still shows connected.
-cv::Mat GeometricRegion(const StereoInput& in, const RawPoints& raw, const RobustOptions& o, const RobustDetails* D) {
+cv::Mat GeometricRegion(const StereoInput& in, const RawPoints& raw, const RobustOptions& o, const RobustDetails* D,
+                        int* bridged) {
   const cv::Size size = in.left.size();
   const double fb = in.calib.f() * in.calib.baseline();
   cv::Mat above = cv::Mat::zeros(size, CV_8U);
@@ -334,6 +439,7 @@ cv::Mat GeometricRegion(const StereoInput& in, const RawPoints& raw, const Robus
   for (int v = 0; v < size.height; ++v)
     for (int u = 0; u < size.width; ++u)
       if (keep[labels.at<int>(v, u)]) own.at<uchar>(v, u) = 255;
+  *bridged = o.bridge_max_floor_frac >= 0 ? BridgePlainFaces(raw, above, labels, n, o, *D, &keep, &own) : 0;
   return HullMask(own);
 }
 
@@ -348,8 +454,9 @@ void RegionStage(const StereoInput& in, const RawPoints& raw, const RobustOption
   D->geometric_region.release();
   D->region_source.clear();
   D->seg_cover = 0;
+  D->bridged = 0;
   if (D->geometric_cluster.found) {
-    D->geometric_region = GeometricRegion(in, raw, o, D);
+    D->geometric_region = GeometricRegion(in, raw, o, D, &D->bridged);
     const int h_area = cv::countNonZero(D->geometric_region);
     if (seg && h_area > 0)
       D->seg_cover = cv::countNonZero(D->geometric_region & Dilated(D->segmentation.mask, 3)) / double(h_area);
@@ -429,6 +536,7 @@ std::string ClusterStage(const StereoInput& in, const RawPoints& raw, const Robu
   if (geometric) {
     fig["geometric_cluster"] = D->geometric_cluster.Figures();
     fig["segmentation_cover"] = D->seg_cover;
+    fig["bridged"] = D->bridged;
   }
   if (gated) fig["gated_cloud"] = D->obstacle_cloud.Figures();
   m->stages.push_back({"cluster", t.ms(), fig});

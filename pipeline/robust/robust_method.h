@@ -83,6 +83,23 @@ struct RobustOptions {
   // footprint stays within geometric_max_extent (m) on each floor axis.
   double geometric_merge_distance = 0.3;
   double geometric_max_extent = 0.45;
+  // The geometric region bridges an untextured face (robust_method.cc BridgePlainFaces):
+  // an above-floor component of at least bridge_min_points points, within
+  // bridge_max_distance (m) of the geometric cluster, as high as bridge_min_top of its top,
+  // spanning bridge_min_rows of the region's rows and sharing bridge_min_row_overlap of its
+  // own with it, joins it when at most bridge_max_floor_frac of the pixels between them on
+  // those rows have a disparity on the floor. < 0: off.
+  // Off: chosen on the broad tune half with 0.05 (9 axis-runs better by > 3 mm, 1 worse;
+  // without the top and row-span tests 13 better, 16 worse), it gave the default sweep 8
+  // better, 0 worse, and the test half 8 better, 3 worse (L p95 24.8 -> 18.9 mm), but one
+  // unsafe decision there: r266's plain box, seen edge-on, whole at last, its height 8 mm
+  // low at a sigma of 0.75 mm (results/accuracy.md). On when the height's sigma knows that.
+  double bridge_max_floor_frac = -1;
+  int bridge_min_points = 20;
+  double bridge_max_distance = 0.45;
+  double bridge_min_row_overlap = 0.5;
+  double bridge_min_rows = 0.25;  // its rows, at least this fraction of the region's
+  double bridge_min_top = 0.5;   // its highest point, at least this fraction of the cluster's top
   // Clusters smaller than unsegmented_min_points merged too when at least this many
   // points (0 = none: on the tune half, merging pieces of 60+ points mended 11 runs, a
   // box's short edge, and broke 11, by 70-370 mm, noise near the box).
@@ -324,6 +341,7 @@ struct RobustDetails {
   cv::Mat geometric_region;         // CV_8U the geometric cluster's region (empty: none)
   std::string region_source;        // "segmentation" or "geometry"
   double seg_cover = 0;             // fraction of the geometric hull inside the dilated segmentation
+  int bridged = 0;                  // components the geometric region bridged to (BridgePlainFaces)
   FloorFitResult floor;
   Plane floor_plane;                // the floor measured on: the fit's, or calib.yml's
   bool floor_from_calib = false;
