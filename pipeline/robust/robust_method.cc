@@ -68,6 +68,8 @@ void RobustOptions::Check() const {
   STEPOVER_CHECK_GE(bridge_min_points, 1);
   STEPOVER_CHECK_GT(bridge_max_distance, 0.0);
   STEPOVER_CHECK_GE(bridge_min_row_overlap, 0.0);
+  STEPOVER_CHECK_GE(bridge_min_rows, 0.0);
+  STEPOVER_CHECK_GE(bridge_min_top, 0.0);
   STEPOVER_CHECK_GE(geometric_min_merge_points, 0);
   edges.Check();
 }
@@ -347,7 +349,8 @@ int BridgePlainFaces(const RawPoints& raw, const cv::Mat& above, const cv::Mat& 
       centroid[l] += q.head<2>(), ++points[l], top[l] = std::max(top[l], q.z());
     }
   }
-  // The candidates (enough points, near enough) and their column spans per row (lo > hi: none).
+  // The candidates (enough points, high and near enough) and their column spans per row
+  // (lo > hi: none).
   std::vector<int> cand, index(n, -1);
   for (int l = 1; l < n; ++l)
     if (!(*keep)[l] && points[l] >= o.bridge_min_points && top[l] >= o.bridge_min_top * cluster_top &&

@@ -89,11 +89,12 @@ struct RobustOptions {
   // spanning bridge_min_rows of the region's rows and sharing bridge_min_row_overlap of its
   // own with it, joins it when at most bridge_max_floor_frac of the pixels between them on
   // those rows have a disparity on the floor. < 0: off.
-  // Off: chosen on the broad tune half with 0.05 (9 axis-runs better by > 3 mm, 1 worse;
-  // without the top and row-span tests 13 better, 16 worse), it gave the default sweep 8
-  // better, 0 worse, and the test half 8 better, 3 worse (L p95 24.8 -> 18.9 mm), but one
-  // unsafe decision there: r266's plain box, seen edge-on, whole at last, its height 8 mm
-  // low at a sigma of 0.75 mm (results/accuracy.md). On when the height's sigma knows that.
+  // Off. With 0.05 and the settings below, chosen on the broad tune half (9 axis-runs
+  // better by > 3 mm, 1 worse; without the top and row-span tests 13 better, 16 worse), the
+  // default sweep had 8 better, 0 worse, and the test half 8 better, 3 worse (L p95 24.8 ->
+  // 18.9 mm) but one unsafe decision: r266's plain box, its long face to the camera, whole
+  // at last, its height 8 mm low at a sigma of 0.75 mm (results/accuracy.md). To be turned
+  // on when the height's sigma knows a top placed by outline edges alone.
   double bridge_max_floor_frac = -1;
   int bridge_min_points = 20;
   double bridge_max_distance = 0.45;
