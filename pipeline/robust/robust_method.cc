@@ -378,7 +378,7 @@ int BridgePlainFaces(const RawPoints& raw, const cv::Mat& above, const cv::Mat& 
       r += olo[v] <= ohi[v];
     }
     if (own_rows < 0) own_rows = r;
-    bool joined = false;
+    const int joined_before = joined_total;
     for (size_t c = 0; c < cand.size(); ++c) {
       const int l = cand[c];
       if ((*keep)[l]) continue;
@@ -401,16 +401,16 @@ int BridgePlainFaces(const RawPoints& raw, const cv::Mat& above, const cv::Mat& 
           double(floor) > o.bridge_max_floor_frac * double(gap))
         continue;
       (*keep)[l] = 1;
-      joined = true;
       ++joined_total;
-      for (int v = 0; v < H; ++v) {
+      for (int v = 0; v < H; ++v) {  // its pixels, within its spans
+        const size_t k = c * H + v;
         const int* lp = labels.ptr<int>(v);
         uchar* op = own->ptr<uchar>(v);
-        for (int u = 0; u < W; ++u)
+        for (int u = lo[k]; u <= hi[k]; ++u)
           if (lp[u] == l) op[u] = 255;
       }
     }
-    if (!joined) break;
+    if (joined_total == joined_before) break;
   }
   return joined_total;
 }
